@@ -1,0 +1,55 @@
+"""Process-wide XLA settings that faithfulness needs; imported before anything touches JAX.
+
+Why (spec section 12):
+* XLA on CPU contracts ``a + b*c`` into one fused multiply-add, which rounds once where the original rounds
+  twice. ``--xla_cpu_max_isa=AVX`` removes FMA instructions from generated code; it only works when set before
+  JAX creates its CPU client, so we add it to ``XLA_FLAGS`` at import time.
+* The original computes a few terms in double (``Math.Cos`` of a float, the displacement before integer
+  truncation). We enable 64-bit types so those few terms can be computed as the original does; every array the
+  simulator keeps is explicitly float32/int32.
+
+Set ``URWPG_ALLOW_FMA=1`` to skip the ISA cap (faster, not bit-exact).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+
+ISA_FLAG = "--xla_cpu_max_isa=AVX"
+
+
+def _apply() -> None:
+    flags = os.environ.get("XLA_FLAGS", "")
+    if os.environ.get("URWPG_ALLOW_FMA") != "1" and "xla_cpu_max_isa" not in flags:
+        if "jax" in sys.modules and _backend_initialised():
+            warnings.warn(
+                "urwpg_jax was imported after JAX had started its CPU backend, so XLA may fuse a+b*c into FMA "
+                "and results will not be bit-exact with URWPGSim2D. Import urwpg_jax before jax, or set "
+                f"XLA_FLAGS={ISA_FLAG} in the environment.",
+                stacklevel=3,
+            )
+        os.environ["XLA_FLAGS"] = (flags + " " + ISA_FLAG).strip()
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def _backend_initialised() -> bool:
+    try:
+        from jax._src import xla_bridge
+
+        return bool(getattr(xla_bridge, "_backends", {}))
+    except Exception:  # pragma: no cover - private API moved
+        return False
+
+
+def set_host_device_count(n: int) -> None:
+    """Ask XLA for ``n`` CPU devices (to shard a batch across cores). Must run before JAX starts."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" not in flags:
+        os.environ["XLA_FLAGS"] = (flags + f" --xla_force_host_platform_device_count={int(n)}").strip()
+
+
+_apply()
