@@ -4,11 +4,15 @@ Why (spec section 12):
 * XLA on CPU contracts ``a + b*c`` into one fused multiply-add, which rounds once where the original rounds
   twice. ``--xla_cpu_max_isa=AVX`` removes FMA instructions from generated code; it only works when set before
   JAX creates its CPU client, so we add it to ``XLA_FLAGS`` at import time.
+* XLA's algebraic simplifier rewrites float arithmetic in ways IEEE forbids: ``(x * c1) * c2`` becomes
+  ``x * (c1 * c2)`` and ``(x * c) / d`` becomes ``x * (c / d)`` (measured on the tail animation: 1-ulp
+  errors). ``--xla_disable_hlo_passes=algsimp`` keeps the arithmetic as written; ``--xla_allow_excess_precision
+  =false`` stops XLA from skipping float32 roundings between conversions.
 * The original computes a few terms in double (``Math.Cos`` of a float, the displacement before integer
   truncation). We enable 64-bit types so those few terms can be computed as the original does; every array the
   simulator keeps is explicitly float32/int32.
 
-Set ``URWPG_ALLOW_FMA=1`` to skip the ISA cap (faster, not bit-exact).
+Set ``URWPG_FAST_MATH=1`` to skip all three (faster, no longer bit-exact with the original).
 """
 
 from __future__ import annotations
@@ -17,20 +21,21 @@ import os
 import sys
 import warnings
 
-ISA_FLAG = "--xla_cpu_max_isa=AVX"
+FAITHFUL_FLAGS = ("--xla_cpu_max_isa=AVX", "--xla_disable_hlo_passes=algsimp", "--xla_allow_excess_precision=false")
 
 
 def _apply() -> None:
     flags = os.environ.get("XLA_FLAGS", "")
-    if os.environ.get("URWPG_ALLOW_FMA") != "1" and "xla_cpu_max_isa" not in flags:
-        if "jax" in sys.modules and _backend_initialised():
+    if os.environ.get("URWPG_FAST_MATH") != "1":
+        missing = [f for f in FAITHFUL_FLAGS if f.split("=")[0] not in flags]
+        if missing and "jax" in sys.modules and _backend_initialised():
             warnings.warn(
                 "urwpg_jax was imported after JAX had started its CPU backend, so XLA may fuse a+b*c into FMA "
-                "and results will not be bit-exact with URWPGSim2D. Import urwpg_jax before jax, or set "
-                f"XLA_FLAGS={ISA_FLAG} in the environment.",
+                "and reassociate constants: results will not be bit-exact with URWPGSim2D. Import urwpg_jax "
+                f"before jax, or set XLA_FLAGS='{' '.join(FAITHFUL_FLAGS)}' in the environment.",
                 stacklevel=3,
             )
-        os.environ["XLA_FLAGS"] = (flags + " " + ISA_FLAG).strip()
+        os.environ["XLA_FLAGS"] = " ".join([flags, *missing]).strip()
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -130,9 +130,16 @@ def update_pose(params: Params, fish: FishState, noise: jax.Array) -> FishState:
 def set_decisions(fish: FishState, decisions: jax.Array) -> FishState:
     """``SetDecisionsToFishes``: TargetTactic = decision, clamped to 0..15 as the original does.
 
-    Args: decisions: (N, 2) integer [VCode, TCode]. Float input is refused upstream (see rollout/reference).
+    Args: decisions: (N, 2) integer [VCode, TCode]. Floating-point decisions are refused (the original's
+      ``Decision`` holds ints; validate host input with :func:`urwpg_jax.validate.check_decisions`).
     """
-    d = jnp.clip(jnp.asarray(decisions).astype(I32), 0, 15)
+    decisions = jnp.asarray(decisions)
+    if not jnp.issubdtype(decisions.dtype, jnp.integer):
+        raise TypeError(
+            f"decisions must be an integer array of [VCode, TCode] in 0..15, got dtype {decisions.dtype}; "
+            "use urwpg_jax.validate.check_decisions to convert and check strategy output"
+        )
+    d = jnp.clip(decisions.astype(I32), 0, 15)
     return fish.replace(target_vcode=d[:, 0], target_tcode=d[:, 1])
 
 

@@ -107,8 +107,9 @@ def fish_shape(geom: FishGeometry, pos: jax.Array, theta: jax.Array, tail: jax.A
     Args:
       pos: (N, 2) float32 [mm]. theta: (N,) float32 [rad]. tail: (N, 3) float32 [rad] joint angles.
     """
-    bl, bw, hl = F32(geom.body_length), F32(geom.body_width), geom.head_length
-    t1, t2, t3 = (F32(x) for x in geom.tail_joint_lengths)
+    f32 = np.float32  # compile-time constants (jnp scalars would be traced under jit)
+    bl, bw, hl = f32(geom.body_length), f32(geom.body_width), geom.head_length
+    t1, t2, t3 = (f32(x) for x in geom.tail_joint_lengths)
     px, pz = pos[:, 0], pos[:, 1]
     hs = _fsin(theta) / F32(2)  # halfSinTheta
     hc = _fcos(theta) / F32(2)
