@@ -1,0 +1,722 @@
+"""The original's collision pass, ``Mission.ProcessCollision`` (spec 5), for one match.
+
+Order (spec 5.1): ball-obstacle (rect, round), ball-ball, then for each fish f1 in ``TeamsRef`` order:
+fish-rect obstacle, fish-round obstacle, fish-fish against later fish, fish-ball, fish-border; then
+ball-border and ball-obstacle again. Everything updates in place, in that order.
+
+Geometry is always rebuilt from the current pose (``shapes.fish_shape``), which is what the original's
+``CalculateFishPostion`` calls amount to, except inside the detectors, where the original keeps polygon copies
+made before its corrections (stale geometry); those copies are kept here too.
+
+The response formulas are those of ``URWPGSim2D.Core.CollisionResponse`` (spec 5.3-5.6), in its float32
+operation order: velocities are split into normal and tangential parts through angles from ``acos``.
+
+``params.physics == "clean"`` fixes four quirks (docs/physics.md): the ball direction sign after bounces, the
+zero-normal response on fresh contacts, the always-positive spin and the ball-ball direction written to the
+wrong ball.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import geometry as g
+from .geometry import F32, F64, Hit
+from .params import Params
+from .shapes import (BODY, LEFT_CAUDAL, LEFT_PECTORAL, PART_SIZES, RIGHT_CAUDAL, RIGHT_PECTORAL, TAIL1, TAIL2,
+                     TAIL3, fish_shape)
+from .state import BallState, FishState
+
+# Fish-fish part pairs of DetectCollisionBetweenTwoFishes, in the original's order: (part of f1, part of f2,
+# gate) with gate 0 body-body, 1 body1-tail2, 2 tail1-body2, 3 tail-tail.
+FISH_PAIRS = np.array(
+    [(1, 2, 0), (2, 1, 0), (1, 1, 0), (2, 2, 0), (0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (0, 2, 0),
+     (1, 3, 1), (1, 4, 1), (1, 5, 1), (1, 6, 1), (1, 7, 1), (2, 3, 1), (2, 4, 1), (2, 5, 1), (2, 6, 1),
+     (2, 7, 1), (0, 6, 1), (0, 7, 1), (0, 5, 1), (0, 4, 1), (0, 3, 1),
+     (3, 1, 2), (4, 1, 2), (5, 1, 2), (6, 1, 2), (7, 1, 2), (3, 2, 2), (4, 2, 2), (5, 2, 2), (6, 2, 2),
+     (7, 2, 2), (6, 0, 2), (7, 0, 2), (5, 0, 2), (4, 0, 2), (3, 0, 2),
+     (5, 3, 3), (5, 4, 3), (5, 5, 3), (5, 6, 3), (5, 7, 3), (4, 3, 3), (4, 4, 3), (4, 5, 3), (4, 6, 3),
+     (4, 7, 3), (3, 3, 3), (3, 4, 3), (3, 5, 3), (3, 6, 3), (3, 7, 3), (6, 3, 3), (6, 4, 3), (6, 5, 3),
+     (6, 6, 3), (6, 7, 3), (7, 3, 3), (7, 4, 3), (7, 5, 3), (7, 6, 3), (7, 7, 3)],
+    dtype=np.int32,
+)
+BORDER_PARTS = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL, BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
+BALL_BODY_PARTS = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
+BALL_TAIL_PARTS = (TAIL3, TAIL2, TAIL1, LEFT_CAUDAL, RIGHT_CAUDAL)
+PART_EDGE_MASKS = np.stack([g.edge_mask(n) for n in PART_SIZES])  # (8, 5)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Obstacles and contacts
+# --------------------------------------------------------------------------------------------------------
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Obstacles:
+    """Static obstacles of a mission (possibly none).
+
+    Attributes:
+      rect: (K, 4, 2) float32 [mm] rectangle vertices in the original's order.
+      rect_center: (K, 2) float32 [mm] ``PositionMm`` of each rectangle (its centre).
+      rect_radius: (K,) int32 [mm] ``CircumcircleRadiusMm`` = (int)sqrt(L^2 + W^2) / 2.
+      round_center: (L, 2) float32 [mm]. round_radius: (L,) int32 [mm].
+    """
+
+    rect: jax.Array
+    rect_center: jax.Array
+    rect_radius: jax.Array
+    round_center: jax.Array
+    round_radius: jax.Array
+
+    @staticmethod
+    def make(rect: np.ndarray | None = None, round_center: np.ndarray | None = None,
+             round_radius: np.ndarray | None = None) -> Obstacles:
+        """Build from rectangle vertices (K, 4, 2) and circles; centre and circumradius are derived."""
+        r = np.zeros((0, 4, 2), np.float32) if rect is None else np.asarray(rect, np.float32)
+        if r.ndim != 3 or r.shape[1:] != (4, 2):
+            raise ValueError(f"rect has shape {r.shape}; it must be (K, 4, 2) rectangle vertices [mm]")
+        rc = np.zeros((0, 2), np.float32) if round_center is None else np.asarray(round_center, np.float32)
+        rr = np.zeros((0,), np.int32) if round_radius is None else np.asarray(round_radius, np.int32)
+        if rc.shape != (rr.shape[0], 2):
+            raise ValueError(f"round_center {rc.shape} and round_radius {rr.shape} must be (L, 2) and (L,)")
+        side1 = np.linalg.norm(r[:, 1] - r[:, 0], axis=-1)
+        side2 = np.linalg.norm(r[:, 2] - r[:, 1], axis=-1)
+        rad = (np.sqrt(side1**2 + side2**2)).astype(np.int64) // 2
+        return Obstacles(rect=jnp.asarray(r), rect_center=jnp.asarray(r.mean(axis=1)),
+                         rect_radius=jnp.asarray(rad.astype(np.int32)), round_center=jnp.asarray(rc),
+                         round_radius=jnp.asarray(rr))
+
+    @staticmethod
+    def empty() -> Obstacles:
+        return Obstacles.make()
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Contacts:
+    """Collision flags of this cycle (``RoboFish.Collision`` / ``Ball.Collision``).
+
+    Attributes:
+      fish_ball, fish_fish, fish_pool, fish_obstacle: (N,) bool ``FISH_BALL``, ``FISH_FISH``, ``FISH_POOL``
+        (walls and goal blocks), ``FISH_OBSTACLE``.
+      ball_fish: (M,) bool the ball was hit by a fish this cycle.
+    """
+
+    fish_ball: jax.Array
+    fish_fish: jax.Array
+    fish_pool: jax.Array
+    fish_obstacle: jax.Array
+    ball_fish: jax.Array
+
+
+# --------------------------------------------------------------------------------------------------------
+# Core.CollisionResponse (spec 5.3-5.6), float32 in the IL's operation order
+# --------------------------------------------------------------------------------------------------------
+def _basis(n: jax.Array) -> tuple[jax.Array, ...]:
+    """Normalised N and T = (-N.z, N.x), and the cos/sin of their angles from +X (acos, sign from z)."""
+    tx, tz = g.normalize(-n[..., 1], n[..., 0])
+    nx, nz = g.normalize(n[..., 0], n[..., 1])
+    a2 = g.acos_d(g.clamp_unit(nx)).astype(F32)
+    a2 = jnp.where(nz < 0, -a2, a2)
+    a3 = g.acos_d(g.clamp_unit(tx)).astype(F32)
+    a3 = jnp.where(tz < 0, -a3, a3)
+    c2, s2 = jnp.cos(a2.astype(F64)).astype(F32), jnp.sin(a2.astype(F64)).astype(F32)
+    c3, s3 = jnp.cos(a3.astype(F64)).astype(F32), jnp.sin(a3.astype(F64)).astype(F32)
+    return nx, nz, tx, tz, c2, s2, c3, s3
+
+
+def _split(b: tuple[jax.Array, ...], v: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(normal part, tangential part) of v, each (..., 2)."""
+    nx, nz, tx, tz, c2, s2, c3, s3 = b
+    dn = g.dot(nx, nz, v[..., 0], v[..., 1])
+    dt = g.dot(tx, tz, v[..., 0], v[..., 1])
+    return jnp.stack([dn * c2, dn * s2], -1), jnp.stack([dt * c3, dt * s3], -1)
+
+
+def head_distance(head: jax.Array, action: jax.Array, theta: jax.Array) -> jax.Array:
+    """``DistanceFishHeadToActionPoint``: |dir . head - dir . action| [mm], dir = (cos, sin) of theta."""
+    cx, sz = jnp.cos(theta.astype(F64)).astype(F32), jnp.sin(theta.astype(F64)).astype(F32)
+    return jnp.abs(g.dot(cx, sz, head[..., 0], head[..., 1]) - g.dot(cx, sz, action[..., 0], action[..., 1]))
+
+
+def center_distance(p: jax.Array, action: jax.Array, n: jax.Array) -> jax.Array:
+    """``DistanceFishCenterToNormalAxis``: sin(acos(u . N)) * |P - action|, u the unit P - action.
+
+    Mathematically >= 0; it is negative only when the float32 acos rounds to pi (sin(float pi) < 0).
+    """
+    ux, uz = p[..., 0] - action[..., 0], p[..., 1] - action[..., 1]
+    lu = g.length(ux, uz)
+    hx, hz = g.normalize(ux, uz)
+    nx, nz = g.normalize(n[..., 0], n[..., 1])
+    a = g.acos_d(g.clamp_unit(g.dot(hx, hz, nx, nz))).astype(F32)
+    return jnp.sin(a.astype(F64)).astype(F32) * lu
+
+
+def _spin(dv: jax.Array, p: jax.Array, action: jax.Array, n_unit: jax.Array, clean: bool,
+          sign: float = 1.0) -> jax.Array:
+    """Delta omega [rad/s]: dv * |dist| / 6000, signed as the original (by dist) or, clean, by r x N."""
+    d = center_distance(p, action, n_unit)
+    t = dv * jnp.abs(d)
+    if clean:
+        rx, rz = action[..., 0] - p[..., 0], action[..., 1] - p[..., 1]
+        cross = rx * n_unit[..., 1] - rz * n_unit[..., 0]
+        s = jnp.where(cross * F32(sign) < 0, F32(-1), F32(1))
+        return s * t / F32(6000)
+    neg = ~(d >= 0)  # clt.un: negative or NaN
+    return jnp.where(neg, -t, t) / F32(6000)
+
+
+def response_fish_ball(n: jax.Array, vf: jax.Array, vb: jax.Array, head: jax.Array, p: jax.Array,
+                       action: jax.Array, theta: jax.Array, clean: bool = False
+                       ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``CollisionResponseBetweenFishAndBall``: masses 0.8 (fish) and 0.49 (ball), e ~ -0.005.
+
+    Args: n, vf, vb, head, p, action: (..., 2) float32; theta: (...,) float32.
+    Returns: (fish velocity after (..., 2) [mm/s], ball velocity after (..., 2), delta omega (...,) [rad/s]).
+    """
+    b = _basis(n)
+    vfn, vft = _split(b, vf)
+    vbn, vbt = _split(b, vb)
+    k = F32(-0.005) * (F32(1) - head_distance(head, action, theta) / F32(300))
+    inv = F32(1) / F32(1.29)
+    k2 = k[..., None]
+    vfn2 = (vfn * F32(0.8) + F32(0.49) * (vbn + k2 * (vbn - vfn))) * inv
+    vbn2 = (vbn * F32(0.49) + F32(0.8) * (vfn + k2 * (vfn - vbn))) * inv
+    dd = vbn2 - vbn
+    dv = jnp.abs(g.length(dd[..., 0], dd[..., 1]) * F32(0.49))
+    nunit = jnp.stack(b[:2], -1)
+    return vft + vfn2, vbt + vbn2, _spin(dv, p, action, nunit, clean)
+
+
+def response_fish_fish(n: jax.Array, va: jax.Array, vb: jax.Array, head_a: jax.Array, head_b: jax.Array,
+                       p_a: jax.Array, p_b: jax.Array, action: jax.Array, theta_a: jax.Array,
+                       theta_b: jax.Array, clean: bool = False) -> tuple[jax.Array, ...]:
+    """``CollisionResponseBetweenFishAndFish``: equal masses, e = 1 - (dHeadA + dHeadB)/600.
+
+    Returns: (va', vb' (..., 2) [mm/s], delta omega A, delta omega B (...,) [rad/s]).
+    """
+    bs = _basis(n)
+    van, vat = _split(bs, va)
+    vbn, vbt = _split(bs, vb)
+    e = F32(1) - (head_distance(head_a, action, theta_a) + head_distance(head_b, action, theta_b)) / F32(600)
+    k = (F32(-0.005) * e)[..., None]
+    van2 = ((van + vbn) + k * (vbn - van)) * F32(0.5)
+    vbn2 = ((vbn + van) + k * (van - vbn)) * F32(0.5)
+    dd = vbn2 - vbn
+    dv = jnp.abs(g.length(dd[..., 0], dd[..., 1]) * F32(0.8))
+    nunit = jnp.stack(bs[:2], -1)
+    return (vat + van2, vbt + vbn2, _spin(dv, p_a, action, nunit, clean),
+            _spin(dv, p_b, action, nunit, clean, sign=-1.0))
+
+
+def response_ball_ball(n: jax.Array, va: jax.Array, vb: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``CollisionResponseBetweenBallAndBall``: equal masses, e ~ -0.005. Returns (va', vb') [mm/s]."""
+    bs = _basis(n)
+    van, vat = _split(bs, va)
+    vbn, vbt = _split(bs, vb)
+    k = F32(-0.005)
+    return vat + ((van + vbn) + k * (vbn - van)) * F32(0.5), vbt + ((vbn + van) + k * (van - vbn)) * F32(0.5)
+
+
+def response_ball_static(n: jax.Array, v: jax.Array, restitution: float) -> jax.Array:
+    """``CollisionResponseBetweenBallAndBorder`` (restitution 0.001) / ``...AndObstacle`` (0.1): -e*vn + vt."""
+    vn, vt = _split(_basis(n), v)
+    return F32(-restitution) * vn + vt
+
+
+def response_fish_obstacle(n: jax.Array, v: jax.Array, head: jax.Array, p: jax.Array, action: jax.Array,
+                           theta: jax.Array, clean: bool = False) -> tuple[jax.Array, jax.Array]:
+    """``CollisionResponseBetweenFishAndObstacle`` (and ``...FishAndBorder``, identical and unused).
+
+    vn' = -0.003 (1 - dHead/300) vn. Returns (v' (..., 2) [mm/s], delta omega (...,) [rad/s]).
+    """
+    bs = _basis(n)
+    vn, vt = _split(bs, v)
+    k = (F32(-0.003) * (F32(1) - head_distance(head, action, theta) / F32(300)))[..., None]
+    vn2 = k * vn
+    dd = vn2 - vn
+    dv = jnp.abs(F32(0.8) * g.length(dd[..., 0], dd[..., 1]))
+    return vn2 + vt, _spin(dv, p, action, jnp.stack(bs[:2], -1), clean)
+
+
+def velocity_vector(v: jax.Array, vdir: jax.Array) -> jax.Array:
+    """(V*(float)cos(VDir), V*(float)sin(VDir)) [mm/s], as Mission builds every velocity vector."""
+    return jnp.stack([v * jnp.cos(vdir.astype(F64)).astype(F32), v * jnp.sin(vdir.astype(F64)).astype(F32)], -1)
+
+
+def speed_and_direction(vel: jax.Array, sign_from: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Mission's ``V = |v|; VDir = +-acos(v_hat . x)`` with the sign taken from ``sign_from < 0``."""
+    sp = g.length(vel[..., 0], vel[..., 1])
+    ux, _ = g.normalize(vel[..., 0], vel[..., 1])
+    a = g.acos_d(g.clamp_unit(ux)).astype(F32)
+    return sp, jnp.where(sign_from < 0, -a, a)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Detection (CollisionDetection.Detect*), one fish / one ball
+# --------------------------------------------------------------------------------------------------------
+def _shape1(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array):  # noqa: ANN202
+    s = fish_shape(params.fish, pos[None], theta[None], tail[None])
+    return jax.tree_util.tree_map(lambda a: a[0], s)
+
+
+def _part_centers(parts: jax.Array) -> jax.Array:
+    """(8, 2) vertex means of the 8 part polygons (true sizes)."""
+    return jnp.stack([g.center(parts[i], n) for i, n in enumerate(PART_SIZES)])
+
+
+def _len64(m: jax.Array) -> jax.Array:
+    """``Math.Sqrt(mtv.X*mtv.X + mtv.Z*mtv.Z)`` (float32 sum, double root)."""
+    return jnp.sqrt((m[..., 0] * m[..., 0] + m[..., 1] * m[..., 1]).astype(F64))
+
+
+def _keep_longest(best: Hit, maxdis: jax.Array, new: Hit, active: jax.Array) -> tuple[Hit, jax.Array]:
+    """The detectors keep the hit with the largest |MTV| (strict >, starting from 0)."""
+    l = _len64(new.mtv)
+    better = active & new.hit & (l > maxdis.astype(F64))
+    return new.where(better, best), jnp.where(better, l.astype(F32), maxdis)
+
+
+def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array
+                     ) -> tuple[jax.Array, jax.Array, Hit]:
+    """``DetectCollisionBetweenFishAndBall`` for one fish and one ball: gates, 8 parts, in-place corrections.
+
+    Args: pos (2,), theta (), tail (3,) of the fish; bpos (2,) ball. Returns (fish pos, ball pos, result).
+    """
+    fg, rb = params.fish, params.ball_radius
+    shp = _shape1(params, pos, theta, tail)
+    gate_root = F32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
+    gate_body = gate_root & (F32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
+    gate_tail = gate_root & (F32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
+    best, maxdis = Hit.none(), F32(0)
+    for part in BALL_BODY_PARTS:  # polygons copied before any correction (stale), ball moves in place
+        r = g.poly_circle(shp.parts[part], PART_SIZES[part], bpos, rb, static=False)
+        h = gate_body & r.hit
+        pos = jnp.where(h, pos + r.mtv * F32(0.5), pos)
+        push = (F32(1.5) * r.mtv) * F32(0.5) if part != BODY else r.mtv * F32(0.5)
+        bpos = jnp.where(h, bpos - push, bpos)
+        best, maxdis = _keep_longest(best, maxdis, r, gate_body)
+    parts = _shape1(params, pos, theta, tail).parts  # the tail polygons are copied after the body corrections
+    for part in BALL_TAIL_PARTS:
+        r = g.poly_circle(parts[part], PART_SIZES[part], bpos, rb, static=False)
+        h = gate_tail & r.hit
+        pos = jnp.where(h, pos + r.mtv * F32(0.5), pos)
+        bpos = jnp.where(h, bpos - r.mtv * F32(0.5), bpos)
+        best, maxdis = _keep_longest(best, maxdis, r, gate_tail)
+    return pos, bpos, best
+
+
+def detect_fish_fish(params: Params, pos1: jax.Array, th1: jax.Array, tail1: jax.Array, pos2: jax.Array,
+                     th2: jax.Array, tail2: jax.Array) -> tuple[jax.Array, jax.Array, Hit]:
+    """``DetectCollisionBetweenTwoFishes``: circle gates, 64 part-pair SATs on polygons copied once.
+
+    Because the polygons are not rebuilt between the 64 tests, the tests are independent and run as one
+    batch; only the corrections (f1 += MTV/2, f2 -= MTV/2) are summed in the original's order.
+    Returns (pos1, pos2, result) with the normal pointing f2 -> f1.
+    """
+    fg = params.fish
+    s1 = _shape1(params, pos1, th1, tail1)
+    s2 = _shape1(params, pos2, th2, tail2)
+    rr, br, tr = F32(2 * fg.root_radius), fg.body_radius, fg.tail_radius
+    gate_root = rr >= g.length(*(s1.root_center - s2.root_center))
+    gates = jnp.stack([
+        F32(br + br) >= g.length(*(s1.body_center - s2.body_center)),
+        F32(br + tr) >= g.length(*(s1.body_center - s2.tail_center)),
+        F32(tr + br) >= g.length(*(s1.tail_center - s2.body_center)),
+        F32(tr + tr) >= g.length(*(s1.tail_center - s2.tail_center)),
+    ]) & gate_root
+    ia, ib, ig = FISH_PAIRS[:, 0], FISH_PAIRS[:, 1], FISH_PAIRS[:, 2]
+    c1, c2 = _part_centers(s1.parts), _part_centers(s2.parts)
+    r = g.sat(s1.parts[ia], s2.parts[ib], jnp.asarray(PART_EDGE_MASKS[ia]), jnp.asarray(PART_EDGE_MASKS[ib]),
+              c1[ia], c2[ib], static=False)
+    active = gates[ig] & r.hit  # (64,)
+
+    def body(i: int, carry: tuple) -> tuple:  # noqa: ANN001
+        p1, p2, best, maxdis = carry
+        ri = jax.tree_util.tree_map(lambda a: a[i], r)
+        h = active[i]
+        half = ri.mtv * F32(0.5)
+        p1 = jnp.where(h, p1 + half, p1)
+        p2 = jnp.where(h, p2 - half, p2)
+        best, maxdis = _keep_longest(best, maxdis, ri, h)
+        return p1, p2, best, maxdis
+
+    pos1, pos2, best, _ = jax.lax.fori_loop(0, FISH_PAIRS.shape[0], body, (pos1, pos2, Hit.none(), F32(0)))
+    return pos1, pos2, best
+
+
+def _goal_block(params: Params, p: jax.Array) -> jax.Array:
+    """The quadrant's goal block (4, 2) for a position: LT if x<=0,z<=0; RT if x>=0,z<=0; LB; RB."""
+    blocks = jnp.asarray(params.field.goal_blocks_array())  # LT, LB, RT, RB
+    x, z = p[0], p[1]
+    q = jnp.where((x <= 0) & (z <= 0), 0, jnp.where((x >= 0) & (z <= 0), 2, jnp.where((x <= 0) & (z >= 0), 1, 3)))
+    return blocks[q], q
+
+
+def _pad5(poly4: jax.Array) -> jax.Array:
+    return jnp.concatenate([poly4, poly4[-1:]], 0)
+
+
+def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array
+                       ) -> tuple[jax.Array, jax.Array]:
+    """``DetectCollisionBetweenFishAndBorder``: goal block of the quadrant (full MTV), then the hull clamp.
+
+    Positional only (Mission never calls the border response). Returns (pos, FISH_POOL flag).
+    """
+    fd, fg = params.field, params.fish
+    shp = _shape1(params, pos, theta, tail)
+    rc = shp.root_center
+    inside = ((rc[0] > F32(fd.left + fd.goal_depth + fg.root_radius))
+              & (rc[0] < F32(fd.right - fd.goal_depth - fg.root_radius))
+              & (rc[1] > F32(fd.top + fg.root_radius)) & (rc[1] < F32(fd.bottom - fg.root_radius)))
+    hull0 = shp.hull
+    i_max_x, i_min_x = jnp.argmax(hull0[:, 0]), jnp.argmin(hull0[:, 0])
+    i_max_z, i_min_z = jnp.argmax(hull0[:, 1]), jnp.argmin(hull0[:, 1])
+    block, q = _goal_block(params, pos)
+    idx = np.array(BORDER_PARTS)
+    blk5 = _pad5(block)
+    cb = g.center(block, 4)
+    cparts = _part_centers(shp.parts)
+    r = g.sat(shp.parts[idx], jnp.broadcast_to(blk5, (8, 5, 2)), jnp.asarray(PART_EDGE_MASKS[idx]),
+              jnp.asarray(np.broadcast_to(g.edge_mask(4), (8, 5))), cparts[idx], jnp.broadcast_to(cb, (8, 2)),
+              static=True)
+    best, maxdis = Hit.none(), F32(0)
+    p = pos
+    for i in range(8):
+        ri = jax.tree_util.tree_map(lambda a, i=i: a[i], r)
+        p = jnp.where(ri.hit, p + ri.mtv, p)
+        best, maxdis = _keep_longest(best, maxdis, ri, ri.hit)
+    hull = _shape1(params, p, theta, tail).hull  # rebuilt by CalculateFishPostion after any block hit
+    mx, mz = best.mtv[0], best.mtv[1]
+    top_half = q % 2 == 0  # LT, RT
+    left_half = q < 2
+    hz_min, hz_max = hull[i_min_z, 1], hull[i_max_z, 1]
+    hx_min, hx_max = hull[i_min_x, 0], hull[i_max_x, 0]
+    hit_top = top_half & (hz_min + mz <= F32(fd.top + 5))
+    hit_bot = ~top_half & (hz_max + mz >= F32(fd.bottom - 5))
+    z = p[1]
+    z = jnp.where(hit_top, z + ((F32(fd.top + 5) - hz_min) - mz), z)
+    z = jnp.where(hit_bot, z + ((F32(fd.bottom - 5) - hz_max) - mz), z)
+    hit_left = left_half & (hx_min + mx <= F32(fd.left + 5))
+    hit_right = ~left_half & (hx_max + mx >= F32(fd.right - 5))
+    x = p[0]
+    x = jnp.where(hit_left, x + ((F32(fd.left + 5) - hx_min) - mx), x)
+    x = jnp.where(hit_right, x - (((hx_max + mx) - F32(fd.right)) + F32(5)), x)
+    out = jnp.stack([x, z])
+    flag = best.hit | hit_top | hit_bot | hit_left | hit_right
+    return jnp.where(inside, pos, out), ~inside & flag
+
+
+def detect_ball_border(params: Params, bpos: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``DetectCollisionBetweenBallAndBorder``: goal block (circle test, ball -= MTV), then wall clamps.
+
+    Returns (ball pos, hit, normal (2,)): the normal of the last test that hit (walls override the block).
+    """
+    fd, rb = params.field, params.ball_radius
+    block, q = _goal_block(params, bpos)
+    r = g.poly_circle(block, 4, bpos, rb, static=True)
+    b = jnp.where(r.hit, bpos - r.mtv, bpos)
+    hit, n = r.hit, r.normal
+    top_half, left_half = q % 2 == 0, q < 2
+    zt, zb = F32(fd.top + 10 + rb), F32(fd.bottom - 10 - rb)
+    xl, xr = F32(fd.left + 10 + rb), F32(fd.right - 10 - rb)
+    h_top = top_half & (b[1] <= zt)
+    h_bot = ~top_half & (b[1] >= zb)
+    bz = jnp.where(h_top, zt, jnp.where(h_bot, zb, b[1]))
+    n = jnp.where(h_top, jnp.array([0, 1], F32), jnp.where(h_bot, jnp.array([0, -1], F32), n))
+    h_left = left_half & (b[0] <= xl)
+    h_right = ~left_half & (b[0] >= xr)
+    bx = jnp.where(h_left, xl, jnp.where(h_right, xr, b[0]))
+    n = jnp.where(h_left, jnp.array([1, 0], F32), jnp.where(h_right, jnp.array([-1, 0], F32), n))
+    return jnp.stack([bx, bz]), hit | h_top | h_bot | h_left | h_right, n
+
+
+# --------------------------------------------------------------------------------------------------------
+# ProcessCollision
+# --------------------------------------------------------------------------------------------------------
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class _Pass:
+    """Mutable state of the pass (one match)."""
+
+    pos: jax.Array  # (N, 2)
+    theta: jax.Array  # (N,)
+    vdir: jax.Array  # (N,)
+    bpos: jax.Array  # (M, 2)
+    bv: jax.Array  # (M,)
+    bvdir: jax.Array  # (M,)
+    f_ball: jax.Array  # (N,) bool
+    f_fish: jax.Array
+    f_pool: jax.Array
+    f_obst: jax.Array
+    b_fish: jax.Array  # (M,)
+
+
+def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
+                       hit: jax.Array) -> _Pass:
+    sp, d = speed_and_direction(vel, sign_from)
+    return dataclasses.replace(st, bv=st.bv.at[k].set(jnp.where(hit, sp, st.bv[k])),
+                               bvdir=st.bvdir.at[k].set(jnp.where(hit, d, st.bvdir[k])))
+
+
+def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles) -> _Pass:
+    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again)."""
+    clean = params.physics == "clean"
+    rb = params.ball_radius
+    for k in range(st.bpos.shape[0]):
+        vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
+        for n in range(obst.rect.shape[0]):
+            r = g.poly_circle(obst.rect[n], 4, st.bpos[k], rb, static=True)
+            b = jnp.where(r.hit, st.bpos[k] - r.mtv, st.bpos[k])
+            v2 = response_ball_static(r.normal, vel, 0.1)
+            st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), r.hit)
+            r2 = g.poly_circle(obst.rect[n], 4, b, rb, static=True)
+            b = jnp.where(r.hit & r2.hit, b - r2.mtv, b)
+            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b))
+        for n in range(obst.round_center.shape[0]):
+            def push(b: jax.Array, n: int = n) -> tuple[jax.Array, jax.Array, jax.Array]:
+                hit, nrm, dist = g.circle_circle(b, rb, obst.round_center[n], obst.round_radius[n])
+                depth = (rb + obst.round_radius[n]).astype(F32) - dist
+                return jnp.where(hit, b + nrm * depth, b), hit, nrm
+            b, hit, nrm = push(st.bpos[k])
+            v2 = response_ball_static(nrm, vel, 0.1)
+            st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
+            b2, _, _ = push(b)
+            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+    return st
+
+
+def _ball_ball(params: Params, st: _Pass) -> _Pass:
+    """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean)."""
+    clean = params.physics == "clean"
+    rb = params.ball_radius
+    m_balls = st.bpos.shape[0]
+    for k in range(m_balls):
+        vk = velocity_vector(st.bv[k], st.bvdir[k])
+        for m in range(k + 1, m_balls):
+            vm = velocity_vector(st.bv[m], st.bvdir[m])
+
+            def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+                hit, nrm, dist = g.circle_circle(a, rb, b, rb)
+                s = (F32(rb + rb) - dist) / F32(2)
+                return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
+            a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
+            va, vb = response_ball_ball(nrm, vk, vm)
+            spa, da = speed_and_direction(va, va[1])
+            spb, db = speed_and_direction(vb, vb[1])
+            bv = st.bv.at[k].set(jnp.where(hit, spa, st.bv[k])).at[m].set(jnp.where(hit, spb, st.bv[m]))
+            bvdir = st.bvdir.at[k].set(jnp.where(hit, da, st.bvdir[k]))
+            if clean:
+                bvdir = bvdir.at[m].set(jnp.where(hit, db, bvdir[m]))
+            else:
+                bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
+            a2, b2, _, _ = sep(a, b)
+            bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
+            st = dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+    return st
+
+
+def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, vel: jax.Array,
+                    obst: Obstacles) -> _Pass:
+    """Fish f1 against rectangles (SAT, tail group then body group) and round obstacles; then response."""
+    clean = params.physics == "clean"
+    fg = params.fish
+    tail = fish.tail[f1]
+
+    def apply(st: _Pass, res: Hit) -> _Pass:
+        shp = _shape1(params, st.pos[f1], st.theta[f1], tail)
+        v2, dw = response_fish_obstacle(res.normal, vel, shp.head, st.pos[f1], res.action, st.theta[f1], clean)
+        h = res.hit
+        th = jnp.where(h, st.theta[f1] + dw * F32(0.01), st.theta[f1])
+        p = jnp.where(h, st.pos[f1] + v2 * F32(0.01), st.pos[f1])
+        vd = jnp.where(h, st.vdir[f1] + dw * F32(0.01), st.vdir[f1])
+        return dataclasses.replace(st, theta=st.theta.at[f1].set(th), pos=st.pos.at[f1].set(p),
+                                   vdir=st.vdir.at[f1].set(vd), f_obst=st.f_obst.at[f1].set(st.f_obst[f1] | h))
+
+    for n in range(obst.rect.shape[0]):
+        pos, th = st.pos[f1], st.theta[f1]
+        shp = _shape1(params, pos, th, tail)
+        oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
+        gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
+        gate_b = gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc)))
+        gate_t = gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc)))
+        poly = _pad5(obst.rect[n])
+        pc = g.center(obst.rect[n], 4)
+        best, maxdis = Hit.none(), F32(0)
+        for group, gt in (((TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL), gate_t),
+                          ((BODY, LEFT_PECTORAL, RIGHT_PECTORAL), gate_b)):
+            parts = _shape1(params, pos, th, tail).parts  # each group is copied when its gate opens
+            for part in group:
+                r = g.sat(parts[part], poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
+                          g.center(parts[part], PART_SIZES[part]), pc, static=True)
+                h = gt & r.hit
+                pos = jnp.where(h, pos + r.mtv, pos)
+                best, maxdis = _keep_longest(best, maxdis, r, gt)
+        st = apply(dataclasses.replace(st, pos=st.pos.at[f1].set(pos)), best)
+    for n in range(obst.round_center.shape[0]):
+        pos, th = st.pos[f1], st.theta[f1]
+        shp = _shape1(params, pos, th, tail)
+        oc, orad = obst.round_center[n], obst.round_radius[n]
+        gate = (F32(fg.root_radius) + orad.astype(F32)) >= g.length(*(shp.root_center - oc))
+        gate_b = gate & ((F32(fg.body_radius) + orad.astype(F32)) >= g.length(*(shp.body_center - oc)))
+        gate_t = gate & ((F32(fg.tail_radius) + orad.astype(F32)) >= g.length(*(shp.tail_center - oc)))
+        best, maxdis = Hit.none(), F32(0)
+        for group, gt in (((BODY, LEFT_PECTORAL, RIGHT_PECTORAL), gate_b),
+                          ((TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL), gate_t)):
+            parts = _shape1(params, pos, th, tail).parts
+            for part in group:
+                # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
+                # the end and mutates the edge list; we use the circle test with the normal flipped to push
+                # the fish out (MTV points obstacle -> fish).
+                r = _poly_round(parts[part], PART_SIZES[part], oc, orad)
+                h = gt & r.hit
+                step = best.mtv if (part == TAIL1 and not clean) else r.mtv  # the original adds result's MTV
+                pos = jnp.where(h, pos + step, pos)
+                best, maxdis = _keep_longest(best, maxdis, r, gt)
+        st = apply(dataclasses.replace(st, pos=st.pos.at[f1].set(pos)), best)
+    return st
+
+
+def _poly_round(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> Hit:
+    """Polygon vs round obstacle (approximation, docs/physics.md): the circle test, MTV obstacle -> polygon."""
+    return g.poly_circle(poly, n, oc, orad, static=True)
+
+
+def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f2: jax.Array,
+                    v1: jax.Array) -> _Pass:
+    """One f1-f2 pair: detection, half-cycle rollback and second detection, response."""
+    clean = params.physics == "clean"
+    t1, t2 = fish.tail[f1], fish.tail[f2]
+    v2 = velocity_vector(fish.v[f2], st.vdir[f2])
+    p1, p2, r1 = detect_fish_fish(params, st.pos[f1], st.theta[f1], t1, st.pos[f2], st.theta[f2], t2)
+
+    def hit_branch(_: None) -> tuple:
+        q1 = p1 - F32(0.05) * v1
+        q2 = p2 - v2 * F32(0.05)
+        q1b, q2b, r2 = detect_fish_fish(params, q1, st.theta[f1], t1, q2, st.theta[f2], t2)
+        a1 = jnp.where(r2.hit, q1b, p1)
+        a2 = jnp.where(r2.hit, q2b, p2)
+        res = r2.where(r2.hit, r1) if clean else r2
+        h1 = _shape1(params, a1, st.theta[f1], t1).head
+        h2 = _shape1(params, a2, st.theta[f2], t2).head
+        va, vb, dwa, dwb = response_fish_fish(res.normal, v1, v2, h1, h2, a1, a2, res.action, st.theta[f1],
+                                              st.theta[f2], clean)
+        th1 = st.theta[f1] + dwa * F32(0.01)
+        a1 = a1 + va * F32(0.01)
+        vd1 = st.vdir[f1] + dwa * F32(0.01)
+        th2 = st.theta[f2] + dwb * F32(0.01)
+        a2 = a2 + vb * F32(0.01)
+        vd2 = st.vdir[f2] + dwb * F32(0.01)
+        return a1, a2, th1, th2, vd1, vd2, r2.hit
+
+    def miss_branch(_: None) -> tuple:
+        return p1, p2, st.theta[f1], st.theta[f2], st.vdir[f1], st.vdir[f2], jnp.zeros((), bool)
+
+    a1, a2, th1, th2, vd1, vd2, h2 = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
+    flag = r1.hit | h2
+    return dataclasses.replace(
+        st, pos=st.pos.at[f1].set(a1).at[f2].set(a2), theta=st.theta.at[f1].set(th1).at[f2].set(th2),
+        vdir=st.vdir.at[f1].set(vd1).at[f2].set(vd2),
+        f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
+
+
+def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array) -> _Pass:
+    """Fish f1 and ball k: detection, rollback, second detection, response (spec 5.3)."""
+    clean = params.physics == "clean"
+    tail = fish.tail[f1]
+    vb = velocity_vector(st.bv[k], st.bvdir[k])
+    th = st.theta[f1]
+    p, b, r1 = detect_fish_ball(params, st.pos[f1], th, tail, st.bpos[k])
+
+    def hit_branch(_: None) -> tuple:
+        q = p - F32(0.05) * v1
+        c = b - vb * F32(0.05)
+        q2, c2, r2 = detect_fish_ball(params, q, th, tail, c)
+        pf = jnp.where(r2.hit, q2, p)
+        pb = jnp.where(r2.hit, c2, b)
+        res = r2.where(r2.hit, r1) if clean else r2
+        head = _shape1(params, pf, th, tail).head
+        vf2, vb2, dw = response_fish_ball(res.normal, v1, vb, head, pf, res.action, th, clean)
+        sp, d = speed_and_direction(vb2, vb2[1])
+        return (th + dw * F32(0.01), pf + vf2 * F32(0.01), st.vdir[f1] + dw * F32(0.01), pb, sp, d, r2.hit)
+
+    def miss_branch(_: None) -> tuple:
+        return th, p, st.vdir[f1], b, st.bv[k], st.bvdir[k], jnp.zeros((), bool)
+
+    th2, pf, vd, pb, sp, d, h2 = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
+    flag = r1.hit | h2
+    return dataclasses.replace(
+        st, theta=st.theta.at[f1].set(th2), pos=st.pos.at[f1].set(pf), vdir=st.vdir.at[f1].set(vd),
+        bpos=st.bpos.at[k].set(pb), bv=st.bv.at[k].set(sp), bvdir=st.bvdir.at[k].set(d),
+        f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag))
+
+
+def _ball_border(params: Params, st: _Pass) -> _Pass:
+    """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
+    clean = params.physics == "clean"
+    for k in range(st.bpos.shape[0]):
+        vel = velocity_vector(st.bv[k], st.bvdir[k])
+        b, hit, n = detect_ball_border(params, st.bpos[k])
+        v2 = response_ball_static(n, vel, 0.001)
+        # The original takes the sign from velocityAfterCollisionB.Z, which is always 0 (spec 5.6).
+        st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
+        b2, _, _ = detect_ball_border(params, b)
+        st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+    return st
+
+
+def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
+            obstacles: Obstacles | None = None) -> tuple[FishState, BallState, Contacts]:
+    """``Mission.ProcessCollision`` for one match (spec 5.1), sequential and in place.
+
+    Args:
+      params: constants (``params.physics`` selects "urwpg" or "clean").
+      fish: (N,) fish after this cycle's locomotion; ``fish.tail`` holds the tail angles in force.
+      balls: (M,) balls after this cycle's ball update.
+      order: (N,) int32 fish indices in ``TeamsRef`` order (``match_state.teams_ref_order``).
+      obstacles: static obstacles, or None.
+    Returns: (fish with pos/theta/vdir corrected, balls with pos/v/vdir, :class:`Contacts`). Fish speeds are
+      never changed by collisions (the original only nudges positions and headings).
+    """
+    n = fish.pos.shape[0]
+    m = balls.pos.shape[0]
+    obst = Obstacles.empty() if obstacles is None else obstacles
+    zn, zm = jnp.zeros((n,), bool), jnp.zeros((m,), bool)
+    st = _Pass(pos=fish.pos.astype(F32), theta=fish.theta.astype(F32), vdir=fish.vdir.astype(F32),
+               bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
+               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm)
+    st = _ball_obstacles(params, st, obst)
+    st = _ball_ball(params, st)
+    order = jnp.asarray(order, jnp.int32)
+
+    def per_fish(i: jax.Array, st: _Pass) -> _Pass:
+        f1 = order[i]
+        v1 = velocity_vector(fish.v[f1], st.vdir[f1])  # once per fish, before its obstacles
+        st = _fish_obstacles(params, st, fish, f1, v1, obst)
+
+        def pair(j: jax.Array, st: _Pass) -> _Pass:
+            f2 = order[j]
+            return jax.lax.cond(j > i, lambda s: _fish_fish_pair(params, s, fish, f1, f2, v1), lambda s: s, st)
+
+        st = jax.lax.fori_loop(0, n, pair, st)
+        for k in range(m):
+            st = _fish_ball(params, st, fish, f1, k, v1)
+        p, flag = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1])
+        return dataclasses.replace(st, pos=st.pos.at[f1].set(p), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
+
+    st = jax.lax.fori_loop(0, n, per_fish, st)
+    st = _ball_border(params, st)
+    st = _ball_obstacles(params, st, obst)
+    fish = fish.replace(pos=st.pos, theta=st.theta, vdir=st.vdir)
+    balls = balls.replace(pos=st.bpos, v=st.bv, vdir=st.bvdir)
+    return fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
+                                 fish_obstacle=st.f_obst, ball_fish=st.b_fish)
+
+
+def resolve_batch(params: Params, fish: FishState, balls: BallState, order: jax.Array,
+                  obstacles: Obstacles | None = None) -> tuple[FishState, BallState, Contacts]:
+    """:func:`resolve` over a leading batch axis B of fish, balls and order (obstacles shared)."""
+    return jax.vmap(lambda f, b, o: resolve(params, f, b, o, obstacles))(fish, balls, order)
