@@ -7,3 +7,5 @@ Importing this package sets the process-wide XLA options that bit-exactness need
 from . import _xla_setup  # noqa: F401  (must run before JAX starts)
 
 __version__ = "0.1.0"
+
+from .missions import make  # noqa: E402  (after _xla_setup)

@@ -1,0 +1,68 @@
+"""Batched rollouts: shapes, done masks, goal tables, batched policy parameters."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import urwpg_jax
+from urwpg_jax.engine import NoContacts
+from urwpg_jax.policy import Policy, constant_policy
+from urwpg_jax.rollout import _goal_table, rollout
+
+
+def _teleport_while_slot0_left(params, fish, balls, order, obstacles=None):
+    """A fake collision pass: the ball jumps into the right goal while slot 0's fish 0 is on the left half."""
+    go = fish.pos[0, 0] < 0
+    pos = jnp.where(go, jnp.array([[1420.0, 0.0]], jnp.float32), balls.pos)
+    return fish, balls.replace(pos=pos), NoContacts(fish_ball=jnp.zeros((fish.pos.shape[0],), bool))
+
+
+def test_goal_table__cycles_and_slots_with_padding():
+    """Per-cycle scores -> goal cycles (1-based) and scoring slots, -1 padded."""
+    scores = jnp.array([[0, 0], [1, 0], [1, 0], [1, 1], [2, 1]], jnp.int32)
+    cyc, slot = _goal_table(scores, 4)
+    assert np.asarray(cyc).tolist() == [2, 4, 5, -1] and np.asarray(slot).tolist() == [0, 1, 0, -1]
+
+
+def test_rollout__done_mask_freezes_finished_match():
+    """A 2 s match: 10 goals for slot 0 before the exchange, none after; the whistle ends it; later cycles absorb."""
+    m = urwpg_jax.make("match1v1", noise=False, total_seconds=2, collide=_teleport_while_slot0_left)
+    pol = constant_policy(0, 7)
+    r = rollout(m, (pol, pol), keys=jax.random.split(jax.random.key(1), 2), num_cycles=30, record=True)
+    assert np.asarray(r.scores).tolist() == [[10, 0], [10, 0]]
+    assert np.asarray(r.winner).tolist() == [0, 0] and np.asarray(r.done).all()
+    assert np.asarray(r.goal_cycles[0, :11]).tolist() == list(range(1, 11)) + [-1]
+    assert np.asarray(r.goal_slots[0, :11]).tolist() == [0] * 10 + [-1]
+    assert r.trajectory.fish.pos.shape == (2, 31, 2, 2)
+    rem = np.asarray(r.trajectory.remaining_cycles[0])
+    assert rem[20] == 0 and np.all(rem[20:] == 0)  # frozen after the final whistle
+
+
+def test_rollout__open_loop_decisions_and_shapes():
+    """Open-loop decisions act one cycle later than their index; result shapes are (B, ...)."""
+    m = urwpg_jax.make("match1v1", noise=False, total_seconds=60,
+                       collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+    dec = jnp.tile(jnp.array([14, 7], jnp.int32), (3, 5, 2, 1, 1))
+    r = rollout(m, keys=jax.random.split(jax.random.key(0), 3), num_cycles=5, record=True, decisions=dec)
+    assert r.scores.shape == (3, 2) and r.goal_cycles.shape == (3, 32) and r.fouls.shape == (3, 2)
+    assert int(r.trajectory.fish.target_vcode[0, 1, 0]) == 14  # decisions[:, 0] acts in cycle 1
+    with pytest.raises(ValueError, match="decisions must have shape"):
+        rollout(m, keys=jax.random.split(jax.random.key(0), 3), num_cycles=4, decisions=dec)
+
+
+def test_rollout__batched_policy_params_per_match():
+    """With policy_params_batched, match b uses row b of the parameters (a CMA-ES population)."""
+    def decide(params, obs, key, state):
+        return jnp.tile(jnp.stack([params, jnp.int32(7)])[None], (obs.own.pos.shape[0], 1)), state
+
+    pol = Policy(name="gear", decide=decide, default_params=jnp.int32(0))
+    m = urwpg_jax.make("match1v1", noise=False,
+                       collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+    gears = jnp.array([3, 9], jnp.int32)
+    r = rollout(m, (pol, pol), (gears, jnp.int32(0)), keys=jax.random.split(jax.random.key(0), 2), num_cycles=3,
+                record=True, policy_params_batched=(True, False))
+    assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 0]).tolist() == [3, 9]  # observed initial state
+    assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 1]).tolist() == [0, 0]

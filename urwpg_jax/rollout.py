@@ -1,0 +1,192 @@
+"""Batched, fixed-length match rollouts: ``lax.scan`` over cycles, ``vmap`` over matches.
+
+Each match has its own key. A finished match stops changing (the engine's step is an absorbing no-op once
+``done``), so every match of a batch runs the same number of cycles and stays aligned.
+
+Timing of decisions, as in the original's server loop: the decisions computed from the state at the end of
+cycle k (after the rules) take effect in cycle k+1. Here the decisions for the first cycle come from observing
+the initial state (``initial_decisions="observe"``, the default); the original instead starts with the
+``ResetDecision`` values V0/T7 and only calls the strategies after the first cycle, which
+``initial_decisions="rest"`` reproduces. With ``decisions=`` given (open-loop replay), ``decisions[:, t]`` is
+applied in cycle t+1 and no policy is called.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from .match_state import MatchState
+from .missions.base import Mission
+from .observe import observe
+from .policy import Policy
+from .state import I32
+
+DEFAULT_GOAL_CAPACITY = 32
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class RolloutResult:
+    """Outcome of B matches of T cycles.
+
+    Attributes:
+      scores: (B, 2) int32 goals per strategy slot at the end.
+      winner: (B,) int32 slot with more goals, -1 for a draw (or an unfinished tie).
+      goal_cycles: (B, G) int32 cycle (1..T) of each goal in order, -1 padding (goals beyond G are dropped).
+      goal_slots: (B, G) int32 slot that scored each goal, -1 padding.
+      fouls: (B, 2) int32 fouls called against each slot.
+      done: (B,) bool the match finished within T cycles.
+      final: MatchState with leading axis B, the last state.
+      trajectory: MatchState with leading axes (B, T+1) (initial state, then each cycle), or None.
+    """
+
+    scores: jax.Array
+    winner: jax.Array
+    goal_cycles: jax.Array
+    goal_slots: jax.Array
+    fouls: jax.Array
+    done: jax.Array
+    final: MatchState
+    trajectory: MatchState | None = None
+
+
+def _goal_table(scores_t: jax.Array, capacity: int) -> tuple[jax.Array, jax.Array]:
+    """From per-cycle scores (T, 2) to (goal_cycles (G,), goal_slots (G,)) with -1 padding."""
+    total = scores_t.sum(axis=-1)  # (T,) non-decreasing: one goal per cycle at most (a goal resets the ball)
+    k = jnp.arange(1, capacity + 1, dtype=total.dtype)
+    t = jnp.searchsorted(total, k, side="left")  # first cycle index with total >= k
+    valid = k <= total[-1]
+    t_safe = jnp.clip(t, 0, total.shape[0] - 1)
+    prev = jnp.where((t_safe > 0)[:, None], scores_t[jnp.maximum(t_safe - 1, 0)], 0)
+    slot = jnp.argmax(scores_t[t_safe] - prev, axis=-1)
+    return (jnp.where(valid, t_safe + 1, -1).astype(I32), jnp.where(valid, slot, -1).astype(I32))
+
+
+def _decide(mission: Mission, policies: tuple[Policy, Policy], pparams: tuple[Any, Any], state: MatchState,
+            key: jax.Array, pstate: tuple[Any, Any]) -> tuple[jax.Array, tuple[Any, Any]]:
+    keys = jax.random.split(key, 4)
+    out, new_ps = [], []
+    for s in (0, 1):
+        obs = observe(mission.params, state, s, keys[2 * s])
+        d, ps = policies[s].decide(pparams[s], obs, keys[2 * s + 1], pstate[s])
+        out.append(jnp.asarray(d).astype(I32))
+        new_ps.append(ps)
+    return jnp.stack(out), (new_ps[0], new_ps[1])
+
+
+def _one_match(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
+               initial_decisions: str, goal_capacity: int, key: jax.Array, pparams: tuple[Any, Any],
+               dec_seq: jax.Array | None) -> tuple[Any, ...]:
+    f = mission.fish_per_team
+    k_init, k_first, k_run = jax.random.split(key, 3)
+    state0 = mission.init(k_init)
+    rest = jnp.tile(jnp.array([0, 7], I32), (2, f, 1))
+    if policies is not None:
+        pstate = (policies[0].init_state(f), policies[1].init_state(f))
+        if initial_decisions == "observe":
+            d0, pstate = _decide(mission, policies, pparams, state0, k_first, pstate)
+        else:
+            d0 = rest
+    else:
+        pstate, d0 = ((), ()), rest
+
+    def body(carry: tuple[Any, ...], xs: tuple[jax.Array, Any]) -> tuple[tuple[Any, ...], Any]:
+        state, d, ps = carry
+        k, d_given = xs
+        k_step, k_dec = jax.random.split(k)
+        if dec_seq is not None:
+            d = d_given
+        new = mission.step(k_step, state, d)
+        if policies is not None:
+            d_next, ps = _decide(mission, policies, pparams, new, k_dec, ps)
+        else:
+            d_next = d
+        out = (new.scores, new) if record else (new.scores,)
+        return (new, d_next, ps), out
+
+    keys = jax.random.split(k_run, num_cycles)
+    xs = (keys, dec_seq if dec_seq is not None else jnp.zeros((num_cycles,), I32))
+    (final, _, _), outs = jax.lax.scan(body, (state0, d0, pstate), xs)
+    goal_cycles, goal_slots = _goal_table(outs[0], goal_capacity)
+    traj = None
+    if record:
+        traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), state0, outs[1])
+    s = final.scores
+    winner = jnp.where(s[0] > s[1], 0, jnp.where(s[1] > s[0], 1, -1)).astype(I32)
+    return s, winner, goal_cycles, goal_slots, final.rules.fouls, final.done, final, traj
+
+
+_CACHE: dict[Any, Any] = {}
+
+
+def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
+              initial_decisions: str, goal_capacity: int, batched: tuple[bool, bool], open_loop: bool) -> Any:
+    key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop)
+    fn = _CACHE.get(key)
+    if fn is None:
+        def run(keys: jax.Array, pp0: Any, pp1: Any, dec: jax.Array | None) -> Any:
+            def one(k: jax.Array, a: Any, b: Any, d: jax.Array | None) -> Any:
+                return _one_match(mission, policies, num_cycles, record, initial_decisions, goal_capacity, k,
+                                  (a, b), d)
+            in_axes = (0, 0 if batched[0] else None, 0 if batched[1] else None, 0 if open_loop else None)
+            return jax.vmap(one, in_axes=in_axes)(keys, pp0, pp1, dec)
+        fn = jax.jit(run)
+        _CACHE[key] = fn
+    return fn
+
+
+def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, policy_params: tuple[Any, Any] | None = None,
+            keys: jax.Array | None = None, num_cycles: int | None = None, record: bool = False,
+            decisions: jax.Array | None = None, policy_params_batched: tuple[bool, bool] = (False, False),
+            initial_decisions: str = "observe", goal_capacity: int = DEFAULT_GOAL_CAPACITY) -> RolloutResult:
+    """Play B matches for a fixed number of cycles.
+
+    Args:
+      mission: the mission (static; one compile per mission, policies, B, T and flags).
+      policies: (slot 0, slot 1) policies; ignored when ``decisions`` is given.
+      policy_params: their parameter pytrees (default: each policy's ``default_params``).
+      keys: (B,) PRNG keys, one per match (pose noise, observation noise, policy randomness).
+      num_cycles: T (default: the mission's normal time, ``total_seconds * 1000 / ms``).
+      record: also return the (B, T+1) trajectory.
+      decisions: (B, T, 2, F, 2) integer decisions for open-loop replay (``decisions[:, t]`` acts in cycle t+1).
+      policy_params_batched: per slot, whether its params have a leading B axis (e.g. a CMA-ES population).
+      initial_decisions: "observe" (first cycle from the policies) or "rest" (V0/T7, as the original).
+      goal_capacity: G, the number of goals kept in ``goal_cycles``/``goal_slots``.
+    """
+    if keys is None:
+        raise ValueError("rollout: keys is required, a (B,) array of PRNG keys (e.g. jax.random.split(key, B))")
+    keys = jnp.asarray(keys)
+    if keys.ndim != 1 and not (keys.ndim == 2 and keys.shape[-1] == 2):
+        raise ValueError(f"rollout: keys must have shape (B,) (typed keys) or (B, 2) (raw), got {keys.shape}")
+    b = keys.shape[0]
+    t = mission.total_cycles if num_cycles is None else int(num_cycles)
+    if t < 1:
+        raise ValueError(f"rollout: num_cycles={num_cycles} must be >= 1")
+    if initial_decisions not in ("observe", "rest"):
+        raise ValueError(f"rollout: initial_decisions={initial_decisions!r} must be 'observe' or 'rest'")
+    f = mission.fish_per_team
+    open_loop = decisions is not None
+    if open_loop:
+        decisions = jnp.asarray(decisions)
+        if decisions.shape != (b, t, 2, f, 2):
+            raise ValueError(f"rollout: decisions must have shape (B, T, 2, F, 2) = {(b, t, 2, f, 2)}, got "
+                             f"{decisions.shape}")
+        decisions = decisions.astype(I32)
+        pols = None
+        pp: tuple[Any, Any] = ((), ())
+        batched = (False, False)
+    else:
+        if policies is None or len(policies) != 2:
+            raise ValueError("rollout: give two policies (slot 0, slot 1) or an open-loop decisions array")
+        pols = tuple(policies)
+        pp = tuple(policy_params) if policy_params is not None else (pols[0].default_params,
+                                                                     pols[1].default_params)
+        batched = tuple(bool(x) for x in policy_params_batched)
+    fn = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched, open_loop)  # type: ignore[arg-type]
+    s, w, gc, gs, fouls, done, final, traj = fn(keys, pp[0], pp[1], decisions)
+    return RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done, final=final,
+                         trajectory=traj)
