@@ -1,0 +1,258 @@
+"""Built-in strategies: the registry, the demo templates (spec 9) and the parametric striker team."""
+
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from _golden import load
+
+import strategies
+from strategies import striker as S
+from urwpg_jax import fish as FM
+from urwpg_jax.observe import Observation, TeamView
+from urwpg_jax.params import FIELD_4500, FieldGeometry, Params
+from urwpg_jax.shapes import fish_shape
+from urwpg_jax.state import FishState
+
+PARAMS = Params.default(pose_noise=False, obs_noise=False)
+KEY = jax.random.key(0)
+
+
+def _view(pos: list, theta: list) -> TeamView:
+    fs = FishState.at_rest(jnp.asarray(pos, jnp.float32), jnp.asarray(theta, jnp.float32))
+    return _VIEW(fs)
+
+
+def _view_of(fs: FishState) -> TeamView:
+    """The noiseless TeamView of fish ``fs`` (hull from the fish geometry)."""
+    hull = fish_shape(PARAMS.fish, fs.pos, fs.theta, fs.tail).hull
+    return TeamView(pos=fs.pos, theta=fs.theta, v=fs.v, vdir=fs.vdir, omega=fs.omega, hull=hull)
+
+
+_VIEW = jax.jit(_view_of)
+
+
+def _obs(own: TeamView, ball: tuple, is_left: bool, opp: TeamView | None = None) -> Observation:
+    f = own.pos.shape[0]
+    opp = opp if opp is not None else _view([[1200.0, 800.0 - 100 * j] for j in range(f)], [0.0] * f)
+    i = jnp.int32(0)
+    return Observation(
+        own=own, opp=opp, ball_pos=jnp.asarray([ball], jnp.float32), ball_v=jnp.zeros((1,), jnp.float32),
+        ball_vdir=jnp.zeros((1,), jnp.float32), team_id=jnp.where(jnp.asarray(is_left), 0, 1).astype(jnp.int32),
+        is_left=jnp.asarray(is_left), exchanged=jnp.asarray(False), remaining_cycles=jnp.int32(600),
+        total_seconds=jnp.int32(60), period=i, own_score=i, opp_score=i)
+
+
+def _mirror(pos: list, theta: list) -> tuple[list, list]:
+    """The same layout seen from the other half: x -> -x, heading -> pi - heading."""
+    return [[-x, z] for x, z in pos], [float(np.arctan2(np.sin(np.pi - t), np.cos(np.pi - t))) for t in theta]
+
+
+# ---------------------------------------------------------------- registry
+
+def test_registry__names_get_and_istrategy() -> None:
+    """The registry lists the built-ins, returns one Policy object per (name, field) and the twins."""
+    assert strategies.names() == ("demo_1v1", "demo_3v3", "demo_5v5", "striker")
+    assert strategies.get("striker") is strategies.get("striker")
+    assert strategies.get("striker", field=FIELD_4500) is not strategies.get("striker")
+    assert strategies.get("demo_3v3").name == "demo_3v3"
+    assert strategies.istrategy("striker") is None
+    assert strategies.istrategy("demo_3v3")().GetTeamName() == "水球3VS3 Test Team"
+
+
+def test_registry__unknown_name_lists_the_known_ones() -> None:
+    """An unknown name is refused with the list of built-in names."""
+    with pytest.raises(KeyError, match="demo_1v1, demo_3v3, demo_5v5, striker"):
+        strategies.get("demo_7v7")
+
+
+# ---------------------------------------------------------------- demo templates
+
+def test_demo_3v3__reproduces_the_recorded_template_decisions() -> None:
+    """Every decision of the recorded 3v3 demo match (600 cycles, exchange at 300) from the team's half alone."""
+    pol = strategies.get("demo_3v3")
+    decide = jax.jit(lambda is_left: pol.decide((), _obs(_view([[0.0, 0.0]] * 3, [0.0] * 3), (0.0, 0.0),
+                                                              is_left), KEY, pol.init_state(3))[0])
+    by_half = {h: np.asarray(decide(jnp.asarray(h == 0))) for h in (0, 1)}
+    rows = load("match3v3_demo_600")["trace"][1:]
+    halves_seen = set()
+    for row in rows:
+        for team in row["teams"]:
+            halves_seen.add((team["name"], team["half"]))
+            np.testing.assert_array_equal(by_half[team["half"]], [f["dec"] for f in team["fish"]])
+    assert halves_seen == {("Team1", 0), ("Team1", 1), ("Team2", 0), ("Team2", 1)}  # both sides of the exchange
+    assert by_half[0].tolist() == [[12, 8], [0, 7], [0, 7]] and by_half[1].tolist() == [[3, 6], [0, 7], [0, 7]]
+
+
+@pytest.mark.parametrize(("name", "f", "dec"), [("demo_1v1", 1, [1, 8]), ("demo_5v5", 5, [0, 0])])
+def test_demo_1v1_and_5v5__constant_template_decisions(name: str, f: int, dec: list) -> None:
+    """1v1: V1/T8 for every fish; 5v5: the untouched C# Decision[] default, V0/T0, on both halves."""
+    pol = strategies.get(name)
+    for is_left in (True, False):
+        out, _ = pol.decide((), _obs(_view([[0.0, 0.0]] * f, [0.0] * f), (0.0, 0.0), is_left), KEY,
+                            pol.init_state(f))
+        assert out.dtype == jnp.int32 and out.shape == (f, 2)
+        np.testing.assert_array_equal(out, [dec] * f)
+
+
+@pytest.mark.parametrize(("name", "f"), [("demo_1v1", 1), ("demo_3v3", 3), ("demo_5v5", 5)])
+def test_demo_twins__istrategy_matches_the_policy_on_both_halves(name: str, f: int) -> None:
+    """The IStrategy twin, called on a reference Mission for each teamId and half, equals the JAX policy."""
+    ref = pytest.importorskip("urwpg_jax.reference", reason="the reference object model is not written yet")
+    twin, pol = strategies.istrategy(name)(), strategies.get(name)
+    for exchanged in (False, True):
+        teams = []
+        for k in range(2):
+            para = ref.TeamCommonPara(FishCount=f, MyHalfCourt=ref.HalfCourt(k), Name=f"Team{k + 1}")
+            teams.append(ref.Team(Para=para, Fishes=[ref.RoboFish() for _ in range(f)]))
+        mission = ref.Mission(
+            CommonPara=ref.MissionCommonPara(FishCntPerTeam=f, TotalSeconds=60, RemainingCycles=100,
+                                             IsExchangedHalfCourt=exchanged),
+            TeamsRef=teams, EnvRef=ref.SimEnvironment(Balls=[ref.Ball()]))
+        for team_id in (0, 1):
+            got = [[d.VCode, d.TCode] for d in twin.GetDecision(mission, team_id)]
+            want, _ = pol.decide((), _obs(_view([[0.0, 0.0]] * f, [0.0] * f), (0.0, 0.0), team_id == 0), KEY,
+                                 pol.init_state(f))
+            assert got == np.asarray(want).tolist(), (name, exchanged, team_id)
+
+
+# ---------------------------------------------------------------- striker team
+
+PLAN = jax.jit(lambda g, obs: S.plan(g, obs, FieldGeometry()))
+STRIKER = strategies.get("striker")
+DECIDE = jax.jit(STRIKER.decide)
+
+
+def test_striker__bounds_contain_defaults_and_are_a_gains_pytree() -> None:
+    """bounds() gives (lower, upper) with the gains' structure, lower < upper, defaults inside."""
+    lo, hi = S.bounds()
+    g = S.default_gains()
+    assert jax.tree_util.tree_structure(lo) == jax.tree_util.tree_structure(g)
+    for a, b, c in zip(*(jax.tree_util.tree_leaves(t) for t in (lo, g, hi)), strict=True):
+        assert a.dtype == jnp.float32 and a.shape == ()
+        assert a < b or a == b
+        assert b <= c and a < c
+    with pytest.raises(ValueError, match="unknown striker gains"):
+        S.StrikerGains.from_values({"speed": 3.0})
+
+
+@pytest.mark.parametrize("is_left", [True, False])
+def test_striker__heads_for_the_point_behind_the_ball(is_left: bool) -> None:
+    """Far from the ball, the striker's waypoint is on the ball->opponent-goal line, behind the ball.
+
+    ::
+
+        LEFT team (attacks +x):    striker .        . ball ------> opponent goal (+1500, 0)
+                                      waypoint = ball - 200 mm along that line
+    """
+    pos, th = [[-900.0, 500.0], [-1100.0, 0.0]], [0.0, 0.0]
+    ball = (300.0, -200.0)
+    if not is_left:
+        pos, th = _mirror(pos, th)
+        ball = (-ball[0], ball[1])
+    p = PLAN(S.default_gains(), _obs(_view(pos, th), ball, is_left))
+    goal = np.array([1500.0 if is_left else -1500.0, 0.0])
+    u = (goal - ball) / np.linalg.norm(goal - ball)
+    assert int(p.mode[0]) == S.MODE_STEER
+    np.testing.assert_allclose(p.steer_dest[0], np.asarray(ball) - 200.0 * u, atol=1e-3)
+
+
+def test_striker__in_front_of_the_ball_detours_beside_it() -> None:
+    """A striker between the ball and the opponent goal steers to a point beside the ball, not behind it."""
+    p = PLAN(S.default_gains(), _obs(_view([[400.0, 50.0], [-1100.0, 0.0]], [np.pi, 0.0]), (0.0, 0.0), True))
+    assert int(p.mode[0]) == S.MODE_STEER
+    np.testing.assert_allclose(p.steer_dest[0], [0.0, 300.0], atol=1e-3)  # on its own side (z > 0)
+
+
+@pytest.mark.parametrize("is_left", [True, False])
+def test_striker__lined_up_behind_the_ball_pushes_towards_the_goal(is_left: bool) -> None:
+    """Close behind the ball and facing the goal: Dribble from the head, fast and straight."""
+    pos, th = [[-250.0, 0.0], [-1100.0, 0.0]], [0.0, 0.0]
+    if not is_left:
+        pos, th = _mirror(pos, th)
+    obs = _obs(_view(pos, th), (0.0, 0.0), is_left)
+    p = PLAN(S.default_gains(), obs)
+    assert int(p.mode[0]) == S.MODE_PUSH and bool(p.steer_head[0])
+    dec, times = DECIDE(STRIKER.default_params, obs, KEY, STRIKER.init_state(2))
+    # Straight (the heading error is under theta1); the head is 290 mm from the push point (150 mm beyond the
+    # ball), within dribble_dis_mm = 300, so VCode2 = 10.
+    assert dec[0].tolist() == [10, 7]
+    assert int(times[0]) == 0
+
+
+@pytest.mark.parametrize(("is_left", "ball"), [(True, (-300.0, 400.0)), (False, (300.0, -500.0)),
+                                               (True, (800.0, 0.0))])
+def test_striker__defender_stays_between_ball_and_own_goal(is_left: bool, ball: tuple) -> None:
+    """The last fish holds a point on the segment from its own goal centre to the ball, facing the ball."""
+    own_goal = np.array([-1500.0 if is_left else 1500.0, 0.0])
+    pos = [[0.0, -600.0], [0.0, 600.0], [own_goal[0] * 0.5, 0.0]]
+    p = PLAN(S.default_gains(), _obs(_view(pos, [0.0, 0.0, 0.0]), ball, is_left))
+    d = np.asarray(p.pose_dest[2]) - own_goal
+    to_ball = np.asarray(ball) - own_goal
+    assert int(p.mode[2]) == S.MODE_POSE
+    cross = d[0] * to_ball[1] - d[1] * to_ball[0]
+    np.testing.assert_allclose(cross / np.linalg.norm(to_ball), 0.0, atol=1e-2)  # on the line
+    assert 0 < d @ to_ball < to_ball @ to_ball  # between the goal and the ball
+    np.testing.assert_allclose(np.linalg.norm(d), 400.0, rtol=1e-5)  # guard_radius_mm
+    want_dir = np.arctan2(to_ball[1], to_ball[0])
+    assert abs(np.angle(np.exp(1j * (float(p.pose_dir[2]) - want_dir)))) < 1e-5
+
+
+def test_striker__defender_clears_a_ball_at_its_head() -> None:
+    """With the ball just in front of its head (on its goal side), the defender pushes it away."""
+    p = PLAN(S.default_gains(), _obs(_view([[0.0, -600.0], [-1100.0, 0.0]], [0.0, 0.0]), (-900.0, 0.0), True))
+    assert int(p.mode[1]) == S.MODE_PUSH
+
+
+def test_striker__5v5_respects_the_foul3_zones() -> None:
+    """5v5: the defender is fish 1; fish 1-2 targets stay at own-view x <= 350, fish 3-4 at x >= -350."""
+    assert S.roles(5).tolist() == [S.STRIKER, S.DEFENDER, S.SUPPORT, S.SUPPORT, S.SUPPORT]
+    plan5 = jax.jit(lambda g, obs: S.plan(g, obs, FIELD_4500))
+    pos = [[-1800.0, 0.0], [-1500.0, 300.0], [-1000.0, -500.0], [-200.0, 800.0], [-300.0, -800.0]]
+    for is_left, ball in ((True, (1500.0, 300.0)), (True, (-1700.0, 0.0)), (False, (1500.0, 300.0))):
+        pp, th = (pos, [0.0] * 5) if is_left else _mirror(pos, [0.0] * 5)
+        p = plan5(S.default_gains(), _obs(_view(pp, th), ball, is_left))
+        x_own = np.asarray(p.pose_dest[:, 0]) * (1 if is_left else -1)
+        assert (x_own[1:3] <= 350.0 + 1e-3).all() and (x_own[3:5] >= -350.0 - 1e-3).all(), (is_left, x_own)
+
+
+def test_striker__decide_is_jittable_and_vmaps_over_a_gains_population() -> None:
+    """(F, 2) int32 decisions in 0..15 for a population of gains sampled in the bounds, under one vmap."""
+    lo, hi = S.bounds()
+    u = jax.random.uniform(jax.random.key(1), (8, len(jax.tree_util.tree_leaves(lo))), jnp.float32)
+    leaves = [a + (b - a) * u[:, k] for k, (a, b) in
+              enumerate(zip(jax.tree_util.tree_leaves(lo), jax.tree_util.tree_leaves(hi), strict=True))]
+    pop = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(lo), leaves)
+    obs = _obs(_view([[-900.0, 500.0], [-300.0, -200.0], [-1100.0, 0.0]], [0.5, -2.0, 0.0]), (300.0, -200.0), True)
+    dec, times = jax.jit(jax.vmap(STRIKER.decide, in_axes=(0, None, None, None)))(pop, obs, KEY,
+                                                                                 STRIKER.init_state(3))
+    assert dec.shape == (8, 3, 2) and dec.dtype == jnp.int32 and times.shape == (8, 3)
+    assert int(dec.min()) >= 0 and int(dec.max()) <= 15
+
+
+def test_striker__closed_loop_reaches_the_ball_from_behind() -> None:
+    """Kinematics only (no collisions, ball fixed): starting on the goal side, facing away, the striker first
+    reaches the ball (head within 120 mm) from behind it, heading within 45 deg of the goal direction."""
+    opp = _view([[1300.0, 900.0]], [0.0])
+    ball = jnp.array([0.0, 0.0], jnp.float32)
+
+    @jax.jit
+    def run(fs: FishState) -> tuple[jax.Array, jax.Array, jax.Array]:
+        def body(carry: tuple, _: None) -> tuple:
+            fs, times = carry
+            dec, times = STRIKER.decide(STRIKER.default_params, _obs(_view_of(fs), (0.0, 0.0), True, opp), KEY,
+                                        times)
+            fs = FM.locomotion(PARAMS, FM.set_decisions(fs, dec), jnp.zeros((1, 3), jnp.float32))
+            head = fish_shape(PARAMS.fish, fs.pos, fs.theta, fs.tail).hull[0, 0]
+            return (fs, times), (fs.pos[0], fs.theta[0], jnp.linalg.norm(head - ball))
+
+        return jax.lax.scan(body, (fs, STRIKER.init_state(1)), None, length=300)[1]
+
+    pos, theta, head_d = (np.asarray(a) for a in run(FishState.at_rest(jnp.array([[600.0, 100.0]]),
+                                                                       jnp.array([3.1]))))
+    first = int(np.argmax(head_d < 120.0))
+    assert head_d[first] < 120.0, "the striker never reached the ball"
+    assert pos[first, 0] < 0.0  # behind the ball (the goal is at +x)
+    assert abs(theta[first]) < np.deg2rad(45.0)
