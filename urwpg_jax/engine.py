@@ -31,6 +31,8 @@ if TYPE_CHECKING:
 
 CollideFn = Callable[..., tuple[Any, Any, Any]]
 
+USE_FAST_COLLISIONS = False  # the batch-last kernel (collisions_fast) once it agrees bit for bit
+
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
@@ -53,6 +55,40 @@ def default_collide() -> CollideFn:
     return collisions.resolve
 
 
+def _check_decisions(mission: Mission, decisions: jax.Array, batch: tuple[int, ...] = ()) -> jax.Array:
+    f = mission.fish_per_team
+    decisions = jnp.asarray(decisions)
+    if decisions.shape != (*batch, 2, f, 2):
+        raise ValueError(f"decisions: expected shape {(*batch, 2, f, 2)} [slot, fish, VCode/TCode], got "
+                         f"{decisions.shape}; pass one [VCode, TCode] per fish of both strategy slots")
+    return decisions
+
+
+def before_collisions(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Array
+                      ) -> tuple[MatchState, jax.Array]:
+    """Clock, decisions, fish and ball locomotion of one match; returns (state, TeamsRef fish order (N,))."""
+    params = mission.params
+    f = mission.fish_per_team
+    k_fish, k_ball = jax.random.split(key)
+    s = state.replace(remaining_cycles=state.remaining_cycles - 1)
+    fish = set_decisions(s.fish, decisions.reshape(2 * f, 2))
+    fish = locomotion(params, fish, pose_noise(params, k_fish, fish.v, fish.omega))
+    m = s.balls.pos.shape[0]
+    zero_m = jnp.zeros((m,), F32)
+    balls = update_ball(params, s.balls, pose_noise(params, k_ball, zero_m, zero_m)[:, 2])
+    return s.replace(fish=fish, balls=balls), teams_ref_order(s.exchanged, f)
+
+
+def after_collisions(mission: Mission, state: MatchState, fish_ball_contact: jax.Array) -> MatchState:
+    """The mission's rules, then the tail animation, for one match after its collision pass."""
+    params = mission.params
+    s = mission.apply_rules(state.replace(fish_ball_contact=jnp.asarray(fish_ball_contact, bool)))
+    fs = s.fish
+    tail = tail_angles(fs.target_vcode, fs.target_tcode, s.cycle(params.ms_per_cycle), params.ms_per_cycle,
+                       fs.init_phase, clear=s.pause_needed)
+    return s.replace(fish=fs.replace(tail=tail), pause_needed=jnp.zeros((), bool))
+
+
 def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Array) -> MatchState:
     """Advance one match by one cycle.
 
@@ -64,29 +100,48 @@ def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Arr
         (out-of-range gears are clamped to 0..15 as ``SetDecisionsToFishes`` does).
     Returns: the state after the cycle (unchanged if ``state.done``).
     """
-    params = mission.params
-    f = mission.fish_per_team
-    decisions = jnp.asarray(decisions)
-    if decisions.shape != (2, f, 2):
-        raise ValueError(f"decisions: expected shape (2, {f}, 2) [slot, fish, VCode/TCode], got "
-                         f"{decisions.shape}; pass one [VCode, TCode] per fish of both strategy slots")
+    decisions = _check_decisions(mission, decisions)
     collide = mission.collide if mission.collide is not None else default_collide()
 
     def live(s: MatchState) -> MatchState:
-        k_fish, k_ball = jax.random.split(key)
-        s = s.replace(remaining_cycles=s.remaining_cycles - 1)
-        fish = set_decisions(s.fish, decisions.reshape(2 * f, 2))
-        fish = locomotion(params, fish, pose_noise(params, k_fish, fish.v, fish.omega))
-        m = s.balls.pos.shape[0]
-        zero_m = jnp.zeros((m,), F32)
-        balls = update_ball(params, s.balls, pose_noise(params, k_ball, zero_m, zero_m)[:, 2])
-        order = teams_ref_order(s.exchanged, f)
-        fish, balls, contacts = collide(params, fish, balls, order, mission.obstacles)
-        s = s.replace(fish=fish, balls=balls, fish_ball_contact=jnp.asarray(contacts.fish_ball, bool))
-        s = mission.apply_rules(s)
-        fs = s.fish
-        tail = tail_angles(fs.target_vcode, fs.target_tcode, s.cycle(params.ms_per_cycle), params.ms_per_cycle,
-                           fs.init_phase, clear=s.pause_needed)
-        return s.replace(fish=fs.replace(tail=tail), pause_needed=jnp.zeros((), bool))
+        s, order = before_collisions(mission, key, s, decisions)
+        fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles)
+        return after_collisions(mission, s.replace(fish=fish, balls=balls), contacts.fish_ball)
 
     return jax.lax.cond(state.done, lambda s: s, live, state)
+
+
+def default_collide_batch() -> CollideFn:
+    """The batched collision pass: the fast batch-last kernel when present, else ``vmap(collisions.resolve)``."""
+    if USE_FAST_COLLISIONS:
+        from .collisions_fast import resolve_batch_fast  # noqa: PLC0415
+
+        return resolve_batch_fast
+    from . import collisions  # noqa: PLC0415
+
+    return jax.vmap(collisions.resolve, in_axes=(None, 0, 0, 0, None))
+
+
+def step_batch(mission: Mission, keys: jax.Array, states: MatchState, decisions: jax.Array) -> MatchState:
+    """Advance B matches by one cycle: ``vmap`` of :func:`step` with the collision pass batched as a whole.
+
+    The collision narrow phase dominates a faithful step, and runs far faster written across the batch than
+    vmapped per match (spec/performance.md), so the step is split around it. Results equal ``vmap(step)``.
+
+    Args: keys: (B,) keys. states: MatchState with leading axis B. decisions: (B, 2, F, 2).
+    """
+    b = keys.shape[0]
+    decisions = _check_decisions(mission, decisions, (b,))
+    if mission.collide is not None:  # a custom per-match collision function: plain vmap
+        return jax.vmap(lambda k, s, d: step(mission, k, s, d))(keys, states, decisions)
+    collide = default_collide_batch()
+    s, order = jax.vmap(lambda k, st, d: before_collisions(mission, k, st, d))(keys, states, decisions)
+    fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles)
+    new = jax.vmap(lambda st, c: after_collisions(mission, st, c))(s.replace(fish=fish, balls=balls),
+                                                                    contacts.fish_ball)
+    done = states.done
+
+    def keep(old: jax.Array, nw: jax.Array) -> jax.Array:  # a finished match absorbs the step
+        return jnp.where(done.reshape((b,) + (1,) * (old.ndim - 1)), old, nw)
+
+    return jax.tree_util.tree_map(keep, states, new)

@@ -19,6 +19,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from . import engine
 from .match_state import MatchState
 from .missions.base import Mission
 from .observe import observe
@@ -78,45 +79,53 @@ def _decide(mission: Mission, policies: tuple[Policy, Policy], pparams: tuple[An
     return jnp.stack(out), (new_ps[0], new_ps[1])
 
 
-def _one_match(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
-               initial_decisions: str, goal_capacity: int, key: jax.Array, pparams: tuple[Any, Any],
-               dec_seq: jax.Array | None) -> tuple[Any, ...]:
+def _run_batch(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
+               initial_decisions: str, goal_capacity: int, batched: tuple[bool, bool], keys: jax.Array,
+               pparams: tuple[Any, Any], dec_seq: jax.Array | None) -> tuple[Any, ...]:
+    """B matches in lockstep: a scan over cycles of :func:`engine.step_batch` (the collision pass is batched
+    as a whole), with the per-match parts vmapped. Keys derive per match exactly as for one match alone."""
     f = mission.fish_per_team
-    k_init, k_first, k_run = jax.random.split(key, 3)
-    state0 = mission.init(k_init)
-    rest = jnp.tile(jnp.array([0, 7], I32), (2, f, 1))
+    b = keys.shape[0]
+    split3 = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+    k_init, k_first, k_run = split3[:, 0], split3[:, 1], split3[:, 2]
+    state0 = jax.vmap(mission.init)(k_init)
+    rest = jnp.tile(jnp.array([0, 7], I32), (b, 2, f, 1))
+    pp_axes = (0 if batched[0] else None, 0 if batched[1] else None)
+
+    def decide(state: MatchState, key: jax.Array, ps: tuple[Any, Any]) -> tuple[jax.Array, tuple[Any, Any]]:
+        return jax.vmap(lambda st, k, p, a, c: _decide(mission, policies, (a, c), st, k, p),  # type: ignore[arg-type]
+                        in_axes=(0, 0, 0, pp_axes[0], pp_axes[1]))(state, key, ps, pparams[0], pparams[1])
+
     if policies is not None:
-        pstate = (policies[0].init_state(f), policies[1].init_state(f))
-        if initial_decisions == "observe":
-            d0, pstate = _decide(mission, policies, pparams, state0, k_first, pstate)
-        else:
-            d0 = rest
+        one_ps = (policies[0].init_state(f), policies[1].init_state(f))
+        pstate = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (b, *jnp.shape(x))), one_ps)
+        d0, pstate = decide(state0, k_first, pstate) if initial_decisions == "observe" else (rest, pstate)
     else:
         pstate, d0 = ((), ()), rest
 
     def body(carry: tuple[Any, ...], xs: tuple[jax.Array, Any]) -> tuple[tuple[Any, ...], Any]:
         state, d, ps = carry
         k, d_given = xs
-        k_step, k_dec = jax.random.split(k)
+        kk = jax.vmap(jax.random.split)(k)
+        k_step, k_dec = kk[:, 0], kk[:, 1]
         if dec_seq is not None:
             d = d_given
-        new = mission.step(k_step, state, d)
-        if policies is not None:
-            d_next, ps = _decide(mission, policies, pparams, new, k_dec, ps)
-        else:
-            d_next = d
+        new = engine.step_batch(mission, k_step, state, d)
+        d_next, ps = decide(new, k_dec, ps) if policies is not None else (d, ps)
         out = (new.scores, new) if record else (new.scores,)
         return (new, d_next, ps), out
 
-    keys = jax.random.split(k_run, num_cycles)
-    xs = (keys, dec_seq if dec_seq is not None else jnp.zeros((num_cycles,), I32))
-    (final, _, _), outs = jax.lax.scan(body, (state0, d0, pstate), xs)
-    goal_cycles, goal_slots = _goal_table(outs[0], goal_capacity)
+    step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, num_cycles))(k_run), 0, 1)  # (T, B)
+    dec_t = jnp.swapaxes(dec_seq, 0, 1) if dec_seq is not None else jnp.zeros((num_cycles, b), I32)
+    (final, _, _), outs = jax.lax.scan(body, (state0, d0, pstate), (step_keys, dec_t))
+    scores_bt = jnp.swapaxes(outs[0], 0, 1)  # (B, T, 2)
+    goal_cycles, goal_slots = jax.vmap(lambda sc: _goal_table(sc, goal_capacity))(scores_bt)
     traj = None
     if record:
-        traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), state0, outs[1])
+        traj = jax.tree_util.tree_map(lambda a, t: jnp.concatenate([a[:, None], jnp.swapaxes(t, 0, 1)], axis=1),
+                                      state0, outs[1])
     s = final.scores
-    winner = jnp.where(s[0] > s[1], 0, jnp.where(s[1] > s[0], 1, -1)).astype(I32)
+    winner = jnp.where(s[:, 0] > s[:, 1], 0, jnp.where(s[:, 1] > s[:, 0], 1, -1)).astype(I32)
     return s, winner, goal_cycles, goal_slots, final.rules.fouls, final.done, final, traj
 
 
@@ -129,11 +138,8 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
     fn = _CACHE.get(key)
     if fn is None:
         def run(keys: jax.Array, pp0: Any, pp1: Any, dec: jax.Array | None) -> Any:
-            def one(k: jax.Array, a: Any, b: Any, d: jax.Array | None) -> Any:
-                return _one_match(mission, policies, num_cycles, record, initial_decisions, goal_capacity, k,
-                                  (a, b), d)
-            in_axes = (0, 0 if batched[0] else None, 0 if batched[1] else None, 0 if open_loop else None)
-            return jax.vmap(one, in_axes=in_axes)(keys, pp0, pp1, dec)
+            return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
+                              keys, (pp0, pp1), dec)
         fn = jax.jit(run)
         _CACHE[key] = fn
     return fn
