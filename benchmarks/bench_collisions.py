@@ -1,0 +1,162 @@
+"""Throughput of the batched collision pass (urwpg_jax.collisions_fast) in crowded 3v3 play.
+
+Usage:
+  python benchmarks/bench_collisions.py [--quick] [--devices 1|2] [--ref] [--batches 64,256,...]
+
+Reports, per batch size B and design variant: compile seconds and fish-steps/s of one collision pass
+(``resolve_batch_fast`` on scenes where all six fish pile on the ball, near walls and goal blocks too),
+the fraction of live (gated-in) columns, and with ``--ref`` the vmapped reference (``collisions.resolve``)
+at a small B. ``--devices 2`` shards the batch over two host CPU devices (a fresh process is needed:
+XLA's device count is fixed when JAX starts). Timings: best of a few calls, machine shared, +-10 % or worse.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+
+def _cpu() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip() + f" x{os.cpu_count()}"
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def crowd(seed: int, b: int, f: int = 3):  # noqa: ANN201
+    """B crowded scenes: fish piled on the ball in open water, at walls and at goal-block corners."""
+    import jax.numpy as jnp
+
+    from urwpg_jax.state import BallState, FishState
+
+    rng = np.random.default_rng(seed)
+    n = 2 * f
+    kind = rng.integers(0, 4, b)
+    cx = rng.uniform(-1200, 1200, b)
+    cz = rng.uniform(-700, 700, b)
+    wall = kind == 1
+    cx[wall] = np.where(rng.random(wall.sum()) < .5, -1, 1) * rng.uniform(1240, 1440, wall.sum())
+    corner = kind == 2
+    cx[corner] = np.where(rng.random(corner.sum()) < .5, -1, 1) * rng.uniform(1180, 1400, corner.sum())
+    cz[corner] = np.where(rng.random(corner.sum()) < .5, -1, 1) * rng.uniform(150, 450, corner.sum())
+    spread = np.where(kind == 3, 150.0, 320.0)[:, None, None]
+    c = np.stack([cx, cz], -1)[:, None, :]
+    bpos = c + rng.normal(0, 30, (b, 1, 2))
+    pos = c + rng.normal(0, 1, (b, n, 2)) * spread
+    to_ball = np.arctan2(cz[:, None] - pos[..., 1], cx[:, None] - pos[..., 0])
+    theta = (to_ball + rng.normal(0, 0.6, (b, n)) + np.pi) % (2 * np.pi) - np.pi
+    f32 = lambda a: jnp.asarray(np.asarray(a, np.float32))  # noqa: E731
+    zi = jnp.zeros((b, n), jnp.int32)
+    fish = FishState(pos=f32(pos), prev_pos=f32(pos), theta=f32(theta), prev_theta=f32(theta),
+                     v=f32(rng.uniform(0, 350, (b, n))), vdir=f32(theta + rng.normal(0, 0.1, (b, n))),
+                     omega=f32(np.zeros((b, n))), vcode=zi, tcode=zi, pre_vcode=zi, pre_tcode=zi, target_vcode=zi,
+                     target_tcode=zi, tail=f32(rng.uniform(-0.6, 0.6, (b, n, 3))), init_phase=f32(np.zeros((b, n))))
+    balls = BallState(pos=f32(bpos), v=f32(rng.uniform(0, 400, (b, 1))), vdir=f32(rng.uniform(-np.pi, np.pi, (b, 1))))
+    order = np.tile(np.arange(n, dtype=np.int32), (b, 1))
+    ex = rng.random(b) < 0.5
+    order[ex] = np.concatenate([np.arange(f, n), np.arange(f)]).astype(np.int32)
+    return fish, balls, jnp.asarray(order)
+
+
+def _time(fn, args, reps: int) -> tuple[float, float]:  # noqa: ANN001
+    import jax
+
+    t = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    compile_s = time.perf_counter() - t
+    best = np.inf
+    for _ in range(reps):
+        t = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t)
+    return compile_s, best
+
+
+def live_fraction(params, fish, balls, order) -> dict[str, float]:  # noqa: ANN001
+    """Share of (match, stage) columns whose gate passes, from the input poses (a crowd indicator)."""
+    import jax.numpy as jnp
+
+    from urwpg_jax.shapes import fish_shape
+
+    b, n = fish.pos.shape[:2]
+    shp = fish_shape(params.fish, fish.pos.reshape(-1, 2), fish.theta.reshape(-1), fish.tail.reshape(-1, 3))
+    root = shp.root_center.reshape(b, n, 2)
+    d = jnp.linalg.norm(root[:, :, None] - root[:, None], axis=-1)
+    iu = np.triu_indices(n, 1)
+    pair = float(jnp.mean(d[:, iu[0], iu[1]] <= 2 * params.fish.root_radius))
+    db = jnp.linalg.norm(root - balls.pos[:, :1], axis=-1)
+    ball = float(jnp.mean(db <= params.fish.root_radius + params.ball_radius))
+    return {"pair": pair, "ball": ball}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="B = 64, 256 and the default variant only")
+    ap.add_argument("--devices", type=int, default=1, help="host CPU devices to shard the batch over (1 or 2)")
+    ap.add_argument("--ref", action="store_true", help="also time the vmapped reference at B=32 (slow compile)")
+    ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
+    ap.add_argument("--variants", default=None, help="comma-separated: compact, compact/4, select, cond")
+    args = ap.parse_args()
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+    from urwpg_jax import _xla_setup
+
+    if args.devices > 1:
+        _xla_setup.set_host_device_count(args.devices)
+    import urwpg_jax  # noqa: F401  (XLA flags before jax)
+    import jax
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    from urwpg_jax import collisions as R
+    from urwpg_jax import collisions_fast as CF
+    from urwpg_jax.params import Params
+
+    params = Params.default(pose_noise=False, obs_noise=False)
+    batches = [int(x) for x in args.batches.split(",")] if args.batches else (
+        [64, 256] if args.quick else [64, 256, 1024, 4096])
+    variants = args.variants.split(",") if args.variants else (
+        ["compact"] if args.quick else ["compact", "compact/2", "cond", "select"])
+    print(f"machine: {_cpu()}; jax {jax.__version__}; devices {jax.device_count()}; "
+          f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')}")
+    print("| B | variant | devices | compile s | ms/call | fish-steps/s | live pair / ball gates |")
+    print("|---|---|---|---|---|---|---|")
+    for b in batches:
+        fish, balls, order = crowd(0, b)
+        live = live_fraction(params, fish, balls, order)
+        if args.devices > 1:
+            mesh = Mesh(np.array(jax.devices()[: args.devices]), ("b",))
+            shard = NamedSharding(mesh, PartitionSpec("b"))
+            fish, balls, order = jax.device_put((fish, balls, order), shard)
+        for var in variants:
+            gating, _, div = var.partition("/")
+            cap = CF.default_capacity(b) // int(div) if div else None
+            if args.devices > 1:
+                # Each device runs the pass on its own half of the batch (no cross-device work).
+                fn = jax.jit(jax.shard_map(
+                    lambda f, bl, o, g=gating, c=cap: CF.resolve_batch_fast(
+                        params, f, bl, o, gating=g, capacity=None if c is None else c // args.devices),
+                    mesh=mesh, in_specs=PartitionSpec("b"), out_specs=PartitionSpec("b")))
+            else:
+                fn = jax.jit(lambda f, bl, o, g=gating, c=cap: CF.resolve_batch_fast(params, f, bl, o, gating=g,
+                                                                                      capacity=c))
+            reps = 3 if b >= 1024 else 5
+            comp, dt = _time(fn, (fish, balls, order), reps)
+            print(f"| {b} | {var} | {args.devices} | {comp:.1f} | {dt * 1e3:.2f} | {b * 6 / dt:,.0f} | "
+                  f"{live['pair']:.2f} / {live['ball']:.2f} |", flush=True)
+    if args.ref:
+        b = 32
+        fish, balls, order = crowd(0, b)
+        fn = jax.jit(jax.vmap(lambda f, bl, o: R.resolve(params, f, bl, o)))
+        comp, dt = _time(fn, (fish, balls, order), 3)
+        print(f"| {b} | reference vmap(resolve) | 1 | {comp:.1f} | {dt * 1e3:.2f} | {b * 6 / dt:,.0f} | |")
+
+
+if __name__ == "__main__":
+    main()
