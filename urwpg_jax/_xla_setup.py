@@ -12,7 +12,7 @@ Why (spec section 12):
   truncation). We enable 64-bit types so those few terms can be computed as the original does; every array the
   simulator keeps is explicitly float32/int32.
 
-Set ``URWPG_FAST_MATH=1`` to skip all three (faster, no longer bit-exact with the original).
+Set ``URWPG_FAST_MATH=1`` to skip all of them (faster, no longer bit-exact with the original).
 """
 
 from __future__ import annotations
@@ -21,7 +21,14 @@ import os
 import sys
 import warnings
 
-FAITHFUL_FLAGS = ("--xla_cpu_max_isa=AVX", "--xla_disable_hlo_passes=algsimp", "--xla_allow_excess_precision=false")
+FAITHFUL_FLAGS = (
+    "--xla_cpu_max_isa=AVX",
+    "--xla_disable_hlo_passes=algsimp",
+    "--xla_allow_excess_precision=false",
+    # Without algsimp the fused expressions of the collision pass get deep enough that the MLIR fusion
+    # emitter recurses past its thread's stack (segfault, seen in gdb); the classic emitter copes.
+    "--xla_cpu_use_fusion_emitters=false",
+)
 
 
 def _apply() -> None:

@@ -1,0 +1,519 @@
+"""``urwpg bench``: throughput of full batched rollouts with real strategies, against the reference adapter.
+
+What is measured, per batch size B: a jitted rollout of B matches of T cycles from kick-off. Both teams
+play the given strategies (``striker`` by default: PoseToPose/Dribble strikers, supporters and a defender,
+so play is crowded around the ball). The batch is split across the host's CPU devices (``--devices``): XLA
+is asked for that many host devices before JAX starts, and each runs its share under ``shard_map``.
+
+* ``compile_seconds``: trace + lower + XLA compile of the rollout (once per B); for the reference row, its
+  first cycle (the adapter's one-off JIT of its per-cycle function).
+* ``match_steps_per_second`` = B * T / run time (median of ``--repeats`` runs after compiling);
+  ``fish_steps_per_second`` = that times the fish per match.
+* ``realtime_factor``: match-steps per second / the original's 10 cycles per second (``1000 / MsPerCycle``):
+  how many matches run at the original's real-time speed.
+* ``vs_reference``: fish-steps/s over the reference adapter's (``urwpg_jax.reference.Match``, one match,
+  object model, stepped as the original server does), measured on the same mission and strategies
+  (their IStrategy form; :class:`PushersStrategy`, PoseToPose/Dribble through ``reference.Helpers``, for a
+  strategy that exists only as a batch policy, such as ``striker``).
+* ``cores_used``: process CPU time / wall time during the runs (2.0 = both cores busy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+NAME = "bench"
+HELP = (
+    "Measure batched rollout throughput (match-steps/s, fish-steps/s, compile time) against the reference "
+    "adapter; print a table, --json FILE for records."
+)
+
+DEFAULT_BATCHES = (64, 256, 1024)
+QUICK = {"batch": [4], "cycles": 8, "repeats": 1, "reference_cycles": 3}
+_CHILD_ENV = "URWPG_BENCH_CHILD"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mission", default="match3v3", help="mission name (urwpg_jax.missions.names())")
+    p.add_argument(
+        "--strategies",
+        nargs=2,
+        default=["striker", "striker"],
+        metavar=("SLOT0", "SLOT1"),
+        help="built-in strategy names (strategies.names())",
+    )
+    p.add_argument("--batch", type=int, nargs="+", default=list(DEFAULT_BATCHES), help="batch sizes B")
+    p.add_argument("--cycles", type=int, default=200, help="cycles T per rollout (from kick-off)")
+    p.add_argument(
+        "--repeats", type=int, default=3, help="timed runs per batch size (the median is reported)"
+    )
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        help="host CPU devices to split the batch across (default: the number of CPU cores)",
+    )
+    p.add_argument("--physics", choices=("urwpg", "clean"), default="urwpg", help="physics variant")
+    p.add_argument("--no-noise", action="store_true", help="switch pose and observation noise off")
+    p.add_argument(
+        "--reference-cycles",
+        type=int,
+        default=30,
+        help="cycles of the reference adapter to time (0 skips it)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="PRNG seed of the matches")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"tiny smoke run (B={QUICK['batch']}, T={QUICK['cycles']}), e.g. for tests",
+    )
+    p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list")
+    p.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="also time, at the largest batch, the same rollout without the collision pass and with "
+        "constant-gear policies instead of the strategies (where the time goes)",
+    )
+
+
+# --------------------------------------------------------------------------------------------------------
+# Process setup: the XLA host device count must be set before JAX creates its CPU client
+# --------------------------------------------------------------------------------------------------------
+
+
+def _backend_started() -> bool:
+    if "jax" not in sys.modules:
+        return False
+    try:
+        from jax._src import xla_bridge
+
+        return bool(getattr(xla_bridge, "_backends", {}))
+    except Exception:  # pragma: no cover - private API moved: assume started, re-exec to be safe
+        return True
+
+
+def _ensure_devices(n: int) -> bool:
+    """Ask XLA for ``n`` host devices. False if JAX already started with fewer (the caller re-executes)."""
+    from .._xla_setup import set_host_device_count
+
+    if not _backend_started():
+        set_host_device_count(n)
+        return True
+    import jax
+
+    return len(jax.devices("cpu")) >= n
+
+
+def _reexec(argv: list[str], n: int) -> int:
+    """Run the bench again in a fresh interpreter whose XLA has ``n`` host devices."""
+    env = dict(os.environ)
+    flags = " ".join(
+        f for f in env.get("XLA_FLAGS", "").split() if "xla_force_host_platform_device_count" not in f
+    )
+    env["XLA_FLAGS"] = (flags + f" --xla_force_host_platform_device_count={n}").strip()
+    env[_CHILD_ENV] = "1"
+    root = str(Path(__file__).resolve().parents[2])  # the checkout holding urwpg_jax/ and strategies/
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    return subprocess.run(
+        [sys.executable, "-m", "urwpg_jax.cli", "bench", *argv], env=env, check=False
+    ).returncode
+
+
+def machine() -> dict[str, Any]:
+    """The CPU model (from /proc/cpuinfo), core count, OS and library versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import jax
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count() or 1,
+        "os": platform.platform(terse=True),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+    }
+
+
+# --------------------------------------------------------------------------------------------------------
+# Measurements
+# --------------------------------------------------------------------------------------------------------
+
+
+def _mission(args: argparse.Namespace) -> Any:
+    from .. import make
+
+    kw: dict[str, Any] = {"physics": args.physics}
+    if args.no_noise:
+        kw["noise"] = False
+    return make(args.mission, **kw)
+
+
+def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
+    import strategies
+
+    known = strategies.names()
+    for n in names:
+        if n not in known:
+            raise ValueError(f"--strategies: unknown strategy {n!r}; built-in strategies: {', '.join(known)}")
+    return strategies.get(names[0], field=mission.params.field), strategies.get(
+        names[1], field=mission.params.field
+    )
+
+
+def sharded_rollout(mission: Any, policies: tuple[Any, Any], cycles: int, devices: int) -> tuple[Any, Any]:
+    """A jitted ``keys (B, 2) -> (scores (B, 2), done (B,))`` rollout whose batch is split over ``devices``.
+
+    Returns: (function, the input sharding to place the keys with).
+    """
+    import jax
+    import numpy as np
+    from jax.sharding import Mesh, NamedSharding
+    from jax.sharding import PartitionSpec as P
+
+    from ..rollout import rollout
+
+    def local(keys: Any) -> Any:
+        r = rollout(mission, policies, keys=keys, num_cycles=cycles)
+        return r.scores, r.done
+
+    cpus = jax.devices("cpu")
+    if devices > len(cpus):
+        raise ValueError(f"--devices={devices} but JAX has {len(cpus)} CPU devices")
+    mesh = Mesh(np.array(cpus[:devices]), ("batch",))
+    if devices == 1:
+        return jax.jit(local), NamedSharding(mesh, P("batch"))
+    # check_vma=False: the simulator's loops start from replicated constants that become per-match values
+    fn = jax.shard_map(
+        local, mesh=mesh, in_specs=P("batch"), out_specs=(P("batch"), P("batch")), check_vma=False
+    )
+    return jax.jit(fn), NamedSharding(mesh, P("batch"))
+
+
+def _cpu_seconds() -> float:
+    t = os.times()
+    return t.user + t.system
+
+
+def measure_batch(
+    mission: Any,
+    policies: tuple[Any, Any],
+    batch: int,
+    cycles: int,
+    devices: int,
+    repeats: int = 3,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Compile once and time ``repeats`` rollouts of ``batch`` matches x ``cycles`` cycles."""
+    import jax
+
+    if batch % devices:
+        raise ValueError(
+            f"--batch {batch} is not a multiple of --devices {devices}; use e.g. "
+            f"{-(-batch // devices) * devices}"
+        )
+    fn, sharding = sharded_rollout(mission, policies, cycles, devices)
+    keys = jax.device_put(jax.random.split(jax.random.PRNGKey(seed), batch), sharding)
+    t0 = time.perf_counter()
+    compiled = fn.lower(keys).compile()
+    compile_s = time.perf_counter() - t0
+    times = []
+    cpu0, wall0 = _cpu_seconds(), time.perf_counter()
+    for _ in range(max(1, repeats)):
+        t = time.perf_counter()
+        scores, done = compiled(keys)
+        jax.block_until_ready((scores, done))
+        times.append(time.perf_counter() - t)
+    cores = (_cpu_seconds() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
+    run_s = statistics.median(times)
+    n_fish = 2 * mission.fish_per_team
+    msps = batch * cycles / run_s
+    return {
+        "kind": "jax",
+        "batch": batch,
+        "cycles": cycles,
+        "devices": devices,
+        "compile_seconds": compile_s,
+        "run_seconds": run_s,
+        "match_steps_per_second": msps,
+        "fish_steps_per_second": msps * n_fish,
+        "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
+        "cores_used": cores,
+        "goals_per_match": float(jax.numpy.sum(scores)) / batch,
+    }
+
+
+def breakdown(
+    mission: Any, policies: tuple[Any, Any], batch: int, cycles: int, devices: int, repeats: int, seed: int
+) -> list[dict[str, Any]]:
+    """The same rollout with parts removed: no collision pass; constant gears instead of the strategies; both.
+
+    The differences to the full record show what the collision pass and the strategies cost.
+    """
+    from ..engine import no_collisions
+    from ..policy import constant_policy
+
+    const = (constant_policy(10, 7, "const_a"), constant_policy(10, 7, "const_b"))
+    no_col = mission.replace(collide=no_collisions)
+    out = []
+    for label, m, pols in (
+        ("no_collisions", no_col, policies),
+        ("constant_policy", mission, const),
+        ("neither", no_col, const),
+    ):
+        rec = measure_batch(m, pols, batch, cycles, devices, repeats, seed)
+        rec["kind"] = f"jax:{label}"
+        print(
+            f"  breakdown {label}: compile {rec['compile_seconds']:.1f} s, "
+            f"{rec['fish_steps_per_second']:,.0f} fish-steps/s",
+            file=sys.stderr,
+            flush=True,
+        )
+        out.append(rec)
+    return out
+
+
+def measure_reference(mission: Any, names: list[str], cycles: int, seed: int = 0) -> dict[str, Any] | None:
+    """Time the reference adapter (``urwpg_jax.reference.Match``): one match, same mission and strategies.
+
+    Returns None (with a note on stderr) when the adapter or a strategy's reference form is unavailable.
+    """
+    try:
+        from ..reference import Match
+    except (ImportError, AttributeError) as exc:
+        print(f"bench: reference adapter unavailable ({exc}); skipped", file=sys.stderr)
+        return None
+    try:
+        match = _reference_match(Match, mission, names, seed)
+    except Exception as exc:  # the adapter is someone else's; report, do not fail the whole bench
+        print(
+            f"bench: could not build the reference match ({type(exc).__name__}: {exc}); skipped",
+            file=sys.stderr,
+        )
+        return None
+    t0 = time.perf_counter()
+    match.step()  # first cycle: one-off JIT of the helpers and shapes
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(cycles):
+        match.step()
+    run_s = time.perf_counter() - t0
+    msps = cycles / run_s
+    return {
+        "kind": "reference",
+        "batch": 1,
+        "cycles": cycles,
+        "devices": 1,
+        "compile_seconds": first,
+        "run_seconds": run_s,
+        "match_steps_per_second": msps,
+        "fish_steps_per_second": msps * 2 * mission.fish_per_team,
+        "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
+        "cores_used": None,
+        "reference_strategies": [
+            type(s).__name__ if isinstance(s, PushersStrategy) else n
+            for s, n in zip(match.strategies, names, strict=True)
+        ],
+    }
+
+
+def _reference_match(match_cls: Any, mission: Any, names: list[str], seed: int) -> Any:
+    """A reference Match on the same mission: each built-in strategy's IStrategy form where it has one, else
+    :class:`PushersStrategy` (an IStrategy of PoseToPose/Dribble calls through ``reference.Helpers``, the way
+    a
+    ported C# strategy would play the striker's game)."""
+    import strategies
+
+    picks = [strategies.istrategy(n) or PushersStrategy for n in names]
+    return match_cls(mission, picks, seed=seed)
+
+
+class PushersStrategy:
+    """A reference-model IStrategy: fish 0 dribbles the ball at the opponent goal (``Helpers.Dribble``), the
+    others swim to points behind the ball facing the goal (``Helpers.PoseToPose``), so play is crowded."""
+
+    def __init__(self) -> None:
+        self.times: list[int] = []
+
+    def GetTeamName(self) -> str:  # noqa: N802  (IStrategy member name)
+        return "bench pushers"
+
+    def GetDecision(self, mission: Any, teamId: int) -> list[Any]:  # noqa: N802, N803
+        import math
+
+        from ..reference import Decision, HalfCourt, Helpers, Vector3
+
+        team = mission.TeamsRef[teamId]
+        ball = mission.EnvRef.Balls[0]
+        fld = mission.EnvRef.FieldInfo
+        ms = mission.CommonPara.MsPerCycle
+        sign = 1 if team.Para.MyHalfCourt == HalfCourt.LEFT else -1
+        goal = Vector3(sign * fld.FieldLengthXMm / 2, 0, 0)
+        bx, bz = float(ball.PositionMm.X), float(ball.PositionMm.Z)
+        to_goal = math.atan2(float(goal.Z) - bz, float(goal.X) - bx)
+        if len(self.times) != len(team.Fishes):
+            self.times = [0] * len(team.Fishes)
+        out = []
+        for j, fish in enumerate(team.Fishes):
+            d = Decision(0, 7)
+            if j == 0:
+                Helpers.Dribble(d, fish, goal, to_goal, 5, 10, 150, 6, 4, 15, ms, True)
+            else:
+                back = 150.0 + 120.0 * j
+                side = (j % 2 * 2 - 1) * 150.0
+                pt = Vector3(
+                    bx - back * math.cos(to_goal) - side * math.sin(to_goal),
+                    0,
+                    bz - back * math.sin(to_goal) + side * math.cos(to_goal),
+                )
+                d, self.times[j] = Helpers.PoseToPose(
+                    d, fish, pt, to_goal, 30, 8 * ball.RadiusMm, ms, self.times[j]
+                )
+            out.append(d)
+        return out
+
+
+# --------------------------------------------------------------------------------------------------------
+# Output
+# --------------------------------------------------------------------------------------------------------
+
+
+def _fmt(x: float | None, digits: int = 0) -> str:
+    if x is None:
+        return "-"
+    return f"{x:,.{digits}f}".replace(",", " ")
+
+
+def table(records: list[dict[str, Any]], info: dict[str, Any]) -> str:
+    """A Markdown table of the records plus a line naming the machine and the setup."""
+    lines = [
+        "| kind | B | T | devices | compile s | match-steps/s | fish-steps/s | x real time | x reference "
+        "| cores |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        lines.append(
+            f"| {r['kind']} | {r['batch']} | {r['cycles']} | {r['devices']} | "
+            f"{_fmt(r['compile_seconds'], 1)} | "
+            f"{_fmt(r['match_steps_per_second'])} | {_fmt(r['fish_steps_per_second'])} | "
+            f"{_fmt(r['realtime_factor'], 1)} | {_fmt(r.get('vs_reference'), 1)} | "
+            f"{_fmt(r.get('cores_used'), 2)} |"
+        )
+    head = (
+        f"{info['mission']} ({info['strategies'][0]} vs {info['strategies'][1]}, physics={info['physics']}, "
+        f"noise={'off' if info['no_noise'] else 'on'}) on {info['cpu']}, {info['cores']} cores, "
+        f"jax {info['jax']}"
+    )
+    return head + "\n\n" + "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    n_dev = args.devices if args.devices is not None else (os.cpu_count() or 1)
+    if n_dev < 1:
+        raise ValueError(f"--devices={n_dev} must be >= 1")
+    if not _ensure_devices(n_dev):
+        if os.environ.get(_CHILD_ENV):
+            raise ValueError(f"could not get {n_dev} host devices from XLA")
+        return _reexec(_argv_of(args), n_dev)
+    if args.quick:
+        args.batch = [max(QUICK["batch"][0], n_dev) // n_dev * n_dev]
+        args.cycles, args.repeats = QUICK["cycles"], QUICK["repeats"]
+        args.reference_cycles = min(args.reference_cycles, QUICK["reference_cycles"])
+    for b in args.batch:
+        if b < 1:
+            raise ValueError(f"--batch {b} must be >= 1")
+    if args.cycles < 1:
+        raise ValueError(f"--cycles={args.cycles} must be >= 1")
+
+    mission = _mission(args)
+    policies = _policies(mission, args.strategies)
+    info = {
+        **machine(),
+        "mission": args.mission,
+        "strategies": list(args.strategies),
+        "physics": args.physics,
+        "no_noise": bool(args.no_noise),
+    }
+    records: list[dict[str, Any]] = []
+    ref = None
+    if args.reference_cycles > 0:
+        ref = measure_reference(mission, list(args.strategies), args.reference_cycles, args.seed)
+    for b in args.batch:
+        rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed)
+        print(
+            f"  B={b}: compile {rec['compile_seconds']:.1f} s, "
+            f"{rec['fish_steps_per_second']:,.0f} fish-steps/s",
+            file=sys.stderr,
+            flush=True,
+        )
+        records.append(rec)
+    if args.breakdown:
+        records += breakdown(mission, policies, max(args.batch), args.cycles, n_dev, args.repeats, args.seed)
+    if ref is not None:
+        records.append(ref)
+        for r in records:
+            r["vs_reference"] = r["fish_steps_per_second"] / ref["fish_steps_per_second"]
+    common = {
+        "mission": args.mission,
+        "strategies": list(args.strategies),
+        "physics": args.physics,
+        "noise": not args.no_noise,
+        "cpu": info["cpu"],
+        "cores": info["cores"],
+        "jax": info["jax"],
+    }
+    records = [{**common, **r} for r in records]
+    print(table(records, info))
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(records, indent=2) + "\n")
+        print(f"wrote {path}")
+    return 0
+
+
+def _argv_of(args: argparse.Namespace) -> list[str]:
+    """The command line that reproduces ``args`` (for the re-executed child)."""
+    argv = [
+        "--mission",
+        args.mission,
+        "--strategies",
+        *args.strategies,
+        "--batch",
+        *map(str, args.batch),
+        "--cycles",
+        str(args.cycles),
+        "--repeats",
+        str(args.repeats),
+        "--physics",
+        args.physics,
+        "--reference-cycles",
+        str(args.reference_cycles),
+        "--seed",
+        str(args.seed),
+    ]
+    if args.devices is not None:
+        argv += ["--devices", str(args.devices)]
+    if args.no_noise:
+        argv.append("--no-noise")
+    if args.quick:
+        argv.append("--quick")
+    if args.breakdown:
+        argv.append("--breakdown")
+    if args.json:
+        argv += ["--json", args.json]
+    return argv
