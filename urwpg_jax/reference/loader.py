@@ -119,19 +119,19 @@ def _builtin(name: str) -> IStrategy | None:
         cls = reg.istrategy(name)
     except KeyError:
         return None
-    if cls is None:
-        raise StrategyLoadError(f"built-in strategy {name!r} exists only as a batch JAX policy, without an "
-                                f"IStrategy form; choose one of {', '.join(builtin_names())} or a strategy "
-                                "file")
+    if cls is None:  # a batch JAX policy without a hand-written twin: run the policy itself
+        from .policy_strategy import PolicyStrategy  # noqa: PLC0415
+
+        return PolicyStrategy.from_spec(name)
     return instantiate(cls, where=name) if isinstance(cls, type) else cls
 
 
 def builtin_names() -> list[str]:
-    """Names of the built-in strategies that have an IStrategy form (empty if the package is absent)."""
+    """Names of the built-in strategies (empty if the package is absent)."""
     reg = _registry()
     if reg is None:
         return []
-    return sorted(n for n in reg.names() if reg.istrategy(n) is not None)
+    return sorted(reg.names())
 
 
 def load_strategy(spec: Any) -> IStrategy:
@@ -147,6 +147,10 @@ def load_strategy(spec: Any) -> IStrategy:
         return instantiate(spec)
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
+        if s.endswith(".json") or "@" in s or s in ("demo", "parametric"):
+            from .policy_strategy import PolicyStrategy  # noqa: PLC0415  (tuned gains or a search alias)
+
+            return PolicyStrategy.from_spec(s)
         if s.endswith(".py") or os.sep in s or Path(s).is_file():
             return load_file(s)
         obj = _builtin(s)

@@ -1,0 +1,112 @@
+"""Run a batch :class:`~urwpg_jax.policy.Policy` as an ``IStrategy``, so any JAX strategy (built-in, or tuned
+gains loaded from a search) can play in the reference :class:`~urwpg_jax.reference.Match`.
+
+``GetDecision(mission, teamId)`` turns the (noisy) ``Mission`` view it is handed into the
+:class:`~urwpg_jax.observe.Observation` the batch simulator would give the same team, and calls the jitted
+policy on it. The policy's own state (e.g. PoseToPose's ``times``) is kept between calls, as a C# strategy
+keeps its fields. The policy's PRNG key is derived from a counter (``seed`` + call number): deterministic
+policies (all built-ins) decide exactly as in a batch rollout.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..observe import Observation, TeamView
+from ..policy import Policy
+from .model import Decision, HalfCourt, Mission, Team
+
+F32 = np.float32
+
+
+def _team_view(team: Team) -> TeamView:
+    fishes = team.Fishes
+    return TeamView(
+        pos=jnp.asarray(np.array([[f.PositionMm.X, f.PositionMm.Z] for f in fishes], F32)),
+        theta=jnp.asarray(np.array([f.BodyDirectionRad for f in fishes], F32)),
+        v=jnp.asarray(np.array([f.VelocityMmPs for f in fishes], F32)),
+        vdir=jnp.asarray(np.array([f.VelocityDirectionRad for f in fishes], F32)),
+        omega=jnp.asarray(np.array([f.AngularVelocityRadPs for f in fishes], F32)),
+        hull=jnp.asarray(np.array([[[p.X, p.Z] for p in f.PolygonVertices] for f in fishes], F32)),
+    )
+
+
+def observation_from_mission(mission: Mission, team_id: int) -> Observation:
+    """The :class:`Observation` of team ``TeamsRef[team_id]`` from a ``Mission`` view (no noise is added)."""
+    own, opp = mission.TeamsRef[team_id], mission.TeamsRef[1 - team_id]
+    balls = mission.EnvRef.Balls
+    cp = mission.CommonPara
+    return Observation(
+        own=_team_view(own), opp=_team_view(opp),
+        ball_pos=jnp.asarray(np.array([[b.PositionMm.X, b.PositionMm.Z] for b in balls], F32).reshape(-1, 2)),
+        ball_v=jnp.asarray(np.array([b.VelocityMmPs for b in balls], F32)),
+        ball_vdir=jnp.asarray(np.array([b.VelocityDirectionRad for b in balls], F32)),
+        team_id=jnp.asarray(team_id, jnp.int32),
+        is_left=jnp.asarray(own.Para.MyHalfCourt == HalfCourt.LEFT),
+        exchanged=jnp.asarray(bool(cp.IsExchangedHalfCourt)),
+        remaining_cycles=jnp.asarray(cp.RemainingCycles, jnp.int32),
+        total_seconds=jnp.asarray(cp.TotalSeconds, jnp.int32),
+        period=jnp.asarray(int(mission.HtMissionVariables.get("CompetitionPeriod", "0")), jnp.int32),
+        own_score=jnp.asarray(own.Para.Score, jnp.int32), opp_score=jnp.asarray(opp.Para.Score, jnp.int32),
+    )
+
+
+class PolicyStrategy:
+    """An ``IStrategy`` driven by a batch :class:`Policy`.
+
+    Args:
+      policy: the policy. params: its parameter pytree (default: ``policy.default_params``).
+      name: the team name ``GetTeamName`` returns (default: the policy's name). seed: policy key seed.
+    """
+
+    def __init__(self, policy: Policy | None, params: Any = None, name: str | None = None, seed: int = 0,
+                 spec: str | None = None) -> None:
+        if policy is None and spec is None:
+            raise ValueError("PolicyStrategy needs a policy or a strategy spec")
+        self.spec = spec
+        self._seed = int(seed)
+        self._calls = 0
+        self._state: Any = None
+        self.name = name or (policy.name if policy is not None else str(spec))
+        self.policy: Policy | None = None
+        if policy is not None:
+            self._bind(policy, params)
+
+    def _bind(self, policy: Policy, params: Any) -> None:
+        self.policy = policy
+        self.params = policy.default_params if params is None else params
+        self._decide = jax.jit(lambda p, o, k, s: policy.decide(p, o, k, s))
+
+    @classmethod
+    def from_spec(cls, spec: str, seed: int = 0) -> PolicyStrategy:
+        """A strategy from a spec (``striker``, ``runs/x/mean.json``, ``striker@best.json``, see
+        :mod:`search.loading`), built at the first call when the field and team size are known."""
+        return cls(None, spec=spec, seed=seed)
+
+    def _bind_spec(self, mission: Mission) -> None:
+        from search.loading import load_strategy  # noqa: PLC0415 (search depends on the simulator)
+
+        from ..params import FIELD_4500  # noqa: PLC0415
+
+        field = FIELD_4500 if mission.EnvRef.FieldInfo.FieldLengthXMm == FIELD_4500.length_x else None
+        c = load_strategy(str(self.spec), field=field, fish_per_team=mission.CommonPara.FishCntPerTeam)
+        self._bind(c.policy, c.params)
+
+    def GetTeamName(self) -> str:  # noqa: N802 (the original's name)
+        return self.name
+
+    def GetDecision(self, mission: Mission, teamId: int) -> list[Decision]:  # noqa: N802, N803
+        if self.policy is None:
+            self._bind_spec(mission)
+        assert self.policy is not None
+        obs = observation_from_mission(mission, teamId)
+        if self._state is None:
+            self._state = self.policy.init_state(mission.CommonPara.FishCntPerTeam)
+        key = jax.random.fold_in(jax.random.key(self._seed), self._calls)
+        self._calls += 1
+        dec, self._state = self._decide(self.params, obs, key, self._state)
+        return [Decision(int(v), int(t)) for v, t in np.asarray(dec)]
