@@ -1,0 +1,179 @@
+"""Turn a strategy spec on the command line into a policy and its parameters.
+
+Specs:
+  ``demo``                      a registered strategy with its default parameters (``strategies.names()``);
+  ``runs/x/mean.json``          tuned gains written by ``urwpg tune`` (the file names its base strategy);
+  ``striker@runs/x/best.json``  the same with the base strategy given explicitly;
+  aliases: ``demo`` is the mission's official demo (``demo_3v3`` for match3v3), ``parametric`` is ``striker``;
+  ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from typing import Any
+
+from .gains import GainSpace, read_tuned
+
+_LABEL_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_.\-]*)=(.+)$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Contestant:
+    """A strategy ready to play: its batch policy and one (unbatched) parameter pytree.
+
+    Attributes:
+      label: display name (unique within a tournament).
+      base: registered strategy name whose policy this is.
+      policy: the :class:`urwpg_jax.policy.Policy`.
+      params: parameter pytree (arrays, no batch axis).
+      spec: the spec it was loaded from.
+    """
+
+    label: str
+    base: str
+    policy: Any
+    params: Any
+    spec: str
+
+
+def _strategies_module() -> Any:
+    try:
+        import strategies
+    except ImportError as exc:  # pragma: no cover - the package ships with the project
+        raise ValueError(
+            "the 'strategies' package is not importable; install the project (pip install -e .)"
+        ) from exc
+    return strategies
+
+
+def strategy_names() -> list[str]:
+    """Names of the registered strategies."""
+    return list(_strategies_module().names())
+
+
+# Generic names the issue and the CLI use, mapped onto the registered strategies.
+PARAMETRIC = "striker"
+
+
+def resolve_name(name: str, fish_per_team: int | None = None) -> str:
+    """Registered name for ``name``: ``demo`` -> ``demo_<F>v<F>`` of the mission, ``parametric`` -> striker.
+
+    Raises:
+      ValueError: unknown name (the message lists the known ones and the tuned-file syntax).
+    """
+    known = list(_strategies_module().names())
+    if name in known:
+        return name
+    if name == "demo" and fish_per_team is not None and f"demo_{fish_per_team}v{fish_per_team}" in known:
+        return f"demo_{fish_per_team}v{fish_per_team}"
+    if name == "parametric" and PARAMETRIC in known:
+        return PARAMETRIC
+    raise ValueError(
+        f"unknown strategy '{name}'; known strategies: {', '.join(known) or '(none)'} (and the "
+        "aliases demo, parametric); or give a tuned gains file (runs/NAME/mean.json or "
+        "striker@runs/NAME/mean.json)"
+    )
+
+
+def get_policy(name: str, field: Any = None, fish_per_team: int | None = None) -> Any:
+    """The registered :class:`Policy` called ``name`` (aliases resolved), closed over the pool ``field``."""
+    name = resolve_name(name, fish_per_team)
+    mod = _strategies_module()
+    return mod.get(name) if field is None else mod.get(name, field=field)
+
+
+def gain_bounds(name: str, policy: Any) -> tuple[Any, Any]:
+    """(lower, upper) gain pytrees of strategy ``name``, from the strategies package.
+
+    Looks, in order, for ``strategies.bounds(name)``, ``policy.bounds()`` and a ``bounds()`` function in the
+    strategy's module ``strategies.<name>``.
+
+    Raises:
+      ValueError: the strategy declares no bounds (it cannot be tuned).
+    """
+    mod = _strategies_module()
+    if hasattr(mod, "bounds"):
+        try:
+            return mod.bounds(name)
+        except (KeyError, NotImplementedError):
+            pass
+    if callable(getattr(policy, "bounds", None)):
+        return policy.bounds()
+    try:
+        import importlib
+
+        sub = importlib.import_module(f"{mod.__name__}.{name}")
+        if callable(getattr(sub, "bounds", None)):
+            return sub.bounds()
+    except ImportError:
+        pass
+    raise ValueError(
+        f"strategy '{name}' declares no gain bounds, so it cannot be tuned; "
+        "tune a strategy with bounds (e.g. parametric)"
+    )
+
+
+def gain_space(name: str, field: Any = None) -> GainSpace:
+    """The :class:`GainSpace` of registered strategy ``name`` (defaults and bounds from the strategy)."""
+    policy = get_policy(name, field)
+    lower, upper = gain_bounds(resolve_name(name), policy)
+    return GainSpace.from_pytrees(policy.default_params, lower, upper)
+
+
+def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None) -> Contestant:
+    """Resolve a strategy spec (see the module docstring) into a :class:`Contestant`.
+
+    Args:
+      spec: the spec. field: the mission's pool geometry (``mission.params.field``; strategies close over
+        it). fish_per_team: the mission's F (resolves the ``demo`` alias to ``demo_<F>v<F>``).
+
+    Raises:
+      ValueError: unknown strategy, a malformed or mismatched tuned file. FileNotFoundError: missing file.
+    """
+    if not isinstance(spec, str) or not spec.strip():
+        raise ValueError("strategy spec: empty; give a strategy name (e.g. demo) or a tuned gains .json file")
+    spec = spec.strip()
+    label = None
+    m = _LABEL_RE.match(spec)
+    if m and not os.path.exists(spec):
+        label, rest = m.group(1), m.group(2)
+    else:
+        rest = spec
+    base, path = None, None
+    if "@" in rest:
+        base, path = rest.split("@", 1)
+    elif rest.endswith(".json") or os.path.sep in rest or os.path.isfile(rest):
+        path = rest
+    else:
+        base = rest
+    if path is None:
+        base = resolve_name(base, fish_per_team)
+        policy = get_policy(base, field)
+        return Contestant(
+            label=label or base, base=base, policy=policy, params=policy.default_params, spec=spec
+        )
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"strategy spec '{spec}': tuned gains file {path} does not exist")
+    doc = read_tuned(path)
+    base = base or doc.get("strategy")
+    if not base:
+        raise ValueError(f"tuned gains file {path}: names no base strategy; use STRATEGY@{path}")
+    base = resolve_name(base, fish_per_team)
+    policy = get_policy(base, field)
+    params = load_params(base, doc["gains"], what=f"tuned gains file {path}", field=field)
+    return Contestant(label=label or f"{base}@{path}", base=base, policy=policy, params=params, spec=spec)
+
+
+def load_params(base: str, gains: dict[str, float], what: str = "tuned gains", field: Any = None) -> Any:
+    """Named gains -> a parameter pytree for strategy ``base`` (every gain must be named; bounds not enforced
+    here, so hand-edited files can go outside the tuning box)."""
+    policy = get_policy(base, field)
+    try:
+        space = gain_space(base, field)
+    except ValueError:
+        # A strategy without bounds can still load named params: build an unbounded view of its defaults.
+        space = GainSpace.from_pytrees(policy.default_params, policy.default_params, policy.default_params)
+    return space.to_params(space.from_dict(gains, what=what))

@@ -1,0 +1,132 @@
+"""Text reports and plots of searches and tournaments (matplotlib, Agg backend, imported lazily)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from .gains import GainSpace
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _fmt_stats(s: dict[str, float]) -> str:
+    return (
+        f"goal diff {s['goal_diff']:+.3f} +- {1.96 * s['goal_diff_se']:.3f} (95%), win {s['win_rate']:.1%} "
+        f"draw {s['draw_rate']:.1%} loss {s['loss_rate']:.1%}, goals {s['goals_for']:.2f}:"
+        f"{s['goals_against']:.2f} over {s['n_matches']} matches"
+    )
+
+
+def tune_report(result: Any, space: GainSpace, config: dict[str, Any]) -> str:
+    """A short text report of a search (settings, loss per generation, held-out result, tuned gains)."""
+    st, run = config["settings"], config.get("run", {})
+    lines = [
+        f"urwpg tune: strategy {config['strategy']}",
+        f"  run: {run}",
+        f"  settings: {st}",
+        f"  loss = {config['loss']} (minimised): minus mean goal difference per match "
+        "(candidate minus opponent)"
+        + (f" and minus {st['shaping']:g} x mean ball advance (in [-1, 1])" if st.get("shaping") else ""),
+        f"  generations done: {result.generations_done}",
+        "",
+    ]
+    if result.history:
+        lines.append("  gen  pop-min  pop-median  mean-loss  mean-win  sigma")
+        for h in result.history:
+            lines.append(
+                f"  {h['generation']:3d}  {h['loss_min']:7.3f}  {h['loss_median']:10.3f}  "
+                f"{h['mean_loss']:9.3f}  {h['mean_win_rate']:8.1%}  {h['sigma']:.3f}"
+            )
+        lines.append("")
+    if result.final:
+        lines.append(
+            "Held-out re-evaluation (same seeds for all three; the answer is the distribution mean):"
+        )
+        for name in ("default", "mean", "best"):
+            lines.append(f"  {name:8s} {_fmt_stats(result.final[name])}")
+        lines.append("")
+    lines.append("Tuned gains (mean.json), default, bounds:")
+    for n, d, m, lo, up in zip(
+        space.names, space.default, result.mean, space.lower, space.upper, strict=True
+    ):
+        lines.append(f"  {n:32s} {m:12.5g}  (default {d:.5g}, bounds [{lo:.5g}, {up:.5g}])")
+    lines.append(f"\nLoad for play / tournament / compat: {os.path.join(result.out_dir, 'mean.json')}")
+    return "\n".join(lines) + "\n"
+
+
+def tune_plots(result: Any, space: GainSpace, out_dir: str) -> None:
+    """fitness.png (loss per generation: population band, its best, the distribution mean) and gains.png
+    (tuned mean and best against the defaults, each as a fraction of its bounds)."""
+    plt = _pyplot()
+    h = result.history
+    if h:
+        g = np.array([r["generation"] for r in h])
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.fill_between(
+            g, [r["loss_min"] for r in h], [r["loss_max"] for r in h], alpha=0.2, label="population min..max"
+        )
+        ax.plot(g, [r["loss_median"] for r in h], lw=1, label="population median")
+        ax.plot(g, [r["mean_loss"] for r in h], "o-", lw=2, label="distribution mean")
+        ax.set_xlabel("generation")
+        ax.set_ylabel("loss = -goal difference per match")
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.legend(loc="best", fontsize=8)
+        ax.set_title("CMA-ES fitness per generation (lower is better)")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out_dir, "fitness.png"), dpi=110)
+        plt.close(fig)
+    span = np.where(space.upper > space.lower, space.upper - space.lower, 1.0)
+    unit = lambda x: (np.asarray(x) - space.lower) / span  # noqa: E731
+    n = space.dim
+    fig, ax = plt.subplots(figsize=(7, max(2.5, 0.28 * n + 1)))
+    y = np.arange(n)
+    ax.scatter(unit(space.default), y, marker="s", label="default", zorder=3)
+    ax.scatter(unit(result.mean), y, marker="o", label="tuned (mean)", zorder=4)
+    ax.scatter(unit(result.best), y, marker="x", label="best candidate", zorder=2)
+    ax.set_yticks(y, space.names, fontsize=7)
+    ax.set_xlim(-0.05, 1.05)
+    ax.set_xlabel("position within bounds (0 = lower, 1 = upper)")
+    ax.invert_yaxis()
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("tuned gains against the defaults")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out_dir, "gains.png"), dpi=110)
+    plt.close(fig)
+
+
+def tournament_heatmap(labels: list[str], score_share: np.ndarray, goal_diff: np.ndarray, path: str) -> None:
+    """Heatmap of row-vs-column score share ((W + D/2) / games), annotated with mean goal difference."""
+    plt = _pyplot()
+    k = len(labels)
+    fig, ax = plt.subplots(figsize=(1.2 * k + 3, 1.0 * k + 2))
+    im = ax.imshow(score_share, vmin=0.0, vmax=1.0, cmap="RdYlGn")
+    for i in range(k):
+        for j in range(k):
+            if i != j and np.isfinite(score_share[i, j]):
+                ax.text(
+                    j,
+                    i,
+                    f"{score_share[i, j]:.0%}\n{goal_diff[i, j]:+.2f}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                )
+    ax.set_xticks(range(k), labels, rotation=30, ha="right", fontsize=8)
+    ax.set_yticks(range(k), labels, fontsize=8)
+    ax.set_xlabel("opponent")
+    ax.set_ylabel("strategy")
+    fig.colorbar(im, ax=ax, label="score share (W + D/2) / games")
+    ax.set_title("tournament: row vs column (share, mean goal diff)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

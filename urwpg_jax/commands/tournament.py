@@ -1,0 +1,114 @@
+"""``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "tournament"
+HELP = (
+    "Play a round robin (or a league against --anchor opponents) between strategies over many seeds with "
+    "sides swapped; write the W/D/L and goal-difference cross table, Bradley-Terry ratings with confidence "
+    "intervals, and a heatmap to --out."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "strategies",
+        nargs="*",
+        default=argparse.SUPPRESS,
+        metavar="STRAT",
+        help="strategies: names (demo, parametric, striker, demo_3v3...), tuned gains files "
+        "(runs/NAME/mean.json), BASE@FILE, or LABEL=SPEC to name one in the tables",
+    )
+    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+    p.add_argument(
+        "--seeds", type=int, default=32, help="seeds per pair, each played twice with sides swapped"
+    )
+    p.add_argument("--seconds", type=int, default=60, help="match length in seconds")
+    p.add_argument(
+        "--anchor",
+        action="append",
+        default=argparse.SUPPRESS,
+        metavar="LABEL",
+        help="league mode: every strategy plays these anchors only (repeatable; default: round robin)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the match keys")
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=200,
+        help="bootstrap refits for the rating intervals (0: intervals from the Hessian)",
+    )
+    p.add_argument("--level", type=float, default=0.95, help="confidence level of the rating intervals")
+    p.add_argument(
+        "--out",
+        required=True,
+        default=argparse.SUPPRESS,
+        metavar="DIR",
+        help="results folder: tournament.json, matches.csv, crosstable.csv, report.txt, heatmap.png",
+    )
+    p.add_argument(
+        "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
+    )
+    p.add_argument(
+        "--no-noise",
+        action="store_true",
+        help="turn off pose and observation noise (then every seed of a pairing plays the same match)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--no-plots", action="store_true", help="skip heatmap.png")
+
+
+def run(args: argparse.Namespace) -> int:
+    import urwpg_jax
+    from search.gains import unique_labels
+    from search.loading import load_strategy
+    from search.tournament import run_tournament, schedule, simulator_play_fn
+
+    specs = list(getattr(args, "strategies", None) or [])
+    if not specs:
+        raise ValueError(
+            "tournament: the field of strategies is empty; name at least two (e.g. demo parametric)"
+        )
+    if args.seconds < 1 or args.seeds < 1:
+        raise ValueError(f"tournament: --seconds {args.seconds} and --seeds {args.seeds} must be >= 1")
+    if not 0.0 < args.level < 1.0:
+        raise ValueError(f"tournament: --level {args.level} must be in (0, 1)")
+    mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
+    f, field = mission.fish_per_team, mission.params.field
+    field_ = [load_strategy(s, field, f) for s in specs]
+    labels = unique_labels([c.label for c in field_])
+    schedule(labels, getattr(args, "anchor", None))  # validate the field and anchors before any compile
+    play_fn = simulator_play_fn(
+        mission,
+        field_,
+        args.seeds,
+        mission.total_cycles,
+        seed=args.seed,
+        chunk=args.chunk or None,
+        progress=not args.no_progress,
+    )
+    result = run_tournament(
+        labels,
+        play_fn,
+        args.seeds,
+        specs=specs,
+        anchors=getattr(args, "anchor", None),
+        bootstrap=args.bootstrap,
+        level=args.level,
+        settings={
+            "mission": args.mission,
+            "seconds": args.seconds,
+            "seed": args.seed,
+            "num_cycles": mission.total_cycles,
+            "noise": not args.no_noise,
+        },
+    )
+    result.save(args.out, plots=not args.no_plots)
+    print(result.report(), end="")
+    print(
+        f"wrote {args.out}/tournament.json, matches.csv, crosstable.csv, report.txt"
+        + ("" if args.no_plots else ", heatmap.png")
+    )
+    return 0

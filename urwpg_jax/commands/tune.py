@@ -1,0 +1,178 @@
+"""``urwpg tune``: CMA-ES tuning of a strategy's gains against fixed opponents, resumable from --out."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "tune"
+HELP = (
+    "Tune a strategy's gains with CMA-ES against fixed opponents (loss = minus mean goal difference per "
+    "match; every candidate plays the same seeds on both sides). Rerun with the same --out to resume."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+    p.add_argument(
+        "--strategy",
+        default="parametric",
+        help="strategy to tune: a name with gain bounds (parametric = striker) or a tuned gains "
+        "file to start from (runs/NAME/mean.json)",
+    )
+    p.add_argument(
+        "--opponent",
+        action="append",
+        default=argparse.SUPPRESS,
+        metavar="SPEC",
+        help="fixed opponent; repeat for several (default: demo, the mission's official demo); "
+        "names or tuned gains files",
+    )
+    p.add_argument(
+        "--generations", type=int, default=20, help="CMA-ES generations (rerun with more to extend)"
+    )
+    p.add_argument("--popsize", type=int, default=8, help="candidates per generation")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=4,
+        help="match seeds per candidate per generation, each played in both slots against every "
+        "opponent (fresh seeds every generation, the same for the whole population)",
+    )
+    p.add_argument(
+        "--final-seeds",
+        type=int,
+        default=32,
+        help="held-out seeds for the final re-evaluation of default, tuned mean and best (0: skip)",
+    )
+    p.add_argument(
+        "--seconds",
+        type=int,
+        default=60,
+        help="match length in seconds (the half-court exchange happens at half time; a tie stays a draw)",
+    )
+    p.add_argument(
+        "--sigma0", type=float, default=0.2, help="initial CMA-ES step as a fraction of each gain's range"
+    )
+    p.add_argument(
+        "--shaping",
+        type=float,
+        default=0.0,
+        help="weight W of the mean ball advance (ball x towards the goal attacked, in [-1, 1]) in the loss "
+        "-(goal_diff + W * ball_advance); W in [0, 0.5) so a goal outweighs it. Helps short 0-0 matches "
+        "(records the trajectory)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the CMA-ES sampler and of the match keys")
+    p.add_argument(
+        "--out",
+        required=True,
+        default=argparse.SUPPRESS,
+        metavar="DIR",
+        help="results folder (config, cma state, evaluations.jsonl, mean.json, best.json, plots, "
+        "report.txt); an existing search there is resumed",
+    )
+    p.add_argument(
+        "--chunk",
+        type=int,
+        default=0,
+        help="matches per batched rollout call (0: a whole generation in one call; the final "
+        "re-evaluation is padded to the same size so nothing recompiles)",
+    )
+    p.add_argument(
+        "--no-noise",
+        action="store_true",
+        help="turn off pose and observation noise (then every seed of a pairing plays the same match)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    p.add_argument("--no-plots", action="store_true", help="skip fitness.png and gains.png")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import os
+
+    import urwpg_jax
+    from search.evaluate import MatchEvaluator
+    from search.loading import gain_space, load_strategy
+    from search.tune import SearchSettings, run_search
+
+    if args.seconds < 1:
+        raise ValueError(f"tune: --seconds {args.seconds} must be >= 1")
+    mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
+    f, field = mission.fish_per_team, mission.params.field
+    strat = load_strategy(args.strategy, field, f)
+    opponents = [load_strategy(o, field, f) for o in (getattr(args, "opponent", None) or ["demo"])]
+    space = gain_space(strat.base, field)
+    start = space.from_params(strat.params)
+    space.check_inside(start, what=f"tune: the start ({args.strategy})")
+    space = dataclasses.replace(space, default=start)
+    settings = SearchSettings(
+        generations=args.generations,
+        popsize=args.popsize,
+        num_seeds=args.seeds,
+        final_seeds=args.final_seeds,
+        sigma0=args.sigma0,
+        shaping=args.shaping,
+        seed=args.seed,
+    )
+    settings.validate()
+    bar = None
+    if not args.no_progress:
+        from tqdm.auto import tqdm
+
+        o = len(opponents)
+        bar = tqdm(
+            total=(args.generations * (args.popsize + 1) * args.seeds + 3 * args.final_seeds) * o * 2,
+            desc="matches",
+            unit="match",
+            position=1,
+            leave=False,
+        )
+    # One batch shape for every call (generations and the final re-evaluation): one compile.
+    chunk = args.chunk or (args.popsize + 1) * len(opponents) * args.seeds * 2
+    evaluator = MatchEvaluator(
+        mission,
+        strat,
+        space,
+        opponents,
+        mission.total_cycles,
+        seed=args.seed,
+        chunk=chunk,
+        progress=bar.update if bar is not None else None,
+        ball_advance=args.shaping > 0,
+    )
+    run_info = {
+        "mission": args.mission,
+        "seconds": args.seconds,
+        "strategy_spec": args.strategy,
+        "opponents": [c.spec for c in opponents],
+        "num_cycles": mission.total_cycles,
+        "noise": not args.no_noise,
+    }
+    try:
+        result = run_search(
+            space,
+            evaluator,
+            args.out,
+            settings,
+            strategy=strat.base,
+            run_info=run_info,
+            progress=not args.no_progress,
+            plots=not args.no_plots,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    with open(os.path.join(args.out, "report.txt"), encoding="utf-8") as fh:
+        print(fh.read(), end="")
+    fin = result.final
+    if fin:
+        print(
+            f"tuned mean vs default on {fin['mean']['n_matches']} held-out matches: goal diff "
+            f"{fin['mean']['goal_diff']:+.3f} vs {fin['default']['goal_diff']:+.3f}, win rate "
+            f"{fin['mean']['win_rate']:.1%} vs {fin['default']['win_rate']:.1%}"
+        )
+    print(
+        f"tuned gains: {os.path.join(args.out, 'mean.json')} (answer = distribution mean); "
+        f"best candidate: {os.path.join(args.out, 'best.json')}"
+    )
+    return 0
