@@ -1,7 +1,8 @@
-"""The collision pass (spec 5): Core responses and Detect* functions against the original (golden)."""
+"""The collision pass (spec 5): Core responses, Detect* functions and whole recorded cycles of the original."""
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import pathlib
@@ -12,13 +13,19 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from urwpg_jax import ball as BA
 from urwpg_jax import collisions as C
-from urwpg_jax.params import Params
+from urwpg_jax import fish as FI
+from urwpg_jax.match_state import teams_ref_order
+from urwpg_jax.params import FIELD_4500, Params
+from urwpg_jax.shapes import fish_shape
+from urwpg_jax.state import BallState, FishState
 
 HERE = pathlib.Path(__file__).parent / "golden"
 RESP = json.loads((HERE / "collision_response.json").read_text())["calls"]
 DET = json.loads((HERE / "collision_detection.json").read_text())["calls"]
 P = Params.default(pose_noise=False, obs_noise=False)
+SLOT_OF_NAME = {"Team1": 0, "Team2": 1}
 
 
 def _v(v: list[float]) -> jax.Array:
@@ -33,6 +40,9 @@ def _eq(a: object, b: object) -> None:
     np.testing.assert_array_equal(np.asarray(a, np.float32), np.asarray(b, np.float32))
 
 
+# --------------------------------------------------------------------------------------------------------
+# Core.CollisionResponse and the Detect* functions, called directly (collision_response/detection.json)
+# --------------------------------------------------------------------------------------------------------
 def _call(fn: str, i: dict) -> list:
     if fn == "CollisionResponseBetweenFishAndBall":
         va, vb, dw = C.response_fish_ball(_v(i["NormalAxis"]), _v(i["velocityA"]), _v(i["velocityB"]),
@@ -96,7 +106,7 @@ def fb_jit():  # noqa: ANN201
 @pytest.mark.parametrize("case", [c for c in DET if c["fn"] == "DetectCollisionBetweenTwoFishes"])
 def test_detect_fish_fish__matches_original(case: dict, ff_jit) -> None:  # noqa: ANN001
     """Gates, 64 stale-polygon SATs and the summed corrections equal DetectCollisionBetweenTwoFishes."""
-    p1, p2, r = ff_jit(*_pose(case["inputs"]["fish1"]), *_pose(case["inputs"]["fish2"]))
+    p1, p2, r, *_ = ff_jit(*_pose(case["inputs"]["fish1"]), *_pose(case["inputs"]["fish2"]))
     exp = case["result"]
     assert bool(r.hit) == exp["Intersect"]
     _eq(r.mtv, _v(exp["MinimumTranslationVector"]))
@@ -108,7 +118,7 @@ def test_detect_fish_fish__matches_original(case: dict, ff_jit) -> None:  # noqa
 @pytest.mark.parametrize("case", [c for c in DET if c["fn"] == "DetectCollisionBetweenFishAndBall"])
 def test_detect_fish_ball__matches_original(case: dict, fb_jit) -> None:  # noqa: ANN001
     """Circle gates, the 8 sequential part tests and the in-place moves (1.5x for pectorals) are exact."""
-    p, b, r = fb_jit(*_pose(case["inputs"]["fish"]), _v(case["inputs"]["ball"]["PositionMm"]))
+    p, b, r, *_ = fb_jit(*_pose(case["inputs"]["fish"]), _v(case["inputs"]["ball"]["PositionMm"]))
     exp = case["result"]
     assert bool(r.hit) == exp["Intersect"]
     _eq(r.mtv, _v(exp["MinimumTranslationVector"]))
@@ -116,6 +126,39 @@ def test_detect_fish_ball__matches_original(case: dict, fb_jit) -> None:  # noqa
     _eq(r.action, _v(exp["ActionPoint"]))
     _eq(p, _v(case["fish_after"]["PositionMm"]))
     _eq(b, _v(case["ball_after"]["PositionMm"]))
+
+
+def test_head_point__equals_the_hull_head_of_fish_shape() -> None:
+    """The cheap head tip used by the responses is fish_shape's PolygonVertices[0], bit for bit."""
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-1400, 1400, (64, 2)).astype(np.float32)
+    th = rng.uniform(-np.pi, np.pi, 64).astype(np.float32)
+    tail = rng.uniform(-0.5, 0.5, (64, 3)).astype(np.float32)
+    ref = fish_shape(P.fish, jnp.asarray(pos), jnp.asarray(th), jnp.asarray(tail)).hull[:, 0]
+    _eq(C.head_point(P, jnp.asarray(pos), jnp.asarray(th)), ref)
+
+
+def test_detect_fish_ball__uses_the_polygons_the_fish_holds() -> None:
+    """Stale geometry: the test runs on the polygons held at (gpos, gth); only the current pose is corrected.
+
+    ```
+      held polygons:  [fish>)(ball)      current pose: 500 mm to the left, same heading
+    ```
+    The ball moves as if the fish were at its held pose; the fish's current position moves by the same
+    correction, and afterwards its polygons are rebuilt there.
+    """
+    tail = jnp.zeros(3, jnp.float32)
+    held, th, ball = jnp.asarray(np.float32([0, 0])), _s(0.0), jnp.asarray(np.float32([150, 10]))
+    p0, b0, r0, *_ = C.detect_fish_ball(P, held, th, tail, ball)
+    cur = jnp.asarray(np.float32([-500, 0]))
+    p1, b1, r1, gp, gt = C.detect_fish_ball(P, cur, th, tail, ball, held, th)
+    assert bool(r0.hit) and bool(r1.hit)
+    _eq(b1, b0)
+    _eq(r1.mtv, r0.mtv)
+    np.testing.assert_allclose(np.asarray(p1 - cur), np.asarray(p0 - held), atol=1e-4)  # same corrections
+    _eq(gp, p1)
+    _, _, r_cur, *_ = C.detect_fish_ball(P, cur, th, tail, ball)  # fresh polygons at the current pose: miss
+    assert not bool(r_cur.hit)
 
 
 def test_response_fish_ball__zero_normal_stops_the_ball() -> None:
@@ -163,16 +206,279 @@ def test_obstacles__bad_shape_is_refused() -> None:
         C.Obstacles.make(rect=np.zeros((2, 3, 2)))
 
 
-@pytest.mark.skipif(not os.environ.get("URWPG_SLOW"), reason="compiles the whole pass (~2 min); URWPG_SLOW=1")
-def test_resolve__replays_demo_match_until_cycle_66() -> None:
-    """Open-loop replay of match3v3_demo_600 (fish X/Z/th, ball X/Z/V/VDir, flags) is exact to cycle 66.
+# --------------------------------------------------------------------------------------------------------
+# Whole recorded cycles: rebuild cycle c-1 from the trace, run one cycle, compare cycle c bit for bit
+# --------------------------------------------------------------------------------------------------------
+MATCHES = ("match3v3_demo_600", "match3v3_chase_600", "match3v3_goal_600", "match3v3_crowd_600",
+           "match1v1_chase_600", "match1v1_attack_600", "match5v5_chase_600")
+CYCLES_PER_FILE = 40
+FLAGS = (("fish_ball", "FISH_BALL"), ("fish_fish", "FISH_FISH"), ("fish_pool", "FISH_POOL"))
 
-    Known divergence at cycle 67 (a fish-fish second detection, see the report): asserted up to 66 only.
+
+def _row_state(row: dict, f: int) -> tuple[FishState, BallState, np.ndarray, list, np.ndarray]:
+    """(fish, ball, decisions (2F, 2), col lists, fouled (2F,) bool) of a trace row, fish by strategy slot.
+
+    The recorded gears rebuild the ramp exactly: after a cycle PreTactic equals TargetTactic. prev_pos is not
+    recorded; nothing in the collision pass reads it.
     """
-    from urwpg_jax import ball as BA
-    from urwpg_jax import fish as FI
+    n = 2 * f
+    fl: list = [None] * n
+    for t in row["teams"]:
+        for j, fi in enumerate(t["fish"]):
+            fl[SLOT_OF_NAME[t["name"]] * f + j] = fi
+
+    def a(k: str) -> np.ndarray:
+        return np.float32([float(x[k]) for x in fl])
+
+    def i(k: str) -> np.ndarray:
+        return np.int32([x[k] for x in fl])
+
+    pos = np.stack([a("X"), a("Z")], -1)
+    fish = FishState(pos=pos, prev_pos=pos, theta=a("th"), prev_theta=a("th"), v=a("V"), vdir=a("VDir"),
+                     omega=a("W"), vcode=i("VC"), tcode=i("TC"), pre_vcode=i("tV"), pre_tcode=i("tT"),
+                     target_vcode=i("tV"), target_tcode=i("tT"),
+                     tail=np.float32([[float(v) for v in x["tail"]] for x in fl]), init_phase=np.zeros(n, np.float32))
+    b = row["ball"]
+    balls = BallState(pos=np.float32([[float(b["X"]), float(b["Z"])]]), v=np.float32([float(b["V"])]),
+                      vdir=np.float32([float(b["VDir"])]))
+    fouled = np.array([x.get("foul", {}).get("FoulFlag", "NONE") != "NONE" for x in fl])
+    return fish, balls, np.int32([x["dec"] for x in fl]), [x["col"] for x in fl], fouled
+
+
+def _rule_free(prev: dict, row: dict) -> bool:
+    """No mission rule moved anything in ``row``: no message box, goal, exchange, period change or stop."""
+    return (not row.get("pause") and row["running"] and row["exchanged"] == prev["exchanged"]
+            and row["period"] == prev["period"]
+            and sorted(t["score"] for t in row["teams"]) == sorted(t["score"] for t in prev["teams"]))
+
+
+@functools.cache
+def _cases(name: str) -> dict:
+    """CYCLES_PER_FILE rule-free cycles with contacts, evenly spread, stacked along a batch axis."""
+    d = json.loads((HERE / f"{name}.json").read_text())
+    tr = d["trace"]
+    f = len(tr[0]["teams"][0]["fish"])
+    good = [c for c in range(1, len(tr)) if _rule_free(tr[c - 1], tr[c])
+            and any(x["col"] for t in tr[c]["teams"] for x in t["fish"])]
+    pick = [good[k] for k in np.linspace(0, len(good) - 1, CYCLES_PER_FILE).round().astype(int)]
+    prev = [_row_state(tr[c - 1], f) for c in pick]
+    nxt = [_row_state(tr[c], f) for c in pick]
+
+    def stack(items: list) -> object:
+        return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *items)
+
+    return {"f": f, "cycles": pick, "fish": stack([p[0] for p in prev]), "balls": stack([p[1] for p in prev]),
+            "dec": np.stack([p[2] for p in prev]),
+            "order": np.stack([np.asarray(teams_ref_order(jnp.asarray(tr[c - 1]["exchanged"]), f)) for c in pick]),
+            "exp_fish": stack([x[0] for x in nxt]), "exp_balls": stack([x[1] for x in nxt]),
+            "col": [x[3] for x in nxt], "fouled": np.stack([x[4] for x in nxt])}
+
+
+PARKED = np.float32([[20000, 20000], [-20000, 20000], [20000, -20000], [-20000, -20000]])
+
+
+def _pad_to_3v3(cs: dict) -> dict:
+    """1v1 cases as 6-fish scenes: 4 parked fish far outside the pool, last in the order (one compile).
+
+    A parked fish meets nothing (no fish, ball or goal block is within its gates), so the two real fish go
+    through exactly the same operations as in a 2-fish pass; only the parked fish's own walls move them.
+    """
+    b, extra = len(cs["cycles"]), PARKED.shape[0]
+
+    def pad(a: np.ndarray, fill: np.ndarray) -> np.ndarray:
+        return np.concatenate([a, np.broadcast_to(fill, (b, extra) + a.shape[2:]).astype(a.dtype)], 1)
+
+    f = cs["fish"]
+    parked = FishState.at_rest(PARKED, np.zeros(extra, np.float32))
+    fish = jax.tree_util.tree_map(lambda a, z: pad(np.asarray(a), np.asarray(z)), f, parked)
+    order = np.concatenate([cs["order"], np.broadcast_to(np.arange(2, 2 + extra), (b, extra))], 1).astype(np.int32)
+    dec = pad(cs["dec"], np.int32([0, 7]))
+    return dict(cs, fish=fish, order=order, dec=dec)
+
+
+def _one_cycle(params: Params, fish: FishState, balls: BallState, dec: jax.Array, order: jax.Array) -> tuple:
+    """The engine's cycle up to the collision pass, for one match: decisions, locomotion, ball, resolve."""
+    n = fish.pos.shape[0]
+    fish = FI.locomotion(params, FI.set_decisions(fish, dec), jnp.zeros((n, 3), jnp.float32))
+    balls = BA.update_ball(params, balls, jnp.zeros((balls.pos.shape[0],), jnp.float32))
+    return C.resolve(params, fish, balls, order)
+
+
+@functools.cache
+def _batched_cycle(field_name: str):  # noqa: ANN202
+    """jit(vmap(one cycle)) for the 3000 or 4500 field (one compile per field and fish count)."""
+    params = P if field_name == "3000" else P.replace(field=FIELD_4500)
+    return jax.jit(jax.vmap(functools.partial(_one_cycle, params)))
+
+
+@pytest.mark.parametrize("name", MATCHES)
+def test_resolve__recorded_cycles_with_contacts_are_bit_exact(name: str) -> None:
+    """40 contact cycles per recorded match: fish X/Z/th/VDir, ball X/Z/V/VDir and the col flags are exact.
+
+    Each cycle starts from the recorded previous row (one cycle ahead), so a wrong rule shows at its cycle.
+    Fouled 5v5 fish are re-placed by the rules after the pass, so only their flags are compared.
+    """
+    cs = _cases(name)
+    run = _pad_to_3v3(cs) if cs["f"] == 1 else cs
+    field = "4500" if cs["f"] == 5 else "3000"
+    fish, balls, con = _batched_cycle(field)(run["fish"], run["balls"], run["dec"], run["order"])
+    n = 2 * cs["f"]
+    fish, con = jax.tree_util.tree_map(lambda a: a[:, :n], (fish, con))
+    ef, eb = cs["exp_fish"], cs["exp_balls"]
+    keep = ~cs["fouled"]
+    bad = []
+    for b, c in enumerate(cs["cycles"]):
+        got = {"pos": np.asarray(fish.pos[b])[keep[b]], "th": np.asarray(fish.theta[b])[keep[b]],
+               "vdir": np.asarray(fish.vdir[b]), "ball": np.asarray(balls.pos[b]), "bv": np.asarray(balls.v[b]),
+               "bvdir": np.asarray(balls.vdir[b])}
+        exp = {"pos": ef.pos[b][keep[b]], "th": ef.theta[b][keep[b]], "vdir": ef.vdir[b], "ball": eb.pos[b],
+               "bv": eb.v[b], "bvdir": eb.vdir[b]}
+        for k, flag in FLAGS:
+            got[k] = np.asarray(getattr(con, k)[b])
+            exp[k] = np.array([flag in x for x in cs["col"][b]])
+        bad += [f"cycle {c} {k}: ours {got[k].tolist()} original {exp[k].tolist()}"
+                for k in got if not np.array_equal(got[k], exp[k])]
+    assert not bad, "\n".join(bad[:10])
+
+
+def test_resolve_batch__equals_resolve_match_by_match() -> None:
+    """vmap over 40 different matches gives, match by match, what each match gives batched with itself only.
+
+    Reuses the batch-40 program of the recorded-cycle test (no new compile): batch element i of the mixed
+    batch must equal a batch made of 40 copies of match i, so no batch element leaks into another. (The
+    unbatched program is checked against the original by the URWPG_SLOW replay below.)
+    """
+    cs = _cases("match3v3_crowd_600")
+    args = (cs["fish"], cs["balls"], cs["dec"], cs["order"])
+    mixed = _batched_cycle("3000")(*args)
+    for i in (0, 13, 27, 39):
+        alone = _batched_cycle("3000")(*jax.tree_util.tree_map(
+            lambda a, i=i: np.broadcast_to(np.asarray(a)[i], np.asarray(a).shape), args))
+        for x, y in zip(jax.tree_util.tree_leaves(alone), jax.tree_util.tree_leaves(mixed)):
+            np.testing.assert_array_equal(np.asarray(x)[0], np.asarray(y)[i])
+
+
+# --------------------------------------------------------------------------------------------------------
+# Hand-built scenes (values worked out by hand from spec 5 and the original's source)
+# --------------------------------------------------------------------------------------------------------
+FAR_FISH = np.float32([[-900, 700]])  # clear of walls, balls and obstacles in every scene below
+
+
+def _scene(fish_xy: np.ndarray, fish_th: list[float], fish_v: list[float], balls_xy: np.ndarray,
+           balls_v: list[float], balls_dir: list[float]) -> tuple[FishState, BallState, jax.Array]:
+    fish = FishState.at_rest(fish_xy, np.float32(fish_th))
+    fish = fish.replace(v=jnp.asarray(np.float32(fish_v)))
+    balls = BallState(pos=jnp.asarray(np.float32(balls_xy)), v=jnp.asarray(np.float32(balls_v)),
+                      vdir=jnp.asarray(np.float32(balls_dir)))
+    return fish, balls, jnp.arange(fish.pos.shape[0], dtype=jnp.int32)
+
+
+@pytest.mark.parametrize("physics", ["urwpg", "clean"])
+def test_resolve__ball_ball_separates_and_writes_direction_into_the_first_ball(physics: str) -> None:
+    """Two overlapping balls: separated by half the overlap each; the original's direction quirk.
+
+    ```
+        A (0,0) --> 100 mm/s         B (100,0) moving +Z at 40 mm/s, R = 58: overlap 16 mm
+      after: A (-8,0), B (108,0)
+    ```
+    N = (A-B)/|A-B| = (-1,0), k = -0.005: vAn' = (100 + 0.5)/2 = 50.25, vBn' = (100 - 0.5)/2 = 49.75 (along x),
+    tangential parts kept (B keeps 40 along z). So |vA'| = 50.25 with direction 0 and |vB'| =
+    sqrt(49.75^2 + 40^2) = 63.836 with direction atan2(40, 49.75) = 0.67715. The original writes B's new
+    direction into ball A and leaves B's old pi/2 (spec 5.6); clean writes each into its own ball.
+    """
+    params = P.replace(physics=physics)
+    fish, balls, order = _scene(FAR_FISH, [0.0], [0.0], np.float32([[0, 0], [100, 0]]), [100, 40],
+                                [0, np.pi / 2])
+    with jax.disable_jit():
+        _, b, con = C.resolve(params, fish, balls, order)
+    np.testing.assert_allclose(np.asarray(b.pos), [[-8, 0], [108, 0]], atol=1e-4)
+    np.testing.assert_allclose(np.asarray(b.v), [50.25, 63.836], rtol=1e-4)
+    d_b = np.arctan2(40, 49.75)
+    exp_dir = [d_b, np.pi / 2] if physics == "urwpg" else [0.0, d_b]
+    np.testing.assert_allclose(np.asarray(b.vdir), exp_dir, atol=1e-5)
+    assert not np.asarray(con.ball_fish).any()
+
+
+def test_resolve__ball_against_obstacles_is_pushed_out_and_bounces_with_restitution_0_1() -> None:
+    """A ball 8 mm into a rectangle's left face, a second ball 8 mm into a round obstacle.
+
+    ```
+      ball 0 (150,0) -> 100 mm/s   |rect x 200..300, z -50..50|
+      ball 1 (100,400) -> 100 mm/s   (round obstacle, centre (200,400), R 50)
+    ```
+    Rectangle: polygon-circle (static) MTV (8,0), ball -= MTV -> (142,0); v' = -0.1 vn + vt = (-10,0):
+    V 10, VDir acos(-1) = pi. Round: |b-c| = 100 <= 58+50, ball += N*(108-100), N = (-1,0) -> (92,400),
+    same bounce. The pass runs ball-obstacle again after the fish (spec 5.1); the balls now touch exactly,
+    which counts as a hit of depth 0, so each bounces once more: V 0.1*10 = 1, VDir acos(1) = 0, no move.
+    """
+    obst = C.Obstacles.make(rect=np.float32([[[200, -50], [300, -50], [300, 50], [200, 50]]]),
+                            round_center=np.float32([[200, 400]]), round_radius=np.int32([50]))
+    fish, balls, order = _scene(FAR_FISH, [0.0], [0.0], np.float32([[150, 0], [100, 400]]), [100, 100], [0, 0])
+    with jax.disable_jit():
+        _, b, _ = C.resolve(P, fish, balls, order, obst)
+    np.testing.assert_allclose(np.asarray(b.pos), [[142, 0], [92, 400]], atol=1e-4)
+    np.testing.assert_allclose(np.asarray(b.v), [1, 1], rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(b.vdir), [0, 0], atol=1e-5)
+
+
+def test_resolve__fish_against_rectangle_is_pushed_out_by_the_full_mtv() -> None:
+    """A fish whose head tip is 10 mm inside a rectangle (spec 5.5).
+
+    ```
+      fish (0,0) heading +X, head tip (110,0), V 100   |rect x 100..200, z -100..100|
+    ```
+    Gates: circumradius (int)sqrt(100^2+200^2)/2 = 111; root centre (-74,0) is 224 <= 184+111 from the
+    rectangle centre (150,0), the body centre (30,0) 120 <= 80+111, the tail centre (-190,0) 340 > 104+111.
+    Body SAT: smallest overlap 10 along x, fish += MTV (-10,0). Response: action point = head tip + MTV =
+    (100,0) = the rebuilt head, so dHead = 0 and vn' = -0.003*vn: the fish is nudged by 0.01*(-0.3,0).
+    The centre lies on the normal through the action point, but XNA normalises by multiplying with 1/|u|, so
+    u.N = 0.99999994 and sin(acos(.))*110 = 0.038 mm: dOmega = 0.8*100.3*0.038/6000 = 5.1e-4 rad/s, and the
+    heading turns by 0.01 of it.
+    """
+    obst = C.Obstacles.make(rect=np.float32([[[100, -100], [200, -100], [200, 100], [100, 100]]]))
+    fish, balls, order = _scene(np.float32([[0, 0]]), [0.0], [100.0], np.float32([[-600, -500]]), [0], [0])
+    with jax.disable_jit():
+        f, _, con = C.resolve(P, fish, balls, order, obst)
+    np.testing.assert_allclose(np.asarray(f.pos), [[-10.003, 0]], atol=1e-4)
+    np.testing.assert_allclose(np.asarray(f.theta), [5.08e-6], rtol=1e-2)
+    assert np.asarray(con.fish_obstacle).tolist() == [True]
+
+
+def test_resolve__fish_against_round_obstacle_is_pushed_out_along_the_centre_line() -> None:
+    """A fish whose head tip is 10 mm inside a round obstacle (approximated routine, docs/physics.md).
+
+    ```
+      fish (0,0) heading +X, head tip (110,0)    ( obstacle centre (170,0), R 70 )
+    ```
+    The head tip is 60 mm from the centre: depth 70 - 60 = 10 along the centre line, fish += (-10,0), then
+    the response nudge 0.01*vn' with vn' = -0.003*(1 - dHead/300)*vn, about (-0.003,0) at V 100.
+    """
+    obst = C.Obstacles.make(round_center=np.float32([[170, 0]]), round_radius=np.int32([70]))
+    fish, balls, order = _scene(np.float32([[0, 0]]), [0.0], [100.0], np.float32([[-600, -500]]), [0], [0])
+    with jax.disable_jit():
+        f, _, con = C.resolve(P, fish, balls, order, obst)
+    np.testing.assert_allclose(np.asarray(f.pos), [[-10.003, 0]], atol=2e-3)
+    assert np.asarray(con.fish_obstacle).tolist() == [True]
+
+
+def test_resolve__coincident_centres_give_no_nan() -> None:
+    """Two fish on the same pose, two balls on the same point, all at one spot: every output is finite."""
+    fish, balls, order = _scene(np.float32([[0, 0], [0, 0]]), [0.0, 0.0], [100.0, 100.0],
+                                np.float32([[0, 0], [0, 0]]), [50, 50], [0, 0])
+    with jax.disable_jit():
+        f, b, con = C.resolve(P, fish, balls, order)
+    for leaf in jax.tree_util.tree_leaves((f, b)):
+        assert np.isfinite(np.asarray(leaf)).all()
+    assert np.asarray(con.fish_fish).all()
+
+
+# --------------------------------------------------------------------------------------------------------
+# Long open-loop replay (slow)
+# --------------------------------------------------------------------------------------------------------
+@pytest.mark.skipif(not os.environ.get("URWPG_SLOW"), reason="compiles the whole pass (~2 min); URWPG_SLOW=1")
+def test_resolve__replays_demo_match_open_loop_until_the_exchange() -> None:
+    """Open-loop replay of match3v3_demo_600 from its start: fish, ball and flags exact for cycles 1..299."""
     from urwpg_jax import shapes as SH
-    from urwpg_jax.state import BallState, FishState
 
     tr = json.loads((HERE / "match3v3_demo_600.json").read_text())["trace"]
     fl = [f for t in tr[0]["teams"] for f in t["fish"]]
@@ -184,13 +490,11 @@ def test_resolve__replays_demo_match_until_cycle_66() -> None:
 
     @jax.jit
     def step(fish, balls, dec, remaining):  # noqa: ANN001, ANN202
-        fish = FI.locomotion(P, FI.set_decisions(fish, dec), jnp.zeros((nf, 3), jnp.float32))
-        balls = BA.update_ball(P, balls, jnp.zeros((1,), jnp.float32))
-        fish, balls, con = C.resolve(P, fish, balls, order)
+        fish, balls, con = _one_cycle(P, fish, balls, dec, order)
         tail = SH.tail_angles(fish.target_vcode, fish.target_tcode, 600 - remaining, 100, fish.init_phase, False)
         return fish.replace(tail=tail), balls, con
 
-    for c in range(1, 67):
+    for c in range(1, 300):
         dec = jnp.asarray(np.int32([f["dec"] for t in tr[c - 1]["teams"] for f in t["fish"]]))
         fish, balls, con = step(fish, balls, dec, tr[c]["remaining"])
         efl = [f for t in tr[c]["teams"] for f in t["fish"]]
@@ -198,6 +502,5 @@ def test_resolve__replays_demo_match_until_cycle_66() -> None:
         _eq(fish.theta, [f["th"] for f in efl])
         b = tr[c]["ball"]
         _eq([balls.pos[0, 0], balls.pos[0, 1], balls.v[0], balls.vdir[0]], [b["X"], b["Z"], b["V"], b["VDir"]])
-        assert [("FISH_BALL" in f["col"]) for f in efl] == np.asarray(con.fish_ball).tolist()
-        assert [("FISH_FISH" in f["col"]) for f in efl] == np.asarray(con.fish_fish).tolist()
-        assert [("FISH_POOL" in f["col"]) for f in efl] == np.asarray(con.fish_pool).tolist()
+        for k, flag in FLAGS:
+            assert [(flag in f["col"]) for f in efl] == np.asarray(getattr(con, k)).tolist(), (c, flag)

@@ -105,3 +105,12 @@ def test_poly_circle__ball_beside_square_is_pushed_along_x() -> None:
     assert bool(r.hit)
     np.testing.assert_array_equal(np.asarray(r.normal), np.float32([-1, 0]))
     np.testing.assert_array_equal(np.asarray(r.mtv), np.float32([-8, 0]))
+
+
+def test_circle_circle__coincident_centres_give_a_zero_normal_not_nan() -> None:
+    """Two circles on one centre: a hit at distance 0 whose normal is the guarded zero vector (no NaN)."""
+    c = jnp.asarray(np.float32([12.5, -40]))
+    hit, n, dist = g.circle_circle(c, 58, c, 58)
+    assert bool(hit)
+    np.testing.assert_array_equal(np.asarray(n), [0, 0])
+    np.testing.assert_array_equal(np.asarray(dist), 0)

@@ -4,9 +4,14 @@ Order (spec 5.1): ball-obstacle (rect, round), ball-ball, then for each fish f1 
 fish-rect obstacle, fish-round obstacle, fish-fish against later fish, fish-ball, fish-border; then
 ball-border and ball-obstacle again. Everything updates in place, in that order.
 
-Geometry is always rebuilt from the current pose (``shapes.fish_shape``), which is what the original's
-``CalculateFishPostion`` calls amount to, except inside the detectors, where the original keeps polygon copies
-made before its corrections (stale geometry); those copies are kept here too.
+Stale geometry (as the original): each fish's collision polygons are rebuilt only when a detector calls
+``fish.CalculateFishPostion`` after one of its own corrections. Every ``CalculateFishPostion`` call in
+``Mission.ProcessCollision`` goes through a fresh ``RoboFish`` (``roboFish.CalculateFishPostion(.., ref f1)``)
+whose method writes the *fresh object's* fields, so it changes nothing on the fish: after the half-cycle
+rollback the second detection still sees the polygons the first one left, and a response nudge, heading change
+or wall clamp is not seen by later tests of the same cycle. The pass therefore carries, per fish, the pose its
+polygons were built at (``_Pass.gpos/gth``); the detectors take it as optional ``gpos``/``gth`` arguments.
+Inside the detectors the polygons are also copied before the corrections, as the original does.
 
 The response formulas are those of ``URWPGSim2D.Core.CollisionResponse`` (spec 5.3-5.6), in its float32
 operation order: velocities are split into normal and tangential parts through angles from ``acos``.
@@ -263,6 +268,26 @@ def _shape1(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array): 
     return jax.tree_util.tree_map(lambda a: a[0], s)
 
 
+def head_point(params: Params, pos: jax.Array, theta: jax.Array) -> jax.Array:
+    """``PolygonVertices[0]``, the head tip, of polygons built at (pos, theta): (..., 2) [mm].
+
+    The same float32 operations as ``shapes.fish_shape`` (``P + BL*h + 2*HL*h``, h = (float)cos/2), without
+    building the other polygons (tests check it equals ``fish_shape(...).hull[:, 0]`` bit for bit).
+    """
+    fg = params.fish
+    hs = jnp.sin(theta.astype(F64)).astype(F32) / F32(2)
+    hc = jnp.cos(theta.astype(F64)).astype(F32) / F32(2)
+    bl, head2 = np.float32(fg.body_length), F32(fg.head_length * 2)
+    p2x, p2z = pos[..., 0] + bl * hc, pos[..., 1] + bl * hs
+    return jnp.stack([p2x + head2 * hc, p2z + head2 * hs], -1)
+
+
+def _head1(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array) -> jax.Array:
+    """(2,) ``PolygonVertices[0]`` of one fish whose polygons were built at (pos, theta) (tail-independent)."""
+    del tail
+    return head_point(params, pos, theta)
+
+
 def _part_centers(parts: jax.Array) -> jax.Array:
     """(8, 2) vertex means of the 8 part polygons (true sizes)."""
     return jnp.stack([g.center(parts[i], n) for i, n in enumerate(PART_SIZES)])
@@ -280,46 +305,75 @@ def _keep_longest(best: Hit, maxdis: jax.Array, new: Hit, active: jax.Array) -> 
     return new.where(better, best), jnp.where(better, l.astype(F32), maxdis)
 
 
-def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array
-                     ) -> tuple[jax.Array, jax.Array, Hit]:
+def _geo(pos: jax.Array, theta: jax.Array, gpos: jax.Array | None, gth: jax.Array | None
+         ) -> tuple[jax.Array, jax.Array]:
+    """The pose the fish's polygons were built at; None means fresh (built at the current pose)."""
+    return (pos if gpos is None else gpos), (theta if gth is None else gth)
+
+
+def _rebuilt(hit: jax.Array, pos: jax.Array, theta: jax.Array, gpos: jax.Array, gth: jax.Array
+             ) -> tuple[jax.Array, jax.Array]:
+    """After ``fish.CalculateFishPostion`` (called on every hit) the polygons follow the current pose."""
+    return jnp.where(hit, pos, gpos), jnp.where(hit, theta, gth)
+
+
+def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array,
+                     gpos: jax.Array | None = None, gth: jax.Array | None = None
+                     ) -> tuple[jax.Array, jax.Array, Hit, jax.Array, jax.Array]:
     """``DetectCollisionBetweenFishAndBall`` for one fish and one ball: gates, 8 parts, in-place corrections.
 
-    Args: pos (2,), theta (), tail (3,) of the fish; bpos (2,) ball. Returns (fish pos, ball pos, result).
+    The fish's polygons are those it holds, built at the pose (gpos, gth), which the collision pass may have
+    moved the fish away from (stale geometry, see :func:`resolve`); corrections move ``pos``.
+
+    Args: pos (2,), theta (), tail (3,) of the fish; bpos (2,) ball; gpos (2,), gth () the pose of its
+      polygons (None: the current pose).
+    Returns: (fish pos, ball pos, result, gpos, gth) with the polygon pose after the call.
     """
     fg, rb = params.fish, params.ball_radius
-    shp = _shape1(params, pos, theta, tail)
+    gpos, gth = _geo(pos, theta, gpos, gth)
+    shp = _shape1(params, gpos, gth, tail)
     gate_root = F32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
     gate_body = gate_root & (F32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
     gate_tail = gate_root & (F32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
     best, maxdis = Hit.none(), F32(0)
-    for part in BALL_BODY_PARTS:  # polygons copied before any correction (stale), ball moves in place
+    any_hit = jnp.zeros((), bool)
+    for part in BALL_BODY_PARTS:  # the three body polygons are copied before any correction; the ball moves
         r = g.poly_circle(shp.parts[part], PART_SIZES[part], bpos, rb, static=False)
         h = gate_body & r.hit
         pos = jnp.where(h, pos + r.mtv * F32(0.5), pos)
         push = (F32(1.5) * r.mtv) * F32(0.5) if part != BODY else r.mtv * F32(0.5)
         bpos = jnp.where(h, bpos - push, bpos)
         best, maxdis = _keep_longest(best, maxdis, r, gate_body)
-    parts = _shape1(params, pos, theta, tail).parts  # the tail polygons are copied after the body corrections
+        any_hit = any_hit | h
+    gpos, gth = _rebuilt(any_hit, pos, theta, gpos, gth)
+    parts = _shape1(params, gpos, gth, tail).parts  # the tail polygons are copied after the body part
     for part in BALL_TAIL_PARTS:
         r = g.poly_circle(parts[part], PART_SIZES[part], bpos, rb, static=False)
         h = gate_tail & r.hit
         pos = jnp.where(h, pos + r.mtv * F32(0.5), pos)
         bpos = jnp.where(h, bpos - r.mtv * F32(0.5), bpos)
         best, maxdis = _keep_longest(best, maxdis, r, gate_tail)
-    return pos, bpos, best
+        any_hit = any_hit | h
+    gpos, gth = _rebuilt(any_hit, pos, theta, gpos, gth)
+    return pos, bpos, best, gpos, gth
 
 
 def detect_fish_fish(params: Params, pos1: jax.Array, th1: jax.Array, tail1: jax.Array, pos2: jax.Array,
-                     th2: jax.Array, tail2: jax.Array) -> tuple[jax.Array, jax.Array, Hit]:
+                     th2: jax.Array, tail2: jax.Array, gpos1: jax.Array | None = None,
+                     gth1: jax.Array | None = None, gpos2: jax.Array | None = None,
+                     gth2: jax.Array | None = None) -> tuple[jax.Array, ...]:
     """``DetectCollisionBetweenTwoFishes``: circle gates, 64 part-pair SATs on polygons copied once.
 
     Because the polygons are not rebuilt between the 64 tests, the tests are independent and run as one
-    batch; only the corrections (f1 += MTV/2, f2 -= MTV/2) are summed in the original's order.
-    Returns (pos1, pos2, result) with the normal pointing f2 -> f1.
+    batch; only the corrections (f1 += MTV/2, f2 -= MTV/2) are summed in the original's order. The polygons
+    and gate circles are those each fish holds, built at (gpos, gth) (None: the current pose).
+    Returns (pos1, pos2, result, gpos1, gth1, gpos2, gth2), the normal pointing f2 -> f1.
     """
     fg = params.fish
-    s1 = _shape1(params, pos1, th1, tail1)
-    s2 = _shape1(params, pos2, th2, tail2)
+    gpos1, gth1 = _geo(pos1, th1, gpos1, gth1)
+    gpos2, gth2 = _geo(pos2, th2, gpos2, gth2)
+    s1 = _shape1(params, gpos1, gth1, tail1)
+    s2 = _shape1(params, gpos2, gth2, tail2)
     rr, br, tr = F32(2 * fg.root_radius), fg.body_radius, fg.tail_radius
     gate_root = rr >= g.length(*(s1.root_center - s2.root_center))
     gates = jnp.stack([
@@ -345,7 +399,10 @@ def detect_fish_fish(params: Params, pos1: jax.Array, th1: jax.Array, tail1: jax
         return p1, p2, best, maxdis
 
     pos1, pos2, best, _ = jax.lax.fori_loop(0, FISH_PAIRS.shape[0], body, (pos1, pos2, Hit.none(), F32(0)))
-    return pos1, pos2, best
+    any_hit = jnp.any(active)
+    gpos1, gth1 = _rebuilt(any_hit, pos1, th1, gpos1, gth1)
+    gpos2, gth2 = _rebuilt(any_hit, pos2, th2, gpos2, gth2)
+    return pos1, pos2, best, gpos1, gth1, gpos2, gth2
 
 
 def _goal_block(params: Params, p: jax.Array) -> jax.Array:
@@ -360,14 +417,19 @@ def _pad5(poly4: jax.Array) -> jax.Array:
     return jnp.concatenate([poly4, poly4[-1:]], 0)
 
 
-def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array
-                       ) -> tuple[jax.Array, jax.Array]:
+def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array,
+                       gpos: jax.Array | None = None, gth: jax.Array | None = None
+                       ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
     """``DetectCollisionBetweenFishAndBorder``: goal block of the quadrant (full MTV), then the hull clamp.
 
-    Positional only (Mission never calls the border response). Returns (pos, FISH_POOL flag).
+    Positional only (Mission never calls the border response). The skip test, the part polygons and the
+    extreme-vertex indices come from the polygons the fish holds (built at (gpos, gth)); the quadrant comes
+    from the current position. The wall clamps read the hull as rebuilt after a block hit, else the held one.
+    Returns (pos, FISH_POOL flag, gpos, gth).
     """
     fd, fg = params.field, params.fish
-    shp = _shape1(params, pos, theta, tail)
+    gpos, gth = _geo(pos, theta, gpos, gth)
+    shp = _shape1(params, gpos, gth, tail)
     rc = shp.root_center
     inside = ((rc[0] > F32(fd.left + fd.goal_depth + fg.root_radius))
               & (rc[0] < F32(fd.right - fd.goal_depth - fg.root_radius))
@@ -389,7 +451,9 @@ def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: j
         ri = jax.tree_util.tree_map(lambda a, i=i: a[i], r)
         p = jnp.where(ri.hit, p + ri.mtv, p)
         best, maxdis = _keep_longest(best, maxdis, ri, ri.hit)
-    hull = _shape1(params, p, theta, tail).hull  # rebuilt by CalculateFishPostion after any block hit
+    block_hit = jnp.any(r.hit)
+    gp, gt = _rebuilt(block_hit, p, theta, gpos, gth)
+    hull = jnp.where(block_hit, _shape1(params, p, theta, tail).hull, hull0)
     mx, mz = best.mtv[0], best.mtv[1]
     top_half = q % 2 == 0  # LT, RT
     left_half = q < 2
@@ -407,7 +471,8 @@ def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: j
     x = jnp.where(hit_right, x - (((hx_max + mx) - F32(fd.right)) + F32(5)), x)
     out = jnp.stack([x, z])
     flag = best.hit | hit_top | hit_bot | hit_left | hit_right
-    return jnp.where(inside, pos, out), ~inside & flag
+    return (jnp.where(inside, pos, out), ~inside & flag, jnp.where(inside, gpos, gp),
+            jnp.where(inside, gth, gt))
 
 
 def detect_ball_border(params: Params, bpos: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -440,11 +505,18 @@ def detect_ball_border(params: Params, bpos: jax.Array) -> tuple[jax.Array, jax.
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class _Pass:
-    """Mutable state of the pass (one match)."""
+    """Mutable state of the pass (one match).
+
+    ``gpos``/``gth`` are the pose each fish's collision polygons were last built at. Only the detectors'
+    own ``fish.CalculateFishPostion`` calls rebuild them: Mission's calls go through a fresh ``RoboFish``
+    and write its fields, not the fish's (docs/physics.md), so rollbacks and responses leave them stale.
+    """
 
     pos: jax.Array  # (N, 2)
     theta: jax.Array  # (N,)
     vdir: jax.Array  # (N,)
+    gpos: jax.Array  # (N, 2)
+    gth: jax.Array  # (N,)
     bpos: jax.Array  # (M, 2)
     bv: jax.Array  # (M,)
     bvdir: jax.Array  # (M,)
@@ -495,7 +567,7 @@ def _ball_ball(params: Params, st: _Pass) -> _Pass:
     rb = params.ball_radius
     m_balls = st.bpos.shape[0]
     for k in range(m_balls):
-        vk = velocity_vector(st.bv[k], st.bvdir[k])
+        vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
         for m in range(k + 1, m_balls):
             vm = velocity_vector(st.bv[m], st.bvdir[m])
 
@@ -527,8 +599,8 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
     tail = fish.tail[f1]
 
     def apply(st: _Pass, res: Hit) -> _Pass:
-        shp = _shape1(params, st.pos[f1], st.theta[f1], tail)
-        v2, dw = response_fish_obstacle(res.normal, vel, shp.head, st.pos[f1], res.action, st.theta[f1], clean)
+        head = _head1(params, st.gpos[f1], st.gth[f1], tail)  # f1.PolygonVertices[0], as held
+        v2, dw = response_fish_obstacle(res.normal, vel, head, st.pos[f1], res.action, st.theta[f1], clean)
         h = res.hit
         th = jnp.where(h, st.theta[f1] + dw * F32(0.01), st.theta[f1])
         p = jnp.where(h, st.pos[f1] + v2 * F32(0.01), st.pos[f1])
@@ -536,47 +608,57 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
         return dataclasses.replace(st, theta=st.theta.at[f1].set(th), pos=st.pos.at[f1].set(p),
                                    vdir=st.vdir.at[f1].set(vd), f_obst=st.f_obst.at[f1].set(st.f_obst[f1] | h))
 
-    for n in range(obst.rect.shape[0]):
+    def groups(st: _Pass, order: tuple, gate_fn, test, tail1_bug: bool) -> _Pass:  # noqa: ANN001
         pos, th = st.pos[f1], st.theta[f1]
-        shp = _shape1(params, pos, th, tail)
-        oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
-        gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
-        gate_b = gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc)))
-        gate_t = gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc)))
-        poly = _pad5(obst.rect[n])
-        pc = g.center(obst.rect[n], 4)
+        gp, gt = st.gpos[f1], st.gth[f1]
+        shp = _shape1(params, gp, gt, tail)
+        gates = gate_fn(shp)
         best, maxdis = Hit.none(), F32(0)
-        for group, gt in (((TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL), gate_t),
-                          ((BODY, LEFT_PECTORAL, RIGHT_PECTORAL), gate_b)):
-            parts = _shape1(params, pos, th, tail).parts  # each group is copied when its gate opens
+        for group, gi in order:
+            parts = _shape1(params, gp, gt, tail).parts  # each group is copied when its gate opens
+            any_hit = jnp.zeros((), bool)
             for part in group:
-                r = g.sat(parts[part], poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
-                          g.center(parts[part], PART_SIZES[part]), pc, static=True)
-                h = gt & r.hit
-                pos = jnp.where(h, pos + r.mtv, pos)
-                best, maxdis = _keep_longest(best, maxdis, r, gt)
-        st = apply(dataclasses.replace(st, pos=st.pos.at[f1].set(pos)), best)
-    for n in range(obst.round_center.shape[0]):
-        pos, th = st.pos[f1], st.theta[f1]
-        shp = _shape1(params, pos, th, tail)
-        oc, orad = obst.round_center[n], obst.round_radius[n]
-        gate = (F32(fg.root_radius) + orad.astype(F32)) >= g.length(*(shp.root_center - oc))
-        gate_b = gate & ((F32(fg.body_radius) + orad.astype(F32)) >= g.length(*(shp.body_center - oc)))
-        gate_t = gate & ((F32(fg.tail_radius) + orad.astype(F32)) >= g.length(*(shp.tail_center - oc)))
-        best, maxdis = Hit.none(), F32(0)
-        for group, gt in (((BODY, LEFT_PECTORAL, RIGHT_PECTORAL), gate_b),
-                          ((TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL), gate_t)):
-            parts = _shape1(params, pos, th, tail).parts
-            for part in group:
-                # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
-                # the end and mutates the edge list; we use the circle test with the normal flipped to push
-                # the fish out (MTV points obstacle -> fish).
-                r = _poly_round(parts[part], PART_SIZES[part], oc, orad)
-                h = gt & r.hit
-                step = best.mtv if (part == TAIL1 and not clean) else r.mtv  # the original adds result's MTV
+                r = test(parts[part], part)
+                h = gates[gi] & r.hit
+                step = best.mtv if (part == TAIL1 and tail1_bug and not clean) else r.mtv
                 pos = jnp.where(h, pos + step, pos)
-                best, maxdis = _keep_longest(best, maxdis, r, gt)
-        st = apply(dataclasses.replace(st, pos=st.pos.at[f1].set(pos)), best)
+                best, maxdis = _keep_longest(best, maxdis, r, gates[gi])
+                any_hit = any_hit | h
+            gp, gt = _rebuilt(any_hit, pos, th, gp, gt)
+        st = dataclasses.replace(st, pos=st.pos.at[f1].set(pos), gpos=st.gpos.at[f1].set(gp),
+                                 gth=st.gth.at[f1].set(gt))
+        return apply(st, best)
+
+    tail_parts = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
+    body_parts = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
+    for n in range(obst.rect.shape[0]):
+        oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
+        poly, pc = _pad5(obst.rect[n]), g.center(obst.rect[n], 4)
+
+        def gate_rect(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+            gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
+            return (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
+                    gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
+
+        def sat_rect(part_poly, part, poly=poly, pc=pc):  # noqa: ANN001, ANN202
+            return g.sat(part_poly, poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
+                         g.center(part_poly, PART_SIZES[part]), pc, static=True)
+        st = groups(st, ((tail_parts, 0), (body_parts, 1)), gate_rect, sat_rect, False)
+    for n in range(obst.round_center.shape[0]):
+        oc, orad = obst.round_center[n], obst.round_radius[n]
+
+        def gate_round(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+            of = orad.astype(F32)
+            gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - oc))
+            return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - oc))),
+                    gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - oc))))
+
+        def test_round(part_poly, part, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+            # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
+            # the end and mutates the edge list; we use the circle test with the normal pointing obstacle ->
+            # fish. The original's tail-1 branch adds the running result's MTV (kept unless clean).
+            return _poly_round(part_poly, PART_SIZES[part], oc, orad)
+        st = groups(st, ((body_parts, 0), (tail_parts, 1)), gate_round, test_round, True)
     return st
 
 
@@ -587,69 +669,72 @@ def _poly_round(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> Hit:
 
 def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f2: jax.Array,
                     v1: jax.Array) -> _Pass:
-    """One f1-f2 pair: detection, half-cycle rollback and second detection, response."""
+    """One f1-f2 pair: detection, half-cycle rollback and second detection, response.
+
+    The second detection runs on the polygons left by the first (Mission's rebuild after the rollback does
+    not reach the fish), so only the positions it corrects are rolled back.
+    """
     clean = params.physics == "clean"
     t1, t2 = fish.tail[f1], fish.tail[f2]
     v2 = velocity_vector(fish.v[f2], st.vdir[f2])
-    p1, p2, r1 = detect_fish_fish(params, st.pos[f1], st.theta[f1], t1, st.pos[f2], st.theta[f2], t2)
+    th1, th2 = st.theta[f1], st.theta[f2]
+    p1, p2, r1, g1, gt1, g2, gt2 = detect_fish_fish(params, st.pos[f1], th1, t1, st.pos[f2], th2, t2,
+                                                    st.gpos[f1], st.gth[f1], st.gpos[f2], st.gth[f2])
 
     def hit_branch(_: None) -> tuple:
         q1 = p1 - F32(0.05) * v1
         q2 = p2 - v2 * F32(0.05)
-        q1b, q2b, r2 = detect_fish_fish(params, q1, st.theta[f1], t1, q2, st.theta[f2], t2)
+        q1b, q2b, r2, g1b, gt1b, g2b, gt2b = detect_fish_fish(params, q1, th1, t1, q2, th2, t2, g1, gt1, g2, gt2)
         a1 = jnp.where(r2.hit, q1b, p1)
         a2 = jnp.where(r2.hit, q2b, p2)
         res = r2.where(r2.hit, r1) if clean else r2
-        h1 = _shape1(params, a1, st.theta[f1], t1).head
-        h2 = _shape1(params, a2, st.theta[f2], t2).head
-        va, vb, dwa, dwb = response_fish_fish(res.normal, v1, v2, h1, h2, a1, a2, res.action, st.theta[f1],
-                                              st.theta[f2], clean)
-        th1 = st.theta[f1] + dwa * F32(0.01)
-        a1 = a1 + va * F32(0.01)
-        vd1 = st.vdir[f1] + dwa * F32(0.01)
-        th2 = st.theta[f2] + dwb * F32(0.01)
-        a2 = a2 + vb * F32(0.01)
-        vd2 = st.vdir[f2] + dwb * F32(0.01)
-        return a1, a2, th1, th2, vd1, vd2, r2.hit
+        h1 = _head1(params, g1b, gt1b, t1)  # PolygonVertices[0] as the fish holds it
+        h2 = _head1(params, g2b, gt2b, t2)
+        va, vb, dwa, dwb = response_fish_fish(res.normal, v1, v2, h1, h2, a1, a2, res.action, th1, th2, clean)
+        return (a1 + va * F32(0.01), a2 + vb * F32(0.01), th1 + dwa * F32(0.01), th2 + dwb * F32(0.01),
+                st.vdir[f1] + dwa * F32(0.01), st.vdir[f2] + dwb * F32(0.01), r2.hit, g1b, gt1b, g2b, gt2b)
 
     def miss_branch(_: None) -> tuple:
-        return p1, p2, st.theta[f1], st.theta[f2], st.vdir[f1], st.vdir[f2], jnp.zeros((), bool)
+        return (p1, p2, th1, th2, st.vdir[f1], st.vdir[f2], jnp.zeros((), bool), g1, gt1, g2, gt2)
 
-    a1, a2, th1, th2, vd1, vd2, h2 = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
+    a1, a2, n1, n2, vd1, vd2, h2, g1, gt1, g2, gt2 = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
     flag = r1.hit | h2
     return dataclasses.replace(
-        st, pos=st.pos.at[f1].set(a1).at[f2].set(a2), theta=st.theta.at[f1].set(th1).at[f2].set(th2),
-        vdir=st.vdir.at[f1].set(vd1).at[f2].set(vd2),
+        st, pos=st.pos.at[f1].set(a1).at[f2].set(a2), theta=st.theta.at[f1].set(n1).at[f2].set(n2),
+        vdir=st.vdir.at[f1].set(vd1).at[f2].set(vd2), gpos=st.gpos.at[f1].set(g1).at[f2].set(g2),
+        gth=st.gth.at[f1].set(gt1).at[f2].set(gt2),
         f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
 
 
 def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array) -> _Pass:
-    """Fish f1 and ball k: detection, rollback, second detection, response (spec 5.3)."""
+    """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
     tail = fish.tail[f1]
     vb = velocity_vector(st.bv[k], st.bvdir[k])
     th = st.theta[f1]
-    p, b, r1 = detect_fish_ball(params, st.pos[f1], th, tail, st.bpos[k])
+    p, b, r1, gp, gt = detect_fish_ball(params, st.pos[f1], th, tail, st.bpos[k], st.gpos[f1], st.gth[f1])
 
     def hit_branch(_: None) -> tuple:
         q = p - F32(0.05) * v1
         c = b - vb * F32(0.05)
-        q2, c2, r2 = detect_fish_ball(params, q, th, tail, c)
+        q2, c2, r2, gp2, gt2 = detect_fish_ball(params, q, th, tail, c, gp, gt)
         pf = jnp.where(r2.hit, q2, p)
         pb = jnp.where(r2.hit, c2, b)
         res = r2.where(r2.hit, r1) if clean else r2
-        head = _shape1(params, pf, th, tail).head
+        head = _head1(params, gp2, gt2, tail)
         vf2, vb2, dw = response_fish_ball(res.normal, v1, vb, head, pf, res.action, th, clean)
         sp, d = speed_and_direction(vb2, vb2[1])
-        return (th + dw * F32(0.01), pf + vf2 * F32(0.01), st.vdir[f1] + dw * F32(0.01), pb, sp, d, r2.hit)
+        return (th + dw * F32(0.01), pf + vf2 * F32(0.01), st.vdir[f1] + dw * F32(0.01), pb, sp, d, r2.hit,
+                gp2, gt2)
 
     def miss_branch(_: None) -> tuple:
-        return th, p, st.vdir[f1], b, st.bv[k], st.bvdir[k], jnp.zeros((), bool)
+        return th, p, st.vdir[f1], b, st.bv[k], st.bvdir[k], jnp.zeros((), bool), gp, gt
 
-    th2, pf, vd, pb, sp, d, h2 = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
+    th2, pf, vd, pb, sp, d, h2, gp, gt = jax.lax.cond(r1.hit, hit_branch, miss_branch, None)
     flag = r1.hit | h2
     return dataclasses.replace(
         st, theta=st.theta.at[f1].set(th2), pos=st.pos.at[f1].set(pf), vdir=st.vdir.at[f1].set(vd),
+        gpos=st.gpos.at[f1].set(gp), gth=st.gth.at[f1].set(gt),
         bpos=st.bpos.at[k].set(pb), bv=st.bv.at[k].set(sp), bvdir=st.bvdir.at[k].set(d),
         f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag))
 
@@ -672,6 +757,11 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
             obstacles: Obstacles | None = None) -> tuple[FishState, BallState, Contacts]:
     """``Mission.ProcessCollision`` for one match (spec 5.1), sequential and in place.
 
+    Geometry: each fish enters with polygons built at its current pose (``ProcessFishLocomotion`` rebuilt
+    them). Inside the pass they are rebuilt only by the detectors, on a hit; every other move (rollback,
+    response nudge, wall clamp, heading change) leaves them where they were, and later tests of the same cycle
+    see them there, as in the original.
+
     Args:
       params: constants (``params.physics`` selects "urwpg" or "clean").
       fish: (N,) fish after this cycle's locomotion; ``fish.tail`` holds the tail angles in force.
@@ -685,7 +775,8 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     m = balls.pos.shape[0]
     obst = Obstacles.empty() if obstacles is None else obstacles
     zn, zm = jnp.zeros((n,), bool), jnp.zeros((m,), bool)
-    st = _Pass(pos=fish.pos.astype(F32), theta=fish.theta.astype(F32), vdir=fish.vdir.astype(F32),
+    pos, theta = fish.pos.astype(F32), fish.theta.astype(F32)
+    st = _Pass(pos=pos, theta=theta, vdir=fish.vdir.astype(F32), gpos=pos, gth=theta,
                bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
                f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm)
     st = _ball_obstacles(params, st, obst)
@@ -704,8 +795,10 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
         st = jax.lax.fori_loop(0, n, pair, st)
         for k in range(m):
             st = _fish_ball(params, st, fish, f1, k, v1)
-        p, flag = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1])
-        return dataclasses.replace(st, pos=st.pos.at[f1].set(p), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
+        p, flag, gp, gt = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1], st.gpos[f1],
+                                             st.gth[f1])
+        return dataclasses.replace(st, pos=st.pos.at[f1].set(p), gpos=st.gpos.at[f1].set(gp),
+                                   gth=st.gth.at[f1].set(gt), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
     st = _ball_border(params, st)
