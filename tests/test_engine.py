@@ -1,4 +1,4 @@
-"""The per-cycle engine against the original: open-loop replay of a recorded 600-cycle 3v3 (noise off)."""
+"""The per-cycle engine against the original: open-loop replay of a recorded 3v3 (noise off)."""
 
 from __future__ import annotations
 
@@ -25,38 +25,14 @@ def demo():
     return golden_arrays(load_match("match3v3_demo_600.json")["trace"], 3)
 
 
-@pytest.fixture(scope="module")
-def demo_traj(demo):
-    """The demo match replayed through the engine with the real collision pass (compiled once)."""
-    return _replay(urwpg_jax.make("match3v3", noise=False, total_seconds=60), demo, 600)
-
-
 def test_engine__contact_free_cycles_match_without_collisions(demo):
     """Cycles 0..43 of the demo (before the first contact) agree bit for bit with collisions off."""
     traj = _replay(urwpg_jax.make("match3v3", noise=False, total_seconds=60, collide=no_collisions), demo, 43)
     assert compare_trajectory(traj, demo, upto=44) == []
 
 
-def test_engine__demo_prefix_with_fish_ball_contacts(demo_traj, demo):
-    """With the real collisions the first 66 cycles (fresh fish-ball and fish-fish contacts) agree exactly."""
-    assert compare_trajectory(demo_traj, demo, upto=67) == []
-
-
-@pytest.mark.xfail(strict=True, reason="cycle 67: sustained fish-fish contact (Team2 fish 0/2) response differs "
-                   "in collisions.resolve (heading nudge missing, ~2 mm); see the engine report")
-def test_engine__demo_600_cycles_bit_exact(demo_traj, demo):
-    """All 600 cycles, including the exchange at 300 and clutch time at 600, agree bit for bit."""
-    assert compare_trajectory(demo_traj, demo) == []
-
-
-def test_engine__clock_exchange_and_clutch_follow_the_recording(demo_traj, demo):
-    """Clock, exchange (cycle 300) and clutch time (cycle 600: period 3, 3000 cycles) follow the original."""
-    np.testing.assert_array_equal(np.asarray(demo_traj.remaining_cycles), demo["remaining"])
-    np.testing.assert_array_equal(np.asarray(demo_traj.exchanged), demo["exchanged"])
-    np.testing.assert_array_equal(np.asarray(demo_traj.period), demo["period"])
-    np.testing.assert_array_equal(np.asarray(demo_traj.scores), demo["score"])
-    # the reset cycles straighten the tails, as the message box's IsPauseNeeded does
-    assert np.all(np.asarray(demo_traj.fish.tail[300]) == 0) and np.all(np.asarray(demo_traj.fish.tail[600]) == 0)
+# The full 600-cycle replays with the real collision pass (demo, chase, goal, crowd, 1v1, 5v5, with the
+# exchange, clutch time and goals) are in tests/test_golden_matches.py, batched into one compile per mission.
 
 
 def test_engine__decisions_shape_is_checked():
