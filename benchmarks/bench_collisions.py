@@ -1,13 +1,15 @@
 """Throughput of the batched collision pass (urwpg_jax.collisions_fast) in crowded 3v3 play.
 
 Usage:
-  python benchmarks/bench_collisions.py [--quick] [--devices 1|2] [--ref] [--batches 64,256,...]
+  python benchmarks/bench_collisions.py [--quick] [--devices 1|2] [--ref] [--batches 64,256,...] [--kernels]
 
 Reports, per batch size B and design variant: compile seconds and fish-steps/s of one collision pass
 (``resolve_batch_fast`` on scenes where all six fish pile on the ball, near walls and goal blocks too),
 the fraction of live (gated-in) columns, and with ``--ref`` the vmapped reference (``collisions.resolve``)
 at a small B. ``--devices 2`` shards the batch over two host CPU devices (a fresh process is needed:
-XLA's device count is fixed when JAX starts). Timings: best of a few calls, machine shared, +-10 % or worse.
+XLA's device count is fixed when JAX starts). ``--kernels`` times each stage kernel alone (fish-fish,
+fish-ball, fish-border) on C gathered columns: microseconds per column per stage, the profile that says
+which stage to work on. Timings: best of a few calls, machine shared, +-10 % or worse.
 """
 
 from __future__ import annotations
@@ -97,6 +99,35 @@ def live_fraction(params, fish, balls, order) -> dict[str, float]:  # noqa: ANN0
     return {"pair": pair, "ball": ball}
 
 
+def kernel_profile(params, c: int = 256) -> None:  # noqa: ANN001
+    """Time the fish-fish, fish-ball and fish-border stage kernels alone on c crowded columns."""
+    import jax
+
+    from urwpg_jax import collisions_fast as CF
+
+    fish, balls, _ = crowd(0, c)
+    p, t, th, vd = fish.pos, fish.tail, fish.theta, fish.vdir
+
+    def fa(i: int) -> list:  # x, z, th, vd, held x, z, th, three tail angles of fish i
+        return [p[:, i, 0], p[:, i, 1], th[:, i], vd[:, i], p[:, i, 0], p[:, i, 1], th[:, i],
+                t[:, i, 0], t[:, i, 1], t[:, i, 2]]
+
+    v1x, v1z = CF._vel(fish.v[:, 0], vd[:, 0])
+    b = fa(1)
+    cases = {
+        "fish-fish": (CF._pair_kernel, fa(0) + [v1x, v1z] + b[:4] + [fish.v[:, 1]] + b[4:]),
+        "fish-ball": (CF._ball_kernel, fa(0) + [v1x, v1z, balls.pos[:, 0, 0], balls.pos[:, 0, 1], balls.v[:, 0],
+                                                balls.vdir[:, 0]]),
+        "fish-border": (CF._border_kernel, [fa(0)[k] for k in (0, 1, 2, 4, 5, 6, 7, 8, 9)]),
+    }
+    print(f"| stage kernel | C | compile s | ms/call | us per column-stage |")
+    print("|---|---|---|---|---|")
+    for name, (k, args) in cases.items():
+        fn = jax.jit(lambda *a, k=k: k(params, *a))
+        comp, dt = _time(fn, args, 7)
+        print(f"| {name} | {c} | {comp:.1f} | {dt * 1e3:.2f} | {dt * 1e6 / c:.1f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="B = 64, 256 and the default variant only")
@@ -104,6 +135,7 @@ def main() -> None:
     ap.add_argument("--ref", action="store_true", help="also time the vmapped reference at B=32 (slow compile)")
     ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
     ap.add_argument("--variants", default=None, help="comma-separated: compact, compact/4, select, cond")
+    ap.add_argument("--kernels", action="store_true", help="also time each stage kernel alone (C=256 columns)")
     args = ap.parse_args()
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
     from urwpg_jax import _xla_setup
@@ -119,6 +151,8 @@ def main() -> None:
     from urwpg_jax.params import Params
 
     params = Params.default(pose_noise=False, obs_noise=False)
+    if args.kernels:
+        kernel_profile(params)
     batches = [int(x) for x in args.batches.split(",")] if args.batches else (
         [64, 256] if args.quick else [64, 256, 1024, 4096])
     variants = args.variants.split(",") if args.variants else (

@@ -1,8 +1,9 @@
 """The batched collision pass (collisions_fast) against the reference collisions.resolve, bit for bit.
 
-The reference compiles for ~2 min (its vmapped jit even crashes XLA's compiler), so it is jitted once per
-match shape for ONE match and run match by match; the fast pass runs batched (its own compile is ~70 s on a loaded 2-core machine),
-so every comparison needs URWPG_SLOW=1; only the input checks run always.
+The reference compiles for ~1.5 min (its vmapped jit even crashes XLA's compiler), so it is jitted once per
+match shape for ONE match and run match by match; the fast pass runs batched (~30-50 s compile on the loaded
+2-core machine). Both are compiled once for the module, so the crowded 3v3 comparisons run by default; the
+other variants (more compiles) need URWPG_SLOW=1.
 """
 
 from __future__ import annotations
@@ -78,10 +79,9 @@ def fast_3v3():  # noqa: ANN201
     return jax.jit(lambda f, b, o: CF.resolve_batch_fast(P, f, b, o, capacity=4))
 
 
-@SLOW
 def test_resolve_batch_fast__crowded_3v3_equals_reference(fast_3v3) -> None:  # noqa: ANN001
-    """8 crowded 3v3 scenes (piles, walls, goal corners, exchanged order): every output leaf bit-identical."""
-    fish, balls, order = crowd(0, 8, 3)
+    """16 crowded 3v3 scenes (piles, walls, goal corners, exchanged order): every output leaf bit-identical."""
+    fish, balls, order = crowd(0, 16, 3)
     assert_same(fast_3v3(fish, balls, order), reference(P, fish, balls, order))
 
 
@@ -103,10 +103,9 @@ def test_resolve_batch_fast__bad_order_shape_is_refused() -> None:
         CF.resolve_batch_fast(P, fish, balls, order[0])
 
 
-@SLOW
 def test_resolve_batch_fast__several_cycles_3v3(fast_3v3) -> None:  # noqa: ANN001
-    """32 scenes fed back through 3 passes (multi-stage dependencies, held geometry) stay bit-identical."""
-    fish, balls, order = crowd(2, 32, 3)
+    """16 scenes fed back through 3 passes (multi-stage dependencies, held geometry) stay bit-identical."""
+    fish, balls, order = crowd(2, 16, 3)
     for _ in range(3):
         got = fast_3v3(fish, balls, order)
         assert_same(got, reference(P, fish, balls, order))

@@ -38,7 +38,10 @@ def test_match1v1__foul2_penalty_is_8_seconds():
 
 
 def test_match5v5__foul3_and_alternating_penalty_spots():
-    """5v5: left defenders 1 and 2 beyond x=+500 are fouled (foul 3) and sit at x = -45, +90 on the top line."""
+    """5v5: left defenders 1 and 2 beyond x=+500 are fouled (foul 3) and sit at x = 0, +90 on the top line.
+
+    (0.25 + 0.5(k-0.5)(-1)^k) * 2BW for k = 1, 2; the original parks its first FOUL3 fish at x = 0 in the
+    recorded match5v5_chase_600.)"""
     m = urwpg_jax.make("match5v5", noise=False, collide=no_collisions, minutes=1)
     run = _runner(m)
     s = m.init(jax.random.key(0))
@@ -47,7 +50,7 @@ def test_match5v5__foul3_and_alternating_penalty_spots():
                                       .at[2].set(jnp.array([700.0, -300.0]))))
     s = run(s)
     assert np.asarray(s.rules.foul_flag).tolist() == [0, FOUL3, FOUL3] + [0] * 7
-    np.testing.assert_array_equal(np.asarray(s.fish.pos[1:3]), [[-45, -1580], [90, -1580]])
+    np.testing.assert_array_equal(np.asarray(s.fish.pos[1:3]), [[0, -1580], [90, -1580]])
     assert np.all(np.asarray(s.fish.theta[1:3]) == HALF_PI_F)
     assert np.asarray(s.rules.fouls).tolist() == [2, 0]
 

@@ -168,18 +168,50 @@ def test_striker__in_front_of_the_ball_detours_beside_it() -> None:
 
 @pytest.mark.parametrize("is_left", [True, False])
 def test_striker__lined_up_behind_the_ball_pushes_towards_the_goal(is_left: bool) -> None:
-    """Close behind the ball and facing the goal: Dribble from the head, fast and straight."""
+    """On the ball->goal line behind the ball, facing the goal: steer at the point push_lead_mm = 100 beyond
+    the ball towards the goal, straight ahead: no heading error, so VCode = push_vcode = 7 and TCode 7.
+    """
     pos, th = [[-250.0, 0.0], [-1100.0, 0.0]], [0.0, 0.0]
     if not is_left:
         pos, th = _mirror(pos, th)
     obs = _obs(_view(pos, th), (0.0, 0.0), is_left)
     p = PLAN(S.default_gains(), obs)
-    assert int(p.mode[0]) == S.MODE_PUSH and bool(p.steer_head[0])
+    assert int(p.mode[0]) == S.MODE_PUSH
+    np.testing.assert_allclose(p.steer_dest[0], [100.0 if is_left else -100.0, 0.0], atol=1e-3)
     dec, times = DECIDE(STRIKER.default_params, obs, KEY, STRIKER.init_state(2))
-    # Straight (the heading error is under theta1); the head is 290 mm from the push point (150 mm beyond the
-    # ball), within dribble_dis_mm = 300, so VCode2 = 10.
-    assert dec[0].tolist() == [10, 7]
+    assert dec[0].tolist() == [7, 7]
     assert int(times[0]) == 0
+
+
+@pytest.mark.parametrize(("pos", "theta", "mode"), [
+    ((-200.0, 80.0), 0.0, S.MODE_PUSH),  # 80 mm from the waypoint (< reach_mm = 90), 21.8 deg off the line
+    ((-150.0, 100.0), 0.0, S.MODE_PUSH),  # 112 mm from it, 33.7 deg off (< keep_deg = 45), head ~108 mm away
+    ((-200.0, 260.0), np.pi / 2, S.MODE_STEER),  # 260 mm from it and 52.4 deg off the line: not yet
+])
+def test_striker__push_starts_at_the_waypoint_or_close_behind_the_ball(pos: tuple, theta: float,
+                                                                       mode: int) -> None:
+    """Ball (0, 0), waypoint (-200, 0), goal (+1500, 0): the striker pushes (at (100, 0)) within
+    reach_mm of the waypoint, or within keep_deg of the line with its head (110 mm ahead of its centre)
+    within keep_mm = 300 of the ball; otherwise it steers to the waypoint."""
+    p = PLAN(S.default_gains(), _obs(_view([list(pos), [-1100.0, 0.0]], [theta, 0.0]), (0.0, 0.0), True))
+    assert int(p.mode[0]) == mode
+    want = [100.0, 0.0] if mode == S.MODE_PUSH else [-200.0, 0.0]
+    np.testing.assert_allclose(p.steer_dest[0], want, atol=1e-3)
+
+
+def test_striker__steer_codes_turn_by_heading_error_thresholds() -> None:
+    """Steer with turn_scale 1 (thresholds 0.05/0.15/0.4/0.8 rad): errors 0.03/0.12/0.35/0.6/1.0 rad left of
+    the heading give TCode 7/8/10/12/14 at V12, the 1.0 rad one (57 deg > slow_deg = 40) at V1; errors to the
+    right mirror the turn (TCode < 7); turn_scale 2 doubles the thresholds (0.1/0.3/0.8/1.6 rad)."""
+    err = np.array([0.03, 0.12, 0.35, 0.6, 1.0, -0.12, -0.6, -1.0], np.float32)
+    pos = jnp.zeros((8, 2), jnp.float32)
+    dest = jnp.asarray(1000.0 * np.stack([np.cos(err), np.sin(err)], -1), jnp.float32)  # heading 0: error = angle
+    theta = jnp.zeros((8,), jnp.float32)
+    vc, tc = S.steer_codes(pos, theta, dest, jnp.float32(12), jnp.float32(40), jnp.float32(1))
+    assert tc.tolist() == [7, 8, 10, 12, 14, 6, 2, 0]
+    assert vc.tolist() == [12, 12, 12, 12, 1, 12, 12, 1]
+    _, tc2 = S.steer_codes(pos, theta, dest, jnp.float32(12), jnp.float32(40), jnp.float32(2))
+    assert tc2.tolist() == [7, 8, 10, 10, 12, 6, 4, 2]
 
 
 @pytest.mark.parametrize(("is_left", "ball"), [(True, (-300.0, 400.0)), (False, (300.0, -500.0)),

@@ -17,6 +17,9 @@ batch-major with tiny reductions and gathers, ~1 % of peak, and the unrolled pas
   compacted into a fixed-capacity buffer, the narrow phase runs on the buffer, and results are scattered back;
   more live columns than capacity run as extra chunks (``gating="compact"``). ``gating="select"`` computes all
   columns and selects (the vmap semantics); ``"cond"`` skips a stage only when no column needs it.
+* XLA's CPU backend has no multi-output fusion, so every array a loop body returns would recompute all it
+  depends on; :func:`_barrier` (an identity ``lax.cond``) materialises shared intermediates once. This was
+  the dominant cost (the SAT step ran ~8x its work; fixing it made the pair kernel ~10x faster).
 * The rollback and second detection reuse the fish's orientation terms (all the trigonometry of
   ``CalculateFishPostion``, :func:`shapes.fish_orientation`); polygons are rebuilt from the new position with
   :func:`shapes.fish_points`, exactly as the original rebuilds them.
@@ -115,6 +118,24 @@ def _min_arg(d: list[Arr], xs: list[Arr], zs: list[Arr], less: bool) -> tuple[Ar
     return m, px, pz
 
 
+def _barrier(xs, key: Arr | None = None):  # noqa: ANN001, ANN201
+    """Identity that XLA cannot fuse across, so shared intermediates are computed once (values unchanged).
+
+    XLA's CPU fusion has no multi-output fusion: every array a loop body returns becomes its own fusion that
+    recomputes all it depends on, and the CPU pipeline drops ``optimization_barrier``. A conditional's
+    operands are materialised; key (any traced int that is never negative; by default derived from the
+    first array) keeps XLA from folding the predicate. xs: any pytree of arrays.
+    """
+    if key is None:
+        v = jax.tree_util.tree_leaves(xs)[0].reshape(-1)[0]
+        if v.dtype == jnp.bool_:
+            key = v.astype(I32)
+        else:  # sign bit shifted down: 0 or -1, so -key >= 0 always; no XLA pass can fold it
+            key = -(jax.lax.bitcast_convert_type(v.astype(F32), I32) >> 31)
+    # The branches differ (XLA merges identical ones); the false one never runs.
+    return jax.lax.cond(key >= 0, lambda t: t, lambda t: jax.tree_util.tree_map(jnp.zeros_like, t), xs)
+
+
 def _minmax(d: list[Arr]) -> tuple[Arr, Arr]:
     mn, mx = d[0], d[0]
     for v in d[1:]:
@@ -137,16 +158,21 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
     ones = jnp.ones(shape, bool)
 
     def step(own: tuple[Arr, Arr], masks: Arr, i: Arr, c: tuple) -> tuple:
+        # The barriers materialise the axis, the projections and the interval terms once: without them each
+        # of the six carries becomes its own fusion recomputing all of it (measured 8x the work, ~10x time).
         alive, best, nx, nz, cpx, cpz = c
         j = (i + 1) % v
         ex, ez = _row(own[0], j) - _row(own[0], i), _row(own[1], j) - _row(own[1], i)
         real = _row(masks, i)
-        axx, axz = _normalize(-ez, ex)
+        axx, axz = _barrier(_normalize(-ez, ex), i)
         da = [axx * ax_[k] + axz * az_[k] for k in range(v)]
         db = [axx * bx_[k] + axz * bz_[k] for k in range(v)]
+        da, db = _barrier((da, db), i)
         min_a, pmx, pmz = _min_arg(da, ax_, az_, True)
         max_a, pMx, pMz = _min_arg(da, ax_, az_, False)
         min_b, max_b = _minmax(db)
+        min_a, pmx, pmz, max_a, pMx, pMz, min_b, max_b = _barrier(
+            (min_a, pmx, pmz, max_a, pMx, pMz, min_b, max_b), i)
         case1 = min_a < min_b
         gap = jnp.where(case1, min_b - max_a, min_a - max_b)
         over = gap <= 0
@@ -154,6 +180,7 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
         g = jnp.abs(gap)
         upd = real & alive & over & (g < best)
         flip = (dcx * axx + dcz * axz) < 0
+        upd, flip, g, ptx, ptz, over = _barrier((upd, flip, g, ptx, ptz, over), i)
         best = jnp.where(upd, g, best)
         nx = jnp.where(upd, jnp.where(flip, -axx, axx), nx)
         nz = jnp.where(upd, jnp.where(flip, -axz, axz), nz)
@@ -280,6 +307,8 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
         over = gap <= 0
         ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
         g = jnp.abs(gap)
+        in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
+            (in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz), n)
         live = ~done & act
         v_sel = live & in_region & vhit
         s_sel = live & ~in_region
@@ -291,6 +320,7 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
         qz = jnp.where(v_sel, jz, jnp.where(s_upd, ptz, qz))
         inter = jnp.where(live, jnp.where(in_region, vhit, over), inter)
         done = done | v_sel | (s_sel & ~over)
+        best, nx, nz, qx, qz, inter, done = _barrier((best, nx, nz, qx, qz, inter, done), n)
 
     def ctr(v: list[Arr]) -> Arr:
         s3 = (v[0] + v[1]) + v[2]
@@ -374,7 +404,7 @@ def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, 
     The polygons are those the fish hold, built at g1/g2 with orientation terms o1/o2; corrections move p1/p2.
     Returns (p1, p2, result, any part pair hit) (a hit makes CalculateFishPostion rebuild the polygons).
     """
-    s1, s2 = fish_points(g1[0], g1[1], o1), fish_points(g2[0], g2[1], o2)
+    s1, s2 = _barrier((fish_points(g1[0], g1[1], o1), fish_points(g2[0], g2[1], o2)))
     rr, br, tr = F32(2 * geom.root_radius), geom.body_radius, geom.tail_radius
 
     def near(r: float, a: str, b: str) -> Arr:
@@ -383,6 +413,7 @@ def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, 
     gate_root = rr >= _length(s1["root"][0] - s2["root"][0], s1["root"][1] - s2["root"][1])
     gates = [near(br + br, "body", "body") & gate_root, near(br + tr, "body", "tail") & gate_root,
              near(tr + br, "tail", "body") & gate_root, near(tr + tr, "tail", "tail") & gate_root]
+    gates = _barrier(gates)
     q1, q2 = _parts(s1), _parts(s2)
     all8 = tuple(range(8))
     a = _stack_parts(q1, all8, (8, 1))
@@ -457,6 +488,7 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
         part = seq[k]
         px, pz = _row(polys[0], part), _row(polys[1], part)
         r = _poly_circle_dyn([px[v] for v in range(5)], [pz[v] for v in range(5)], sizes[part], bx, bz, rb)
+        r = H(*_barrier(tuple(r), k))
         is_body = k < len(R.BALL_BODY_PARTS)
         gate = jnp.where(is_body, gate_body, gate_tail)
         h = gate & r.hit
@@ -644,12 +676,10 @@ def _twice(det: Callable, start: tuple, rollback: Callable) -> tuple:
     return jax.tree_util.tree_map(lambda a: a[0], ys), jax.tree_util.tree_map(lambda a: a[1], ys)
 
 
-def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
-                 x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2) -> tuple[Arr, ...]:
-    """One fish-fish stage: detection, half-cycle rollback, second detection on the held polygons, response."""
-    clean = params.physics == "clean"
+def _pair_fns(params: Params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z  # noqa: ANN001
+              ) -> tuple[Callable, Callable]:
+    """The detection and the half-cycle rollback of one fish-fish stage, as functions of the poses."""
     geom = params.fish
-    v2x, v2z = _vel(sp2, vd2)
 
     def det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2) -> tuple:  # noqa: ANN001
         o1 = fish_orientation(geom, gt1, a1, b1, c1)
@@ -657,14 +687,44 @@ def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1
         p1, p2, r, anyh = _detect_fish_fish(geom, (x1, z1), (gx1, gz1), o1, (x2, z2), (gx2, gz2), o2)
         # a hit rebuilds both fish's polygons at their corrected pose (CalculateFishPostion)
         return (p1[0], p1[1], jnp.where(anyh, p1[0], gx1), jnp.where(anyh, p1[1], gz1), jnp.where(anyh, th1, gt1),
-                p2[0], p2[1], jnp.where(anyh, p2[0], gx2), jnp.where(anyh, p2[1], gz2), jnp.where(anyh, th2, gt2), r)
+                p2[0], p2[1], jnp.where(anyh, p2[0], gx2), jnp.where(anyh, p2[1], gz2), jnp.where(anyh, th2, gt2),
+                r, anyh)
 
     def rollback(prev: tuple) -> tuple:  # the half-cycle rollback (spec 5.4); the polygons stay held
-        u1x, u1z, g1x, g1z, g1t, u2x, u2z, g2x, g2z, g2t, _ = prev
+        u1x, u1z, g1x, g1z, g1t, u2x, u2z, g2x, g2z, g2t = prev[:10]
         return (u1x - F32(0.05) * v1x, u1z - F32(0.05) * v1z, g1x, g1z, g1t,
                 u2x - v2x * F32(0.05), u2z - v2z * F32(0.05), g2x, g2z, g2t)
 
-    d1, d2 = _twice(det, (x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2), rollback)
+    return det, rollback
+
+
+def _pair_det1(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
+               x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2) -> tuple[Arr, ...]:
+    """First detection of a fish-fish stage: 10 poses, the 7 result fields, and whether any part pair hit.
+
+    Where no part pair hit, the stage leaves every output as it was, so the rest of the stage
+    (:func:`_pair_rest`) runs only on the columns that hit (a second compaction: about 1 in 3 in a crowd).
+    """
+    v2x, v2z = _vel(sp2, vd2)
+    det, _ = _pair_fns(params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z)
+    d1 = det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2)
+    return tuple(d1[:10]) + tuple(d1[10]) + (d1[11],)
+
+
+def _pair_kernel(params: Params, *ins: Arr) -> tuple[Arr, ...]:
+    """One whole fish-fish stage (both detections and the response) on the same columns."""
+    return _pair_rest(params, *ins, *_pair_det1(params, *ins)[:17])
+
+
+def _pair_rest(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
+               x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2, *first: Arr) -> tuple[Arr, ...]:
+    """The rest of a fish-fish stage after the first detection (first: :func:`_pair_det1`'s first 17 outputs):
+    half-cycle rollback, second detection on the held polygons, response."""
+    clean = params.physics == "clean"
+    v2x, v2z = _vel(sp2, vd2)
+    det, rollback = _pair_fns(params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z)
+    d1 = tuple(first[:10]) + (H(*first[10:17]),)
+    d2 = det(*rollback(d1))
     r1, r2 = d1[10], d2[10]
     h2 = r2.hit
     f1x, f1z = jnp.where(h2, d2[0], d1[0]), jnp.where(h2, d2[1], d1[1])
@@ -755,7 +815,8 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
     n, m = st["x"].shape[0], st["bx"].shape[0]
     clean = params.physics == "clean"
     st = _ball_ball(params, st)
-    pair_k = functools.partial(_pair_kernel, params)
+    det1_k = functools.partial(_pair_det1, params)
+    rest_k = functools.partial(_pair_rest, params)
     ball_k = functools.partial(_ball_kernel, params)
     border_k = functools.partial(_border_kernel, params)
 
@@ -787,7 +848,9 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             ins = tuple(a[k] for k in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z) + \
                 tuple(b[k] for k in ("x", "z", "th", "vd", "sp", "gx", "gz", "gth", "t0", "t1", "t2"))
             dflt = tuple(a[k] for k in okeys) + tuple(b[k] for k in okeys) + (jnp.zeros_like(gate),)
-            o = _gated(gate, ins, dflt, pair_k, gating, cap)
+            zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
+            first = _gated(gate, ins, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det1_k, gating, cap)
+            o = _gated(first[17], ins + first[:17], dflt, rest_k, gating, cap)
             st = put(put(dict(st), i, okeys, o[:9]), j, okeys, o[9:18])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 
 CollideFn = Callable[..., tuple[Any, Any, Any]]
 
-USE_FAST_COLLISIONS = False  # the batch-last kernel (collisions_fast) once it agrees bit for bit
+USE_FAST_COLLISIONS = True  # the batch-last kernel (collisions_fast): bit-identical, tests/test_collisions_fast.py
 
 
 @jax.tree_util.register_dataclass
@@ -86,6 +86,9 @@ def after_collisions(mission: Mission, state: MatchState, fish_ball_contact: jax
     fs = s.fish
     tail = tail_angles(fs.target_vcode, fs.target_tcode, s.cycle(params.ms_per_cycle), params.ms_per_cycle,
                        fs.init_phase, clear=s.pause_needed)
+    # RoboFish.Draw animates the tail only while the mission runs: the cycle that ends the match keeps the
+    # previous angles (recorded in match3v3_goal_600 and match3v3_rules_clutch).
+    tail = jnp.where(s.done, fs.tail, tail)
     return s.replace(fish=fs.replace(tail=tail), pause_needed=jnp.zeros((), bool))
 
 

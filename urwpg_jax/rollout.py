@@ -4,10 +4,9 @@ Each match has its own key. A finished match stops changing (the engine's step i
 ``done``), so every match of a batch runs the same number of cycles and stays aligned.
 
 Timing of decisions, as in the original's server loop: the decisions computed from the state at the end of
-cycle k (after the rules) take effect in cycle k+1. Here the decisions for the first cycle come from observing
-the initial state (``initial_decisions="observe"``, the default); the original instead starts with the
-``ResetDecision`` values V0/T7 and only calls the strategies after the first cycle, which
-``initial_decisions="rest"`` reproduces. With ``decisions=`` given (open-loop replay), ``decisions[:, t]`` is
+cycle k (after the rules) take effect in cycle k+1. As in the original, the first cycle runs the
+``ResetDecision`` values V0/T7 and the strategies are first called after it (``initial_decisions="rest"``, the
+default); ``initial_decisions="observe"`` instead takes the first cycle's decisions from the initial state. With ``decisions=`` given (open-loop replay), ``decisions[:, t]`` is
 applied in cycle t+1 and no policy is called.
 """
 
@@ -148,7 +147,7 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
 def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, policy_params: tuple[Any, Any] | None = None,
             keys: jax.Array | None = None, num_cycles: int | None = None, record: bool = False,
             decisions: jax.Array | None = None, policy_params_batched: tuple[bool, bool] = (False, False),
-            initial_decisions: str = "observe", goal_capacity: int = DEFAULT_GOAL_CAPACITY) -> RolloutResult:
+            initial_decisions: str = "rest", goal_capacity: int = DEFAULT_GOAL_CAPACITY) -> RolloutResult:
     """Play B matches for a fixed number of cycles.
 
     Args:
@@ -160,7 +159,8 @@ def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, pol
       record: also return the (B, T+1) trajectory.
       decisions: (B, T, 2, F, 2) integer decisions for open-loop replay (``decisions[:, t]`` acts in cycle t+1).
       policy_params_batched: per slot, whether its params have a leading B axis (e.g. a CMA-ES population).
-      initial_decisions: "observe" (first cycle from the policies) or "rest" (V0/T7, as the original).
+      initial_decisions: "rest" (the first cycle runs V0/T7, as in the original server, whose strategies are
+        first called after cycle 1) or "observe" (the first cycle's decisions come from the initial state).
       goal_capacity: G, the number of goals kept in ``goal_cycles``/``goal_slots``.
     """
     if keys is None:

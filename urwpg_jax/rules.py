@@ -28,7 +28,7 @@ What each rule does (thresholds for the 100 ms cycle; ``Cycles* = ms_total // Ms
   3v3/1v1: x = flag*k*2*BW (flag -1 for the LEFT team; k = 1-based rank among that team's fish with the same foul
   type, counted in fish order, including one being released), z = Top - BL/2, heading pi/2.
   5v5: k counts all foul types of the team in the cycle (foul 1, then 2, then 3 processing), x =
-  (0.25 + 0.5(k-0.5))(-1)^k*2*BW, i.e. -45, +90, -135, +180, ...; the LEFT team at z = Top-BL/2 heading pi/2,
+  (0.25 + 0.5(k-0.5)(-1)^k)*2*BW, i.e. 0, +90, -90, +180, ... (recorded in match5v5_chase_600); the LEFT team at z = Top-BL/2 heading pi/2,
   the RIGHT team at z = -(Top-BL/2) heading -pi/2.
 - Foul 3 (5v5): from each team's own side, fish 1-2 may not pass x > +500 (toward the opponent) and fish 3-4 may
   not pass x < -500 (the centre-circle radius), mirrored for the right team.
@@ -331,8 +331,8 @@ def _penalty_spot(params: Params, cfg: RuleConfig, state: MatchState, k: jax.Arr
     z_top = F32(fd.top - bl // 2)
     if cfg.style == "5v5":
         kf = k.astype(F32)
-        a = F32(0.25) + F32(0.5) * (kf - F32(0.5))
-        a = jnp.where(k % 2 == 0, a, -a)  # * Math.Pow(-1, k), exact
+        half = F32(0.5) * (kf - F32(0.5))
+        a = F32(0.25) + jnp.where(k % 2 == 0, half, -half)  # 0.25 + 0.5(k-0.5)(-1)^k: the sign is on the 2nd term
         x = a * F32(2 * bw)
         z = jnp.where(is_left, z_top, -z_top)
         th = jnp.where(is_left, HALF_PI_F, -HALF_PI_F)
