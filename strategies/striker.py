@@ -2,17 +2,24 @@
 
 Roles by fish index (static; they depend only on the team size F):
 
-* **striker** (fish 0): steers (``dribble`` from its centre) to the waypoint ``approach_dis_mm`` behind the
-  ball on the ball -> opponent-goal line, then, once lined up close behind the ball and facing the goal, pushes
-  it with ``dribble`` from the head, aiming ``push_lead_mm`` beyond the ball. A striker on the goal side of the
+* **striker** (fish 0): steers to the waypoint ``approach_dis_mm`` behind the
+  ball on the ball -> opponent-goal line (with :func:`steer_codes`, or ``dribble`` from its centre when
+  ``approach_steer`` <= 0.5); once within ``reach_mm`` of that waypoint, or once the ball lies
+  within ``line_deg`` of the ball -> goal direction as seen from the fish (``keep_deg`` once its head is within
+  ``keep_mm`` of the ball), it pushes: steers its centre at the point
+  ``push_lead_mm`` beyond the ball on the ball -> goal line at ``push_vcode`` (:func:`steer_codes`; slow, because
+  the pose noise turns a fish by up to v^2/500000 rad a cycle, spec 2.5). Every fresh fish-ball contact stops the ball dead
+  (spec 5.3), so the ball only travels while a fish keeps pushing it; this is the goal run of the harness
+  controller that scored in the original (``GoalPolicy`` of the oracle). A striker on the goal side of the
   ball first steers to a point ``detour_mm`` beside the ball so it does not push it backwards.
 * **defender** (the last fish; fish 1 in 5v5): holds, with ``pose_to_pose``, the point ``guard_radius_mm``
   from the centre of its own goal towards the ball, facing the ball, kept out of its goal mouth and goal
-  blocks; it clears the ball towards the opponent when the ball comes within ``clear_mm`` of its head on its
-  front side.
+  blocks; it clears the ball (the striker's push) when the ball comes
+  within ``clear_mm`` of its head on its front side.
 * **supporters** (the others): hold, with ``pose_to_pose``, points ``support_back_mm`` behind the ball and
-  ``support_side_mm`` to alternate sides of the attack line, and push the ball themselves when they find
-  themselves lined up behind it.
+  ``support_side_mm`` to alternate sides of the attack line, and push the ball at the goal themselves when they
+  find themselves close behind
+  it (head within ``engage_mm``), facing the goal (``align_deg``, ``align_lateral_mm``).
 
 In 5v5 the FOUL3 zones are respected (fish 1-2 stay at x <= +CenterCircleRadius, fish 3-4 at x >= -radius,
 in the team's own view; targets are clamped 150 mm inside and a fish outside its zone never pushes).
@@ -55,14 +62,23 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "pose_ang_deg": (30.0, 10.0, 90.0),  # PoseToPose angThreshold (sharp turn above it)
     "pose_reach": (0.5, 0.1, 1.0),  # PoseToPose tmp_ratio: phase 2 within this fraction of disThreshold
     "reset_mm": (400.0, 100.0, 1500.0),  # reset `times` when the temporary point is this far from the fish
-    "engage_mm": (250.0, 120.0, 600.0),  # head-to-ball distance under which a lined-up fish pushes
-    "align_deg": (35.0, 5.0, 90.0),  # heading error to the ball->goal direction allowed for pushing
-    "align_lateral_mm": (80.0, 20.0, 200.0),  # offset from the ball->goal line allowed for pushing
-    "push_lead_mm": (150.0, 0.0, 400.0),  # the push aims this far beyond the ball towards the goal
+    "reach_mm": (90.0, 20.0, 300.0),  # the striker pushes once its centre is this close to its waypoint ...
+    "line_deg": (20.0, 5.0, 60.0),  # ... or the fish->ball direction is this close to the ball->goal one
+    "keep_deg": (45.0, 20.0, 80.0),  # a striker close to the ball keeps pushing within this angle off the line
+    "keep_mm": (300.0, 120.0, 600.0),  # ... while its head is this close to the ball
+    "push_vcode": (7.0, 3.0, 14.0),  # VCode of the push (the heading noise grows with v^2: slow is straight)
+    "push_lead_mm": (100.0, 0.0, 1500.0),  # the push aims this far beyond the ball on the ball->goal line
+    "push_slow_deg": (40.0, 10.0, 90.0),  # the push slows to V1 (turns nearly in place) above this heading error
+    "turn_scale": (1.0, 0.4, 4.0),  # scales the steer turn-code thresholds (0.05/0.15/0.4/0.8 rad)
+    "approach_steer": (1.0, 0.0, 1.0),  # > 0.5: the striker approaches with the steer of the push, else Dribble
+    "approach_slow_deg": (69.0, 20.0, 120.0),  # the steered approach slows to V1 above this heading error
+    "engage_mm": (250.0, 120.0, 600.0),  # head-to-ball distance under which a lined-up supporter pushes
+    "align_deg": (35.0, 5.0, 90.0),  # supporter heading error to the ball->goal direction allowed for pushing
+    "align_lateral_mm": (80.0, 20.0, 200.0),  # supporter offset from the ball->goal line allowed for pushing
     "dribble_theta1_deg": (10.0, 1.0, 45.0),  # Dribble angleTheta1
     "dribble_theta2_deg": (60.0, 20.0, 150.0),  # Dribble angleTheta2
     "dribble_dis_mm": (300.0, 50.0, 1500.0),  # Dribble disThreshold
-    "dribble_vcode1": (14.0, 1.0, 14.0),  # Dribble VCode1 (far)
+    "dribble_vcode1": (10.0, 1.0, 14.0),  # Dribble VCode1 (far)
     "dribble_vcode2": (10.0, 1.0, 14.0),  # Dribble VCode2 (near)
     "dribble_cycles": (10.0, 3.0, 20.0),  # Dribble cycles (overshoot guard horizon)
     "detour_mm": (300.0, 100.0, 600.0),  # a striker in front of the ball goes this far beside it first
@@ -80,8 +96,9 @@ _GAINS: dict[str, tuple[float, float, float]] = {
 class StrikerGains:
     """The tunable gains (all () float32 arrays; see ``_GAINS`` in the source for meaning and bounds).
 
-    Attributes: approach_dis_mm, pose_ang_deg, pose_reach, reset_mm, engage_mm, align_deg, align_lateral_mm,
-    push_lead_mm, dribble_theta1_deg, dribble_theta2_deg, dribble_dis_mm, dribble_vcode1, dribble_vcode2,
+    Attributes: approach_dis_mm, pose_ang_deg, pose_reach, reset_mm, reach_mm, line_deg, keep_deg, keep_mm,
+    push_vcode, push_lead_mm, push_slow_deg, turn_scale, approach_steer, approach_slow_deg, engage_mm,
+    align_deg, align_lateral_mm, dribble_theta1_deg, dribble_theta2_deg, dribble_dis_mm, dribble_vcode1, dribble_vcode2,
     dribble_cycles, detour_mm, guard_radius_mm, guard_dis_mm, clear_mm, support_back_mm, support_side_mm, support_dis_mm.
     """
 
@@ -89,10 +106,19 @@ class StrikerGains:
     pose_ang_deg: jax.Array
     pose_reach: jax.Array
     reset_mm: jax.Array
+    reach_mm: jax.Array
+    line_deg: jax.Array
+    keep_deg: jax.Array
+    keep_mm: jax.Array
+    push_vcode: jax.Array
+    push_lead_mm: jax.Array
+    push_slow_deg: jax.Array
+    turn_scale: jax.Array
+    approach_steer: jax.Array
+    approach_slow_deg: jax.Array
     engage_mm: jax.Array
     align_deg: jax.Array
     align_lateral_mm: jax.Array
-    push_lead_mm: jax.Array
     dribble_theta1_deg: jax.Array
     dribble_theta2_deg: jax.Array
     dribble_dis_mm: jax.Array
@@ -156,10 +182,10 @@ def zones(f: int, field: FieldGeometry) -> tuple[np.ndarray, np.ndarray]:
 class Plan:
     """What each fish is doing this cycle (all arrays over the F fish).
 
-    Attributes: mode (F,) int32 MODE_POSE (PoseToPose), MODE_PUSH (Dribble from the head at the
-    ball) or MODE_STEER (Dribble from the centre to a waypoint); pose_dest (F, 2) [mm], pose_dir (F,) [rad],
-    pose_dis (F,) [mm] the PoseToPose arguments; steer_dest (F, 2) [mm] the Dribble destination and
-    steer_dir (F,) [rad]; steer_head (F,) bool Dribble measured from the head (pushes) or the centre (waypoints).
+    Attributes: mode (F,) int32 MODE_POSE (PoseToPose), MODE_PUSH (steer through the ball
+    towards the opponent goal, :func:`steer_codes`) or MODE_STEER (to a waypoint: steer or Dribble, see ``approach_steer``); pose_dest (F, 2) [mm], pose_dir (F,) [rad],
+    pose_dis (F,) [mm] the PoseToPose arguments; steer_dest (F, 2) [mm] the destination of the fish centre
+    (waypoint, or ``push_lead_mm`` beyond the ball for a push) and steer_dir (F,) [rad] the Dribble destDirRad.
     """
 
     mode: jax.Array
@@ -168,7 +194,6 @@ class Plan:
     pose_dis: jax.Array
     steer_dest: jax.Array
     steer_dir: jax.Array
-    steer_head: jax.Array
 
 
 def _unit(v: jax.Array) -> jax.Array:
@@ -210,20 +235,30 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry) -> Plan:
         zo = jnp.clip(p[..., 1], -lz + F32(WALL_MARGIN_MM), lz - F32(WALL_MARGIN_MM))
         return jnp.stack([xo * side, zo], -1)
 
-    # Lined up behind the ball, close, facing the goal: push.
+    # Striker: push (steer its centre at the goal centre) once at its waypoint behind the ball or once the
+    # ball lies in front of it on the ball->goal line; every fresh contact stops the ball dead (spec 5.3),
+    # so only a sustained push at the goal moves it far.
     rel = ball[None] - pos
     along, lateral = rel @ u, rel @ n
     head_d = jnp.sqrt(jnp.sum((ball[None] - head) ** 2, -1))
     heading_err = jnp.abs(_wrap(theta - dir_bg))
     in_zone = (own_x(pos) >= zlo) & (own_x(pos) <= zhi)
-    lined_up = ((along > 0) & (jnp.abs(lateral) < g.align_lateral_mm)
-                & (heading_err < g.align_deg * F32(np.pi / 180)) & (head_d < g.engage_mm))
-    push_dest = ball + g.push_lead_mm * u
+    behind = jnp.broadcast_to(ball - g.approach_dis_mm * u, (f, 2))
+    at_wp = jnp.sqrt(jnp.sum((behind - pos) ** 2, -1)) < g.reach_mm
+    off_line = jnp.abs(_wrap(_angle(rel) - dir_bg))
+    on_line = off_line < g.line_deg * F32(np.pi / 180)
+    # Close to the ball a wider cone keeps the push going while the fish turns in behind it (stateless
+    # hysteresis: otherwise it leaves the waypoint circle while turning and goes round again).
+    keep = (head_d < g.keep_mm) & (off_line < g.keep_deg * F32(np.pi / 180))
+    striker_push = at_wp | on_line | keep
+    # Supporters: push only when close behind the ball and already facing the goal.
+    support_push = ((along > 0) & (jnp.abs(lateral) < g.align_lateral_mm)
+                    & (heading_err < g.align_deg * F32(np.pi / 180)) & (head_d < g.engage_mm))
+    lined_up = jnp.where(role == STRIKER, striker_push, support_push)
     # Striker not lined up: steer to the point behind the ball, or first beside it when on its goal side.
     detour = (along < 0) & (jnp.abs(lateral) < g.detour_mm)
     side_of_line = jnp.where(lateral <= 0, F32(1), F32(-1))  # the side of the attack line the fish is on
     detour_dest = ball[None] + (side_of_line * g.detour_mm)[:, None] * n[None]
-    behind = jnp.broadcast_to(ball - g.approach_dis_mm * u, (f, 2))
     steer_dest = clamp(jnp.where(detour[:, None], detour_dest, behind))
 
     # Defender: between the ball and its own goal, facing the ball.
@@ -243,10 +278,37 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry) -> Plan:
     pose_dest = jnp.where(is_d[:, None], guard, support)
     pose_dir = jnp.where(is_d, dir_gb, dir_bg)
     pose_dis = jnp.where(is_d, g.guard_dis_mm, g.support_dis_mm)
+    push_dest = ball + g.push_lead_mm * u  # on the ball->goal line: a fish off the line steers back onto it
     steer_dest = jnp.where((mode == MODE_PUSH)[:, None], push_dest[None], steer_dest)
     return Plan(mode=mode, pose_dest=pose_dest, pose_dir=jnp.broadcast_to(pose_dir, (f,)).astype(F32),
                 pose_dis=jnp.broadcast_to(pose_dis, (f,)).astype(F32), steer_dest=steer_dest,
-                steer_dir=jnp.broadcast_to(dir_bg, (f,)).astype(F32), steer_head=mode == MODE_PUSH)
+                steer_dir=jnp.broadcast_to(dir_bg, (f,)).astype(F32))
+
+
+_TURN_STEPS_RAD = (0.05, 0.15, 0.4, 0.8)  # heading errors above which the push turns at |TCode - 7| = 1, 3, 5, 7
+_TURN_MAGS = (1, 3, 5, 7)
+
+
+def steer_codes(pos: jax.Array, theta: jax.Array, dest: jax.Array, vcode: jax.Array, slow_deg: jax.Array,
+                turn_scale: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """((F,) int32 VCode, (F,) int32 TCode): steer each fish centre straight at ``dest`` (bang-bang).
+
+    Used for the striker's pushes (and its approach unless ``approach_steer`` <= 0.5). Dribble's overshoot
+    guard flips to a sharp opposite turn (TCode 12/2) whenever the observed (noisy) turn rate exceeds the tiny
+    heading error of a fish already on course, so a long straight push wanders off the ball; this steer (the
+    harness controller that scored in the original) does not. VCode: ``vcode``, or 1 above ``slow_deg`` of
+    heading error. TCode: 7 -+ 0/1/3/5/7 above the heading errors 0.05/0.15/0.4/0.8 rad x ``turn_scale``
+    (TCode > 7 turns towards larger angles); turn_scale > 1 keeps the 5 deg heading noise from jittering it.
+    Args: pos (F, 2) [mm], theta (F,) [rad], dest (F, 2) [mm]; vcode, slow_deg [deg] (F,) or (); turn_scale ().
+    """
+    err = _wrap(jnp.arctan2(dest[:, 1] - pos[:, 1], dest[:, 0] - pos[:, 0]) - theta)
+    a = jnp.abs(err)
+    mag = jnp.zeros_like(err, dtype=I32)
+    for step, m in zip(_TURN_STEPS_RAD, _TURN_MAGS, strict=True):
+        mag = jnp.where(a > F32(step) * turn_scale, I32(m), mag)
+    tc = jnp.where(err < 0, I32(7) - mag, I32(7) + mag)
+    vc = jnp.where(a > slow_deg * F32(np.pi / 180), I32(1), jnp.round(vcode).astype(I32))
+    return jnp.clip(vc, 0, 14), tc
 
 
 def make_policy(field: FieldGeometry | None = None) -> Policy:
@@ -268,12 +330,16 @@ def _make(field: FieldGeometry) -> Policy:
             lambda fish, d, a, s, t: pose_to_pose(fish, d, a, g.pose_ang_deg, s, t, gains=p2p_gains)
         )(obs.own, p.pose_dest, p.pose_dir, p.pose_dis, times_in)
         dv, dt = jax.vmap(
-            lambda fish, d, a, h: dribble(fish, d, a, g.dribble_theta1_deg, g.dribble_theta2_deg,
-                                          g.dribble_dis_mm, g.dribble_vcode1, g.dribble_vcode2,
-                                          g.dribble_cycles, flag=~h)
-        )(obs.own, p.steer_dest, p.steer_dir, p.steer_head)
-        use_pose = p.mode == MODE_POSE
-        dec = jnp.stack([jnp.where(use_pose, pv, dv), jnp.where(use_pose, pt, dt)], -1).astype(I32)
+            lambda fish, d, a: dribble(fish, d, a, g.dribble_theta1_deg, g.dribble_theta2_deg,
+                                       g.dribble_dis_mm, g.dribble_vcode1, g.dribble_vcode2, g.dribble_cycles)
+        )(obs.own, p.steer_dest, p.steer_dir)
+        use_pose, pushing = p.mode == MODE_POSE, p.mode == MODE_PUSH
+        sv, st = steer_codes(obs.own.pos, obs.own.theta, p.steer_dest,
+                             jnp.where(pushing, g.push_vcode, g.dribble_vcode1),
+                             jnp.where(pushing, g.push_slow_deg, g.approach_slow_deg), g.turn_scale)
+        use_steer = pushing | (g.approach_steer > F32(0.5))
+        dec = jnp.stack([jnp.where(use_pose, pv, jnp.where(use_steer, sv, dv)),
+                         jnp.where(use_pose, pt, jnp.where(use_steer, st, dt))], -1).astype(I32)
         return dec, jnp.where(use_pose, times_out, I32(0))
 
     return Policy(name=NAME if field == FieldGeometry() else f"{NAME}_{field.length_x}x{field.length_z}",
