@@ -64,5 +64,7 @@ def test_rollout__batched_policy_params_per_match():
     gears = jnp.array([3, 9], jnp.int32)
     r = rollout(m, (pol, pol), (gears, jnp.int32(0)), keys=jax.random.split(jax.random.key(0), 2), num_cycles=3,
                 record=True, policy_params_batched=(True, False))
-    assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 0]).tolist() == [3, 9]  # observed initial state
-    assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 1]).tolist() == [0, 0]
+    # cycle 1 runs the original's rest decisions (V0/T7); the policies' first decisions act in cycle 2
+    assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 0]).tolist() == [0, 0]
+    assert np.asarray(r.trajectory.fish.target_vcode[:, 2, 0]).tolist() == [3, 9]
+    assert np.asarray(r.trajectory.fish.target_vcode[:, 2, 1]).tolist() == [0, 0]
