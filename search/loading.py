@@ -142,6 +142,10 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
         label, rest = m.group(1), m.group(2)
     else:
         rest = spec
+    if rest.endswith(".py"):
+        policy = policy_from_file(rest, field)
+        return Contestant(label=label or os.path.basename(rest)[:-3], base=rest, policy=policy,
+                          params=policy.default_params, spec=spec)
     base, path = None, None
     if "@" in rest:
         base, path = rest.split("@", 1)
@@ -165,6 +169,30 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     policy = get_policy(base, field)
     params = load_params(base, doc["gains"], what=f"tuned gains file {path}", field=field)
     return Contestant(label=label or f"{base}@{path}", base=base, policy=policy, params=params, spec=spec)
+
+
+def policy_from_file(path: str, field: Any = None) -> Any:
+    """The batch policy a strategy file defines: a module-level ``policy`` (a :class:`urwpg_jax.policy.Policy`)
+    or ``make_policy(field)``. Files holding only an IStrategy class ``Strategy`` run in the reference adapter.
+
+    Raises:
+      FileNotFoundError: no such file. ValueError: the file defines no batch policy (says what to add).
+    """
+    from urwpg_jax.policy import Policy
+    from urwpg_jax.reference.loader import load_module
+
+    mod = load_module(path, what="a batch policy")
+    if callable(getattr(mod, "make_policy", None)):
+        pol = mod.make_policy(field)
+    else:
+        pol = getattr(mod, "policy", None)
+    if not isinstance(pol, Policy):
+        raise ValueError(
+            f"strategy file {path}: defines no batch policy. Batched matches (tune, tournament) need a JAX "
+            "policy: add a module-level `policy = urwpg_jax.policy.Policy(...)` or `make_policy(field)`. "
+            "A file holding only an IStrategy class Strategy runs one match at a time: urwpg play / compat."
+        )
+    return pol
 
 
 def load_params(base: str, gains: dict[str, float], what: str = "tuned gains", field: Any = None) -> Any:

@@ -242,3 +242,26 @@ def test_loss_from_stats__shaping_breaks_goal_ties_only() -> None:
         loss_name(0.1) == "loss_minus_goal_diff_and_0.1_ball_advance"
         and loss_name() == "loss_minus_goal_diff"
     )
+
+
+def test_load_strategy__python_file_with_a_batch_policy(tmp_path):
+    """A .py strategy file that defines a module-level batch `policy` loads as a contestant."""
+    from search.loading import load_strategy
+
+    f = tmp_path / "cruise.py"
+    f.write_text("from urwpg_jax.policy import constant_policy\npolicy = constant_policy(9, 7, name='cruise')\n")
+    c = load_strategy(str(f))
+    assert c.label == "cruise" and c.policy.name == "cruise"
+
+
+def test_load_strategy__istrategy_only_file_says_where_it_runs(tmp_path):
+    """A file holding only an IStrategy class is refused for batched play, naming play/compat instead."""
+    import pytest as _pytest
+
+    from search.loading import load_strategy
+
+    f = tmp_path / "mine.py"
+    f.write_text("class Strategy:\n    def GetTeamName(self):\n        return 'x'\n"
+                 "    def GetDecision(self, mission, teamId):\n        return []\n")
+    with _pytest.raises(ValueError, match="urwpg play / compat"):
+        load_strategy(str(f))
