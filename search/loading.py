@@ -56,6 +56,7 @@ def strategy_names() -> list[str]:
 
 # Generic names the issue and the CLI use, mapped onto the registered strategies.
 PARAMETRIC = "striker"
+ALIASES: tuple[str, ...] = ("demo", "parametric")  # resolved by resolve_name
 
 
 def resolve_name(name: str, fish_per_team: int | None = None) -> str:
@@ -73,7 +74,7 @@ def resolve_name(name: str, fish_per_team: int | None = None) -> str:
         return PARAMETRIC
     raise ValueError(
         f"unknown strategy '{name}'; known strategies: {', '.join(known) or '(none)'} (and the "
-        "aliases demo, parametric); or give a tuned gains file (runs/NAME/mean.json or "
+        f"aliases {', '.join(ALIASES)}); or give a tuned gains file (runs/NAME/mean.json or "
         "striker@runs/NAME/mean.json)"
     )
 

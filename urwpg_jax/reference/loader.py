@@ -126,6 +126,15 @@ def _builtin(name: str) -> IStrategy | None:
     return instantiate(cls, where=name) if isinstance(cls, type) else cls
 
 
+def _search_aliases() -> tuple[str, ...]:
+    """The strategy-name aliases of :mod:`search.loading` (``demo``, ``parametric``), if it is installed."""
+    try:
+        from search.loading import ALIASES  # noqa: PLC0415
+    except ImportError:
+        return ()
+    return ALIASES
+
+
 def builtin_names() -> list[str]:
     """Names of the built-in strategies (empty if the package is absent)."""
     reg = _registry()
@@ -147,7 +156,7 @@ def load_strategy(spec: Any) -> IStrategy:
         return instantiate(spec)
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
-        if s.endswith(".json") or "@" in s or s in ("demo", "parametric"):
+        if s.endswith(".json") or "@" in s or s in _search_aliases():
             from .policy_strategy import PolicyStrategy  # noqa: PLC0415  (tuned gains or a search alias)
 
             return PolicyStrategy.from_spec(s)
