@@ -13,6 +13,11 @@ Why (spec section 12):
   simulator keeps is explicitly float32/int32.
 
 Set ``URWPG_FAST_MATH=1`` to skip all of them (faster, no longer bit-exact with the original).
+
+One more flag is about compile time, not faithfulness: XLA's CPU backend runs LLVM at ``-O3`` by default;
+``--xla_backend_optimization_level=2`` compiles the collision pass in about two thirds of the time (13 s instead
+of 19 s on the 2-core CI machine) and runs it as fast (measured with ``urwpg bench``: 149 k fish-steps/s either
+way). It is added unless ``XLA_FLAGS`` already sets a level.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ FAITHFUL_FLAGS = (
     # emitter recurses past its thread's stack (segfault, seen in gdb); the classic emitter copes.
     "--xla_cpu_use_fusion_emitters=false",
 )
+COMPILE_FLAGS = ("--xla_backend_optimization_level=2",)
 
 
 def _apply() -> None:
@@ -42,7 +48,9 @@ def _apply() -> None:
                 f"before jax, or set XLA_FLAGS='{' '.join(FAITHFUL_FLAGS)}' in the environment.",
                 stacklevel=3,
             )
-        os.environ["XLA_FLAGS"] = " ".join([flags, *missing]).strip()
+        flags = " ".join([flags, *missing]).strip()
+    extra = [f for f in COMPILE_FLAGS if f.split("=")[0] not in flags]
+    os.environ["XLA_FLAGS"] = " ".join([flags, *extra]).strip()
     import jax
 
     jax.config.update("jax_enable_x64", True)

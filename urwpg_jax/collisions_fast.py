@@ -676,9 +676,8 @@ def _twice(det: Callable, start: tuple, rollback: Callable) -> tuple:
     return jax.tree_util.tree_map(lambda a: a[0], ys), jax.tree_util.tree_map(lambda a: a[1], ys)
 
 
-def _pair_fns(params: Params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z  # noqa: ANN001
-              ) -> tuple[Callable, Callable]:
-    """The detection and the half-cycle rollback of one fish-fish stage, as functions of the poses."""
+def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2) -> Callable:  # noqa: ANN001
+    """The detection of one fish-fish stage, as a function of the poses (orientation inputs closed over)."""
     geom = params.fish
 
     def det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2) -> tuple:  # noqa: ANN001
@@ -690,42 +689,36 @@ def _pair_fns(params: Params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v
                 p2[0], p2[1], jnp.where(anyh, p2[0], gx2), jnp.where(anyh, p2[1], gz2), jnp.where(anyh, th2, gt2),
                 r, anyh)
 
-    def rollback(prev: tuple) -> tuple:  # the half-cycle rollback (spec 5.4); the polygons stay held
-        u1x, u1z, g1x, g1z, g1t, u2x, u2z, g2x, g2z, g2t = prev[:10]
-        return (u1x - F32(0.05) * v1x, u1z - F32(0.05) * v1z, g1x, g1z, g1t,
-                u2x - v2x * F32(0.05), u2z - v2z * F32(0.05), g2x, g2z, g2t)
-
-    return det, rollback
+    return det
 
 
-def _pair_det1(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
-               x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2) -> tuple[Arr, ...]:
-    """First detection of a fish-fish stage: 10 poses, the 7 result fields, and whether any part pair hit.
+def _pair_det(params: Params, x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2,  # noqa: ANN001
+              th1, a1, b1, c1, th2, a2, b2, c2) -> tuple[Arr, ...]:
+    """One fish-fish detection on C columns: 10 poses in (positions, held-polygon poses), 18 out (the 10
+    poses after the corrections and the rebuild, the 7 result fields, whether any part pair hit).
 
-    Where no part pair hit, the stage leaves every output as it was, so the rest of the stage
-    (:func:`_pair_rest`) runs only on the columns that hit (a second compaction: about 1 in 3 in a crowd).
+    The stage runs it twice (first detection, then after the half-cycle rollback), as one instance in a
+    2-step loop (compile time); see :func:`_pass`.
     """
-    v2x, v2z = _vel(sp2, vd2)
-    det, _ = _pair_fns(params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z)
-    d1 = det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2)
-    return tuple(d1[:10]) + tuple(d1[10]) + (d1[11],)
+    det = _pair_fns(params, th1, a1, b1, c1, th2, a2, b2, c2)
+    d = det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2)
+    return tuple(d[:10]) + tuple(d[10]) + (d[11],)
 
 
-def _pair_kernel(params: Params, *ins: Arr) -> tuple[Arr, ...]:
-    """One whole fish-fish stage (both detections and the response) on the same columns."""
-    return _pair_rest(params, *ins, *_pair_det1(params, *ins)[:17])
+def _pair_rollback(d1: tuple[Arr, ...], v1x: Arr, v1z: Arr, v2x: Arr, v2z: Arr) -> tuple[Arr, ...]:
+    """The 10 poses of the second detection: the half-cycle rollback of the first one's (spec 5.4); the
+    held polygons stay where they are."""
+    u1x, u1z, g1x, g1z, g1t, u2x, u2z, g2x, g2z, g2t = d1[:10]
+    return (u1x - F32(0.05) * v1x, u1z - F32(0.05) * v1z, g1x, g1z, g1t,
+            u2x - v2x * F32(0.05), u2z - v2z * F32(0.05), g2x, g2z, g2t)
 
 
-def _pair_rest(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
-               x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2, *first: Arr) -> tuple[Arr, ...]:
-    """The rest of a fish-fish stage after the first detection (first: :func:`_pair_det1`'s first 17 outputs):
-    half-cycle rollback, second detection on the held polygons, response."""
+def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # noqa: ANN001
+                   d1: tuple[Arr, ...], d2: tuple[Arr, ...]) -> tuple[Arr, ...]:
+    """The end of a fish-fish stage from its two detections (each :func:`_pair_det`'s 18 outputs): choice of
+    the result, response, new poses and held polygons. Elementwise in the columns."""
     clean = params.physics == "clean"
-    v2x, v2z = _vel(sp2, vd2)
-    det, rollback = _pair_fns(params, th1, a1, b1, c1, v1x, v1z, th2, a2, b2, c2, v2x, v2z)
-    d1 = tuple(first[:10]) + (H(*first[10:17]),)
-    d2 = det(*rollback(d1))
-    r1, r2 = d1[10], d2[10]
+    r1, r2 = H(*d1[10:17]), H(*d2[10:17])
     h2 = r2.hit
     f1x, f1z = jnp.where(h2, d2[0], d1[0]), jnp.where(h2, d2[1], d1[1])
     f2x, f2z = jnp.where(h2, d2[5], d1[5]), jnp.where(h2, d2[6], d1[6])
@@ -746,6 +739,16 @@ def _pair_rest(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x,
     hs2, hc2 = _half_trig(g[9])
     return (n1x, n1z, nth1, nvd1, g[2], g[3], g[4], hs1, hc1,
             n2x, n2z, nth2, nvd2, g[7], g[8], g[9], hs2, hc2, hit)
+
+
+def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
+                 x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2) -> tuple[Arr, ...]:
+    """One whole fish-fish stage (both detections and the response) on the same columns (benchmarks)."""
+    v2x, v2z = _vel(sp2, vd2)
+    orient = (th1, a1, b1, c1, th2, a2, b2, c2)
+    d1 = _pair_det(params, x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2, *orient)
+    d2 = _pair_det(params, *_pair_rollback(d1, v1x, v1z, v2x, v2z), *orient)
+    return _pair_response(params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z, d1, d2)
 
 
 def _ball_kernel(params: Params, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx, bz, bv, bvd  # noqa: ANN001
@@ -815,8 +818,7 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
     n, m = st["x"].shape[0], st["bx"].shape[0]
     clean = params.physics == "clean"
     st = _ball_ball(params, st)
-    det1_k = functools.partial(_pair_det1, params)
-    rest_k = functools.partial(_pair_rest, params)
+    det_k = functools.partial(_pair_det, params)
     ball_k = functools.partial(_ball_kernel, params)
     border_k = functools.partial(_border_kernel, params)
 
@@ -845,20 +847,34 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             r1x, r1z = root_of(a)
             r2x, r2z = root_of(b)
             gate = F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)
-            ins = tuple(a[k] for k in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z) + \
-                tuple(b[k] for k in ("x", "z", "th", "vd", "sp", "gx", "gz", "gth", "t0", "t1", "t2"))
-            dflt = tuple(a[k] for k in okeys) + tuple(b[k] for k in okeys) + (jnp.zeros_like(gate),)
+            v2x, v2z = _vel(b["sp"], b["vd"])
+            orient = (a["th"], a["t0"], a["t1"], a["t2"], b["th"], b["t0"], b["t1"], b["t2"])
+            start = tuple(a[k] for k in ("x", "z", "gx", "gz", "gth")) + tuple(b[k] for k in ("x", "z", "gx", "gz", "gth"))
             zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
-            first = _gated(gate, ins, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det1_k, gating, cap)
-            o = _gated(first[17], ins + first[:17], dflt, rest_k, gating, cap)
+            zeros = (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,)
+
+            # Both detections share one kernel instance (compile time): step 0 runs on the columns whose root
+            # circles meet, step 1 (after the rollback) on those where a part pair hit (about 1 in 3 in a crowd).
+            def detect(prev: tuple, k: Arr) -> tuple:
+                back = _pair_rollback(prev, v1x, v1z, v2x, v2z)
+                ins = tuple(jnp.where(k == 0, p0, p1) for p0, p1 in zip(start, back)) + orient
+                out = _gated(jnp.where(k == 0, gate, prev[17]), ins, zeros, det_k, gating, cap)
+                return out, out
+
+            _, ds = jax.lax.scan(detect, zeros, jnp.arange(2))
+            d1, d2 = tuple(q[0] for q in ds), tuple(q[1] for q in ds)
+            res = _pair_response(params, a["th"], a["vd"], v1x, v1z, b["th"], b["vd"], v2x, v2z, d1, d2)
+            dflt = tuple(a[k] for k in okeys) + tuple(b[k] for k in okeys) + (zb,)
+            o = tuple(jnp.where(d1[17], r, q) for r, q in zip(res, dflt))
             st = put(put(dict(st), i, okeys, o[:9]), j, okeys, o[9:18])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st
 
         st = jax.lax.fori_loop(i + 1, n, pair, st)
-        for k in range(m):
+
+        def ball(k: Arr, st: dict) -> dict:  # fish i against ball k, in ball order (a loop: compile time)
             a = rows(st, i, fkeys)
-            bx, bz, bv, bvd = st["bx"][k], st["bz"][k], st["bv"][k], st["bvd"][k]
+            bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
             rx, rz = root_of(a)
             gate = F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
@@ -866,10 +882,12 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
             o = _gated(gate, ins, dflt, ball_k, gating, cap)
             st = put(dict(st), i, okeys, o[:9])
-            for q, v in zip(("bx", "bz", "bv", "bvd"), o[9:13]):
-                st[q] = st[q].at[k].set(v)
+            st = put(st, k, ("bx", "bz", "bv", "bvd"), o[9:13])
             st["fb"] = _set(st["fb"], i, _row(st["fb"], i) | o[13])
-            st["bf"] = st["bf"].at[k].set(st["bf"][k] | o[13])
+            st["bf"] = _set(st["bf"], k, _row(st["bf"], k) | o[13])
+            return st
+
+        st = jax.lax.fori_loop(0, m, ball, st)
         a = rows(st, i, fkeys)
         rx, rz = root_of(a)
         inside = ((rx > F32(fd.left + fd.goal_depth + geom.root_radius))
@@ -883,17 +901,18 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
         return st
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
-    st = dict(st)
-    for k in range(m):  # ball-border (spec 5.6): detection, response (restitution 0.001), detection again
-        vel = R.velocity_vector(st["bv"][k], st["bvd"][k])
-        x, z, hit, nx, nz = _detect_ball_border(params, st["bx"][k], st["bz"][k])
-        v2 = R.response_ball_static(_st(nx, nz), vel, 0.001)
+
+    def ball_border(k: Arr, st: dict) -> dict:  # spec 5.6: detection, response (restitution 0.001), detection
+        bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
+        first, second = _twice(functools.partial(_detect_ball_border, params), (bx, bz), lambda d: d[:2])
+        x, z, hit, nx, nz = first
+        v2 = R.response_ball_static(_st(nx, nz), R.velocity_vector(bv, bvd), 0.001)
         sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
-        st["bv"] = st["bv"].at[k].set(jnp.where(hit, sp, st["bv"][k]))
-        st["bvd"] = st["bvd"].at[k].set(jnp.where(hit, d, st["bvd"][k]))
-        x2, z2, _, _, _ = _detect_ball_border(params, x, z)
-        st["bx"] = st["bx"].at[k].set(jnp.where(hit, x2, x))
-        st["bz"] = st["bz"].at[k].set(jnp.where(hit, z2, z))
+        vals = (jnp.where(hit, second[0], x), jnp.where(hit, second[1], z), jnp.where(hit, sp, bv),
+                jnp.where(hit, d, bvd))
+        return put(dict(st), k, ("bx", "bz", "bv", "bvd"), vals)
+
+    st = jax.lax.fori_loop(0, m, ball_border, dict(st))
     return st
 
 
