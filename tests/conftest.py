@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 from typing import Any
 
@@ -10,6 +11,9 @@ import numpy as np
 import pytest
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
+
+# Tests that call the CLI must not write compiled programs into the user's cache (urwpg_jax.compile_cache).
+os.environ.setdefault("URWPG_CACHE_DIR", "off")
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
 SLOT_OF_NAME = {"Team1": 0, "Team2": 1}  # Teams[0] = strategy slot 0 in the harness

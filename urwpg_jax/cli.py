@@ -8,7 +8,7 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
-from . import __version__, commands
+from . import __version__, commands, compile_cache
 
 
 def _command_modules() -> list:
@@ -26,6 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="urwpg",
         description="Faithful, batched JAX simulator of URWPGSim2D robotic-fish water polo, for strategy search.",
+        epilog="Compiled programs are cached on disk (urwpg_jax.compile_cache): $URWPG_CACHE_DIR, default "
+               "~/.cache/urwpg-jax/xla; URWPG_CACHE_DIR=off switches the cache off.",
     )
     parser.add_argument("--version", action="version", version=f"urwpg-jax {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -33,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(_run=mod.run, _uses_cache=getattr(mod, "USES_COMPILE_CACHE", True))
     return parser
 
 
@@ -44,6 +46,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        if getattr(args, "_uses_cache", True):
+            compile_cache.enable()
         return int(args._run(args) or 0)
     except (ValueError, FileNotFoundError) as exc:  # user errors: say what to do, no traceback
         print(f"urwpg {args.command}: error: {exc}", file=sys.stderr)

@@ -37,6 +37,7 @@ HELP = (
     "adapter; print a table, --json FILE for records."
 )
 
+USES_COMPILE_CACHE = False  # compile_seconds must be cold compiles
 DEFAULT_BATCHES = (64, 256, 1024)
 QUICK = {"batch": [4], "cycles": 8, "repeats": 1, "reference_cycles": 3}
 _CHILD_ENV = "URWPG_BENCH_CHILD"
