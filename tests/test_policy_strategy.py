@@ -30,6 +30,14 @@ def test_policy_strategy__identical_to_batch_rollout(mission):
     assert rep.identical, rep.difference
 
 
+def test_policy_strategy__same_policy_in_both_slots(mission):
+    """striker vs striker: the rollout decides for both slots with one vmapped policy instance
+    (rollout._decide); every decision and state still equals the reference Match's, one slot at a time."""
+    rep = check("striker", strategies.get("striker"), mission=mission, opponent="striker",
+                opponent_policy=strategies.get("striker"), seeds=(2,), cycles=60)
+    assert rep.identical, rep.difference
+
+
 def test_policy_strategy__returns_one_decision_per_fish(mission):
     """GetDecision returns FishCntPerTeam Decision objects with gears in 0..15."""
     from urwpg_jax.reference import Match

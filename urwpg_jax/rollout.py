@@ -66,13 +66,29 @@ def _goal_table(scores_t: jax.Array, capacity: int) -> tuple[jax.Array, jax.Arra
     return (jnp.where(valid, t_safe + 1, -1).astype(I32), jnp.where(valid, slot, -1).astype(I32))
 
 
+def _same_structure(a: Any, b: Any) -> bool:
+    la, ta = jax.tree_util.tree_flatten(a)
+    lb, tb = jax.tree_util.tree_flatten(b)
+    return ta == tb and all(jnp.shape(x) == jnp.shape(y) and jnp.result_type(x) == jnp.result_type(y)
+                            for x, y in zip(la, lb))
+
+
 def _decide(mission: Mission, policies: tuple[Policy, Policy], pparams: tuple[Any, Any], state: MatchState,
             key: jax.Array, pstate: tuple[Any, Any]) -> tuple[jax.Array, tuple[Any, Any]]:
-    keys = jax.random.split(key, 4)
+    keys = jax.random.split(key, 4)  # slot s: observation noise keys[2s], policy keys[2s + 1]
+    obs = [observe(mission.params, state, s, keys[2 * s]) for s in (0, 1)]
+    if policies[0] is policies[1] and _same_structure(pparams[0], pparams[1]) and \
+            _same_structure(pstate[0], pstate[1]):
+        # One policy in both slots: decide for both with one vmapped instance (half the policy's compile time).
+        def stack(*xs: Any) -> Any:
+            return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *xs)
+
+        d, ps = jax.vmap(policies[0].decide)(stack(*pparams), stack(*obs), keys[1::2], stack(*pstate))
+        return jnp.asarray(d).astype(I32), (jax.tree_util.tree_map(lambda x: x[0], ps),
+                                            jax.tree_util.tree_map(lambda x: x[1], ps))
     out, new_ps = [], []
     for s in (0, 1):
-        obs = observe(mission.params, state, s, keys[2 * s])
-        d, ps = policies[s].decide(pparams[s], obs, keys[2 * s + 1], pstate[s])
+        d, ps = policies[s].decide(pparams[s], obs[s], keys[2 * s + 1], pstate[s])
         out.append(jnp.asarray(d).astype(I32))
         new_ps.append(ps)
     return jnp.stack(out), (new_ps[0], new_ps[1])
