@@ -25,8 +25,9 @@ SLOW = pytest.mark.skipif(not os.environ.get("URWPG_SLOW"), reason="reference co
 P = Params.default(pose_noise=False, obs_noise=False)
 
 
-def crowd(seed: int, b: int, f: int, half_x: float = 1500, half_z: float = 1000):  # noqa: ANN201
-    """B scenes of 2F fish piled on the ball: open water, at a wall, at a goal-block corner, tight piles."""
+def crowd(seed: int, b: int, f: int, half_x: float = 1500, half_z: float = 1000, m: int = 1):  # noqa: ANN201
+    """B scenes of 2F fish piled on the ball (m balls: the others near it, so balls meet too): open water, at a
+    wall, at a goal-block corner, tight piles."""
     rng = np.random.default_rng(seed)
     n = 2 * f
     kind = np.arange(b) % 4
@@ -48,8 +49,8 @@ def crowd(seed: int, b: int, f: int, half_x: float = 1500, half_z: float = 1000)
                      v=f32(rng.uniform(0, 350, (b, n))), vdir=f32(theta + rng.normal(0, 0.1, (b, n))),
                      omega=f32(np.zeros((b, n))), vcode=zi, tcode=zi, pre_vcode=zi, pre_tcode=zi, target_vcode=zi,
                      target_tcode=zi, tail=f32(rng.uniform(-0.6, 0.6, (b, n, 3))), init_phase=f32(np.zeros((b, n))))
-    balls = BallState(pos=f32(c + rng.normal(0, 30, (b, 1, 2))), v=f32(rng.uniform(0, 400, (b, 1))),
-                      vdir=f32(rng.uniform(-np.pi, np.pi, (b, 1))))
+    balls = BallState(pos=f32(c + rng.normal(0, 30 if m == 1 else 90, (b, m, 2))), v=f32(rng.uniform(0, 400, (b, m))),
+                      vdir=f32(rng.uniform(-np.pi, np.pi, (b, m))))
     order = np.tile(np.arange(n, dtype=np.int32), (b, 1))
     order[rng.random(b) < 0.5] = np.concatenate([np.arange(f, n), np.arange(f)])  # exchanged halves
     return fish, balls, jnp.asarray(order)
@@ -119,6 +120,18 @@ def test_resolve_batch_fast__1v1_and_5v5(f: int) -> None:
     params = P if f == 1 else P.replace(field=FIELD_4500)
     fish, balls, order = crowd(3, 8, f, *((1500, 1000) if f == 1 else (2250, 1500)))
     got = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, capacity=4))(fish, balls, order)
+    assert_same(got, reference(params, fish, balls, order))
+
+
+@SLOW
+@pytest.mark.parametrize("physics", ["urwpg", "clean"])
+def test_resolve_batch_fast__three_balls(physics: str) -> None:
+    """Three balls among the fish (ball-ball first, each fish against each ball in order, ball-border each)
+    equal the reference, with the wrong-ball direction write in "urwpg" and without it in "clean"."""
+    params = P.replace(physics=physics)
+    fish, balls, order = crowd(5, 8, 3, m=3)
+    got = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, capacity=4))(fish, balls, order)
+    assert np.asarray(got[2].ball_fish).any(), "no fish touched a ball: the scene tests nothing"
     assert_same(got, reference(params, fish, balls, order))
 
 
