@@ -121,6 +121,7 @@ def test_demo_twins__istrategy_matches_the_policy_on_both_halves(name: str, f: i
 # ---------------------------------------------------------------- striker team
 
 PLAN = jax.jit(lambda g, obs: S.plan(g, obs, FieldGeometry()))
+G = jax.tree_util.tree_map(float, S.default_gains())  # the defaults as Python floats
 STRIKER = strategies.get("striker")
 DECIDE = jax.jit(STRIKER.decide)
 
@@ -145,7 +146,7 @@ def test_striker__heads_for_the_point_behind_the_ball(is_left: bool) -> None:
     ::
 
         LEFT team (attacks +x):    striker .        . ball ------> opponent goal (+1500, 0)
-                                      waypoint = ball - 200 mm along that line
+                                      waypoint = ball - approach_dis_mm along that line
     """
     pos, th = [[-900.0, 500.0], [-1100.0, 0.0]], [0.0, 0.0]
     ball = (300.0, -200.0)
@@ -156,7 +157,7 @@ def test_striker__heads_for_the_point_behind_the_ball(is_left: bool) -> None:
     goal = np.array([1500.0 if is_left else -1500.0, 0.0])
     u = (goal - ball) / np.linalg.norm(goal - ball)
     assert int(p.mode[0]) == S.MODE_STEER
-    np.testing.assert_allclose(p.steer_dest[0], np.asarray(ball) - 200.0 * u, atol=1e-3)
+    np.testing.assert_allclose(p.steer_dest[0], np.asarray(ball) - G.approach_dis_mm * u, atol=1e-3)
 
 
 def test_striker__in_front_of_the_ball_detours_beside_it() -> None:
@@ -168,8 +169,11 @@ def test_striker__in_front_of_the_ball_detours_beside_it() -> None:
 
 @pytest.mark.parametrize("is_left", [True, False])
 def test_striker__lined_up_behind_the_ball_pushes_towards_the_goal(is_left: bool) -> None:
-    """On the ball->goal line behind the ball, facing the goal: steer at the point push_lead_mm = 100 beyond
-    the ball towards the goal, straight ahead: no heading error, so VCode = push_vcode = 7 and TCode 7.
+    """On the ball->goal line behind the ball, facing the goal (open: the aim is the goal centre): the head is
+    on the line, so the push heads at the goal turned by push_bias_deg = -10 (world frame, on both halves:
+    contacts always turn a fish to +theta); steer_dest lies 1000 mm along that heading from the fish centre.
+    The head is within charge_mm of the ball, so VCode = push_vcode = 9; the -10 deg error exceeds
+    0.4 rad x turn_scale = 0.164 rad, so TCode = 7 - 5 = 2 (a right turn, towards -theta).
     """
     pos, th = [[-250.0, 0.0], [-1100.0, 0.0]], [0.0, 0.0]
     if not is_left:
@@ -177,26 +181,40 @@ def test_striker__lined_up_behind_the_ball_pushes_towards_the_goal(is_left: bool
     obs = _obs(_view(pos, th), (0.0, 0.0), is_left)
     p = PLAN(S.default_gains(), obs)
     assert int(p.mode[0]) == S.MODE_PUSH
-    np.testing.assert_allclose(p.steer_dest[0], [100.0 if is_left else -100.0, 0.0], atol=1e-3)
-    dec, times = DECIDE(STRIKER.default_params, obs, KEY, STRIKER.init_state(2))
-    assert dec[0].tolist() == [7, 7]
+    np.testing.assert_allclose(p.aim, [1500.0 if is_left else -1500.0, 0.0], atol=1e-3)
+    h = (0.0 if is_left else np.pi) + np.deg2rad(-10.0)
+    np.testing.assert_allclose(p.steer_dest[0], np.asarray(pos[0]) + 1000.0 * np.array([np.cos(h), np.sin(h)]),
+                               atol=1e-2)
+    dec, (times, ball, seen) = DECIDE(STRIKER.default_params, obs, KEY, STRIKER.init_state(2))
+    assert dec[0].tolist() == [9, 2]
     assert int(times[0]) == 0
+    assert bool(seen) and ball.tolist() == [0.0, 0.0]  # the first observation sets the ball estimate
 
 
 @pytest.mark.parametrize(("pos", "theta", "mode"), [
-    ((-200.0, 80.0), 0.0, S.MODE_PUSH),  # 80 mm from the waypoint (< reach_mm = 90), 21.8 deg off the line
-    ((-150.0, 100.0), 0.0, S.MODE_PUSH),  # 112 mm from it, 33.7 deg off (< keep_deg = 45), head ~108 mm away
+    ((-250.0, 60.0), np.pi / 2, S.MODE_PUSH),  # 78 mm from the waypoint (< reach_mm = 90); head 302 mm away
+    ((-500.0, 40.0), 0.0, S.MODE_PUSH),  # 303 mm from it, 4.6 deg off the line (< line_deg = 7.2)
+    ((-150.0, 100.0), 0.0, S.MODE_PUSH),  # 33.7 deg off (< keep_deg = 45), head ~108 mm away (< keep_mm)
     ((-200.0, 260.0), np.pi / 2, S.MODE_STEER),  # 260 mm from it and 52.4 deg off the line: not yet
 ])
 def test_striker__push_starts_at_the_waypoint_or_close_behind_the_ball(pos: tuple, theta: float,
                                                                        mode: int) -> None:
-    """Ball (0, 0), waypoint (-200, 0), goal (+1500, 0): the striker pushes (at (100, 0)) within
-    reach_mm of the waypoint, or within keep_deg of the line with its head (110 mm ahead of its centre)
-    within keep_mm = 300 of the ball; otherwise it steers to the waypoint."""
+    """Ball (0, 0), waypoint (-approach_dis_mm, 0) = (-200, 0), goal (+1500, 0): the striker pushes within
+    reach_mm of the waypoint, within line_deg of the line, or within keep_deg of it with its head (110 mm ahead
+    of its centre) within keep_mm = 300 of the ball; otherwise it steers to the waypoint. The push heads its
+    head at (push_lead_mm, 0), over-corrected push_gain times, clipped to +-90 deg off the aim direction,
+    plus push_bias_deg."""
     p = PLAN(S.default_gains(), _obs(_view([list(pos), [-1100.0, 0.0]], [theta, 0.0]), (0.0, 0.0), True))
     assert int(p.mode[0]) == mode
-    want = [100.0, 0.0] if mode == S.MODE_PUSH else [-200.0, 0.0]
-    np.testing.assert_allclose(p.steer_dest[0], want, atol=1e-3)
+    if mode == S.MODE_PUSH:
+        head = np.asarray(pos) + 110.0 * np.array([np.cos(theta), np.sin(theta)])
+        want_h = (np.clip(G.push_gain * np.arctan2(-head[1], G.push_lead_mm - head[0]), -np.pi / 2, np.pi / 2)
+                  + np.deg2rad(G.push_bias_deg))
+        d = np.asarray(p.steer_dest[0]) - np.asarray(pos)
+        np.testing.assert_allclose(np.linalg.norm(d), 1000.0, rtol=1e-4)
+        np.testing.assert_allclose(np.arctan2(d[1], d[0]), want_h, atol=1e-4)
+    else:
+        np.testing.assert_allclose(p.steer_dest[0], [-G.approach_dis_mm, 0.0], atol=1e-3)
 
 
 def test_striker__steer_codes_turn_by_heading_error_thresholds() -> None:
@@ -248,6 +266,76 @@ def test_striker__5v5_respects_the_foul3_zones() -> None:
         p = plan5(S.default_gains(), _obs(_view(pp, th), ball, is_left))
         x_own = np.asarray(p.pose_dest[:, 0]) * (1 if is_left else -1)
         assert (x_own[1:3] <= 350.0 + 1e-3).all() and (x_own[3:5] >= -350.0 - 1e-3).all(), (is_left, x_own)
+    # A blocker deep in the opponent half: fish 2 (zone x <= 350) rams only at its zone limit.
+    opp = _view([[1300.0, 280.0], [1900.0, 1300.0], [1900.0, -1300.0], [2000.0, 1200.0], [2000.0, -1200.0]],
+                [np.pi] * 5)
+    p = plan5(S.default_gains(), _obs(_view(pos, [0.0] * 5), (600.0, 300.0), True, opp))
+    ram = np.asarray(p.mode) == S.MODE_RAM
+    assert ram[2:].all() and not ram[:2].any(), p.mode
+    x_ram = np.asarray(p.steer_dest[:, 0])
+    assert x_ram[2] <= 350.0 + 1e-3 and x_ram[3] > 1000.0, x_ram
+
+
+def test_striker__aims_at_the_open_part_of_the_goal_mouth() -> None:
+    """A parked opponent just off the ball->goal-centre line (z = +40 at x = 900) blocks the centre and the
+    +z side: the aim moves to the -z edge of the mouth (-aim_spread_mm = -230), whose line from the ball
+    clears every fish by more than the ball radius; with the opponent gone the aim is the goal centre."""
+    opp = _view([[900.0, 40.0], [1200.0, 800.0]], [np.pi, 0.0])
+    own = _view([[-300.0, 0.0], [-1100.0, 0.0]], [0.0, 0.0])
+    p = PLAN(S.default_gains(), _obs(own, (0.0, 0.0), True, opp))
+    np.testing.assert_allclose(p.aim, [1500.0, -230.0], atol=1e-3)
+    clear = S._segment_dist(jnp.zeros(2), p.aim, opp.hull.reshape(-1, 2))
+    assert float(clear.min()) > 58.0
+    far = _view([[1200.0, 700.0], [1200.0, 800.0]], [0.0, 0.0])
+    np.testing.assert_allclose(PLAN(S.default_gains(), _obs(own, (0.0, 0.0), True, far)).aim, [1500.0, 0.0],
+                               atol=1e-3)
+
+
+@pytest.mark.parametrize("is_left", [True, False])
+def test_striker__supporter_rams_a_fish_blocking_the_ball(is_left: bool) -> None:
+    """3v3: an opponent parked on the ball->aim line (both aims blocked) is rammed by the supporter (fish 1):
+    MODE_RAM, steering at the point ram_side_mm = 350 beyond the blocker's centre, away from the attack line,
+    at ram_vcode; the striker still goes for the ball and the defender keeps guarding."""
+    pos, th = [[-300.0, 0.0], [-200.0, 500.0], [-1200.0, 0.0]], [0.0, 0.0, 0.0]
+    opp_pos, opp_th = [[800.0, 30.0], [1020.0, -135.0], [1020.0, 135.0]], [np.pi] * 3
+    ball = (0.0, 0.0)
+    if not is_left:
+        pos, th = _mirror(pos, th)
+        opp_pos, opp_th = _mirror(opp_pos, opp_th)
+    p = PLAN(S.default_gains(), _obs(_view(pos, th), ball, is_left, _view(opp_pos, opp_th)))
+    assert p.mode.tolist() == [S.MODE_PUSH, S.MODE_RAM, S.MODE_POSE]
+    a = np.asarray(p.aim)
+    u = a / np.linalg.norm(a)
+    n = np.array([-u[1], u[0]])
+    blocker = np.asarray(opp_pos[0])
+    s = 1.0 if blocker @ n >= 0 else -1.0
+    np.testing.assert_allclose(p.steer_dest[1], blocker + 350.0 * s * n, atol=0.5)
+    assert float(p.steer_v[1]) == 11.0  # ram_vcode
+
+
+def test_striker__hull_pose_undoes_the_observation_noise() -> None:
+    """The hull is handed out exact while PositionMm and the heading carry the observation noise (spec 2.6):
+    hull_pose gives back the true centre and heading from a view whose pos/theta were perturbed."""
+    pos = jnp.array([[100.0, -200.0], [-700.0, 300.0]], jnp.float32)
+    theta = jnp.array([0.7, -2.5], jnp.float32)
+    v = _view(pos.tolist(), theta.tolist())
+    noisy = TeamView(pos=v.pos + 30.0, theta=v.theta + 0.08, v=v.v, vdir=v.vdir, omega=v.omega, hull=v.hull)
+    hp, ht = S.hull_pose(noisy)
+    np.testing.assert_allclose(hp, pos, atol=1e-2)
+    np.testing.assert_allclose(ht, theta, atol=1e-4)
+
+
+def test_striker__ball_estimate_is_smoothed_and_snaps_on_jumps() -> None:
+    """The ball estimate moves ball_filter = 0.37 of the way to each observation, and is reset to an
+    observation more than BALL_SNAP_MM away (a kick-off or a goal reset)."""
+    own = _view([[-900.0, 500.0], [-1100.0, 0.0]], [0.0, 0.0])
+    state = STRIKER.init_state(2)
+    _, state = DECIDE(STRIKER.default_params, _obs(own, (100.0, 0.0), True), KEY, state)
+    assert state[1].tolist() == [100.0, 0.0]
+    _, state = DECIDE(STRIKER.default_params, _obs(own, (140.0, 20.0), True), KEY, state)
+    np.testing.assert_allclose(state[1], [114.8, 7.4], atol=1e-4)
+    _, state = DECIDE(STRIKER.default_params, _obs(own, (-200.0, 100.0), True), KEY, state)
+    assert state[1].tolist() == [-200.0, 100.0]  # 329 mm away: a reset, not a drift
 
 
 def test_striker__decide_is_jittable_and_vmaps_over_a_gains_population() -> None:
@@ -258,9 +346,10 @@ def test_striker__decide_is_jittable_and_vmaps_over_a_gains_population() -> None
               enumerate(zip(jax.tree_util.tree_leaves(lo), jax.tree_util.tree_leaves(hi), strict=True))]
     pop = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(lo), leaves)
     obs = _obs(_view([[-900.0, 500.0], [-300.0, -200.0], [-1100.0, 0.0]], [0.5, -2.0, 0.0]), (300.0, -200.0), True)
-    dec, times = jax.jit(jax.vmap(STRIKER.decide, in_axes=(0, None, None, None)))(pop, obs, KEY,
-                                                                                 STRIKER.init_state(3))
+    dec, (times, ball, seen) = jax.jit(jax.vmap(STRIKER.decide, in_axes=(0, None, None, None)))(
+        pop, obs, KEY, STRIKER.init_state(3))
     assert dec.shape == (8, 3, 2) and dec.dtype == jnp.int32 and times.shape == (8, 3)
+    assert ball.shape == (8, 2) and seen.shape == (8,)
     assert int(dec.min()) >= 0 and int(dec.max()) <= 15
 
 
