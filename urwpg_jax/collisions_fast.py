@@ -209,66 +209,17 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
     return out._replace(px=jnp.where(alive, ax2, F32(0)), pz=jnp.where(alive, az2, F32(0)))
 
 
-def _poly_circle(xs: list[Arr], zs: list[Arr], n: int, cx: Arr, cz: Arr, radius: int, static: bool) -> H:
-    """``geometry.poly_circle`` batch-last for a polygon of exactly n vertices (lists of (C,) arrays)."""
-    px, pz = xs[:n], zs[:n]
-    shape = cx.shape
-    rf = F32(radius)
-    done = jnp.zeros(shape, bool)
-    inter = jnp.zeros(shape, bool)
-    best = jnp.full(shape, INF, F32)
-    nx = nz = qx = qz = jnp.zeros(shape, F32)
-    edges = [(px[(i + 1) % n] - px[i], pz[(i + 1) % n] - pz[i]) for i in range(n)]
-    for i in range(n):
-        j = (i + 1) % n
-        ex, ez = _normalize(*edges[i])
-        tx, tz = _normalize(-edges[j][0], -edges[j][1])
-        dx, dz = cx - px[j], cz - pz[j]
-        vx, vz = _normalize(dx, dz)
-        ang_a = _acos_d(_clamp_unit(ex * vx + ez * vz))
-        ang_b = _acos_d(_clamp_unit(tx * vx + tz * vz))
-        ang_s = _acos_d(_clamp_unit(ex * tx + ez * tz))
-        in_region = (ang_a <= ang_s) & (ang_b <= ang_s)
-        dist = _length(dx, dz)
-        vhit = jnp.trunc(dist).astype(I32) <= radius
-        axx, axz = _normalize(-ez, ex)
-        da = [axx * px[k] + axz * pz[k] for k in range(n)]
-        min_a, pmx, pmz = _min_arg(da, px, pz, True)
-        max_a, pMx, pMz = _min_arg(da, px, pz, False)
-        mnx, mnz = cx - axx * rf, cz - axz * rf
-        mxx, mxz = cx + axx * rf, cz + axz * rf
-        b0, b1 = axx * mnx + axz * mnz, axx * mxx + axz * mxz
-        min_b, max_b = jnp.minimum(b0, b1), jnp.maximum(b0, b1)
-        case1 = min_a < min_b
-        gap = jnp.where(case1, min_b - max_a, min_a - max_b)
-        over = gap <= 0
-        ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
-        g = jnp.abs(gap)
-        live = ~done
-        v_sel = live & in_region & vhit
-        s_sel = live & ~in_region
-        s_upd = s_sel & over & (g < best)
-        best = jnp.where(v_sel, rf - dist, jnp.where(s_upd, g, best))
-        nx = jnp.where(v_sel, vx, jnp.where(s_upd, axx, nx))
-        nz = jnp.where(v_sel, vz, jnp.where(s_upd, axz, nz))
-        qx = jnp.where(v_sel, px[j], jnp.where(s_upd, ptx, qx))
-        qz = jnp.where(v_sel, pz[j], jnp.where(s_upd, ptz, qz))
-        inter = jnp.where(live, jnp.where(in_region, vhit, over), inter)
-        done = done | v_sel | (s_sel & ~over)
-    ctx, ctz = _center(px, n), _center(pz, n)
-    flip = ((ctx - cx) * nx + (ctz - cz) * nz) < 0
-    nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
-    out = _finish(inter, nx, nz, best, qx, qz)
-    hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
-    return out._replace(px=jnp.where(inter, cx - hx, F32(0)), pz=jnp.where(inter, cz - hz, F32(0)))
+def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, radius: int, static: bool) -> H:
+    """``geometry.poly_circle`` batch-last (lists of (C,) vertex arrays).
 
-
-def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, radius: int) -> H:
-    """:func:`_poly_circle` (not static) for a padded 5-vertex polygon whose true size n in {3, 4, 5} is traced.
-
-    Edge i of the n-gon runs from vertex i to vertex (i + 1) % n; both are picked with selects, and edges
-    i >= n are skipped, so one instance serves every part (compile time) with the same arithmetic.
+    n: the polygon's vertex count, a Python int (exactly n vertices, e.g. a goal block), or a traced int in
+    {3, 4, 5} for a padded 5-vertex part polygon: then edge i runs from vertex i to vertex (i + 1) % n, both
+    picked with selects, and edges i >= n are skipped, so one instance serves every fish part (compile time)
+    with the same arithmetic. static: the action point uses the full MTV (a static polygon) or half of it.
     """
+    traced = not isinstance(n, int)
+    nv = 5 if traced else n
+    xs, zs = xs[:nv], zs[:nv]
     shape = cx.shape
     rf = F32(radius)
     done = jnp.zeros(shape, bool)
@@ -276,14 +227,15 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
     best = jnp.full(shape, INF, F32)
     nx = nz = qx = qz = jnp.zeros(shape, F32)
 
-    def nxt(i: int, v: list[Arr]) -> Arr:  # vertex (i + 1) % n
+    def nxt(i: int, v: list[Arr]) -> Arr:  # item (i + 1) % n
+        if not traced:
+            return v[(i + 1) % n]
         return v[0] if i + 1 >= 5 else jnp.where(i + 1 < n, v[i + 1], v[0])
 
-    edges = [(nxt(i, xs) - xs[i], nxt(i, zs) - zs[i]) for i in range(5)]
-    for i in range(5):
-        act = i < n
+    edges = [(nxt(i, xs) - xs[i], nxt(i, zs) - zs[i]) for i in range(nv)]
+    for i in range(nv):
         jx, jz = nxt(i, xs), nxt(i, zs)
-        e2 = edges[0] if i + 1 >= 5 else tuple(jnp.where(i + 1 < n, edges[i + 1][k], edges[0][k]) for k in (0, 1))
+        e2 = (nxt(i, [e[0] for e in edges]), nxt(i, [e[1] for e in edges]))  # edge (i + 1) % n
         ex, ez = _normalize(*edges[i])
         tx, tz = _normalize(-e2[0], -e2[1])
         dx, dz = cx - jx, cz - jz
@@ -295,7 +247,7 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
         dist = _length(dx, dz)
         vhit = jnp.trunc(dist).astype(I32) <= radius
         axx, axz = _normalize(-ez, ex)
-        da = [axx * xs[k] + axz * zs[k] for k in range(5)]  # padding repeats the last vertex: same min/argmin
+        da = [axx * xs[k] + axz * zs[k] for k in range(nv)]  # padding repeats the last vertex: same min/argmin
         min_a, pmx, pmz = _min_arg(da, xs, zs, True)
         max_a, pMx, pMz = _min_arg(da, xs, zs, False)
         mnx, mnz = cx - axx * rf, cz - axz * rf
@@ -307,9 +259,10 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
         over = gap <= 0
         ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
         g = jnp.abs(gap)
-        in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
-            (in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz), n)
-        live = ~done & act
+        if traced:  # in the fish-ball loop body: materialise the shared terms once (see _barrier)
+            in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
+                (in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz), n)
+        live = ~done & (i < n) if traced else ~done
         v_sel = live & in_region & vhit
         s_sel = live & ~in_region
         s_upd = s_sel & over & (g < best)
@@ -320,19 +273,20 @@ def _poly_circle_dyn(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, rad
         qz = jnp.where(v_sel, jz, jnp.where(s_upd, ptz, qz))
         inter = jnp.where(live, jnp.where(in_region, vhit, over), inter)
         done = done | v_sel | (s_sel & ~over)
-        best, nx, nz, qx, qz, inter, done = _barrier((best, nx, nz, qx, qz, inter, done), n)
+        if traced:
+            best, nx, nz, qx, qz, inter, done = _barrier((best, nx, nz, qx, qz, inter, done), n)
 
-    def ctr(v: list[Arr]) -> Arr:
+    def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
         s3 = (v[0] + v[1]) + v[2]
         s4 = s3 + v[3]
         s5 = s4 + v[4]
         return jnp.where(n == 3, s3, jnp.where(n == 4, s4, s5)) / n.astype(F32)
 
-    ctx, ctz = ctr(xs), ctr(zs)
+    ctx, ctz = (ctr(xs), ctr(zs)) if traced else (_center(xs, n), _center(zs, n))
     flip = ((ctx - cx) * nx + (ctz - cz) * nz) < 0
     nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
     out = _finish(inter, nx, nz, best, qx, qz)
-    hx, hz = out.mx * F32(0.5), out.mz * F32(0.5)
+    hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
     return out._replace(px=jnp.where(inter, cx - hx, F32(0)), pz=jnp.where(inter, cz - hz, F32(0)))
 
 
@@ -487,7 +441,8 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
             _poly_stack(fish_points(x, z, o_cur)), polys)), lambda _: polys, None)
         part = seq[k]
         px, pz = _row(polys[0], part), _row(polys[1], part)
-        r = _poly_circle_dyn([px[v] for v in range(5)], [pz[v] for v in range(5)], sizes[part], bx, bz, rb)
+        r = _poly_circle([px[v] for v in range(5)], [pz[v] for v in range(5)], sizes[part], bx, bz, rb,
+                         static=False)
         r = H(*_barrier(tuple(r), k))
         is_body = k < len(R.BALL_BODY_PARTS)
         gate = jnp.where(is_body, gate_body, gate_tail)
