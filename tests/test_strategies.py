@@ -377,3 +377,19 @@ def test_striker__closed_loop_reaches_the_ball_from_behind() -> None:
     assert head_d[first] < 120.0, "the striker never reached the ball"
     assert pos[first, 0] < 0.0  # behind the ball (the goal is at +x)
     assert abs(theta[first]) < np.deg2rad(45.0)
+
+
+def test_striker__default_gains_score_against_the_demo_on_both_halves() -> None:
+    """60-s 3v3 without noise (so every seed plays the same match; two keys only check the batch): the default
+    striker scores against the demo's parked defence at least once in each half (attacking the right goal,
+    then the left one after the half-court exchange at cycle 300) and concedes nothing."""
+    from urwpg_jax.rollout import rollout
+
+    mission = urwpg_jax.make("match3v3", noise=False, total_seconds=60)
+    res = rollout(mission, (STRIKER, strategies.get("demo_3v3")), keys=jax.random.split(jax.random.key(0), 2),
+                  num_cycles=600)
+    scores, cycles, slots = (np.asarray(a) for a in (res.scores, res.goal_cycles, res.goal_slots))
+    assert (scores[:, 1] == 0).all(), scores
+    for m in range(2):
+        ours = cycles[m][(slots[m] == 0) & (cycles[m] >= 0)]
+        assert (ours < 300).any() and (ours >= 300).any(), (scores, cycles, slots)
