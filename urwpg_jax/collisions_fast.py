@@ -323,6 +323,26 @@ def _root_center(geom, px: Arr, pz: Arr, hs: Arr, hc: Arr) -> tuple[Arr, Arr]:  
     return ax_ - r2 * hc, az_ - r2 * hs
 
 
+def _sub_gates(geom, a: dict, b: dict) -> Arr:  # noqa: ANN001
+    """Whether any body/tail circle pair of two fish's held polygons meets (the gates of
+    ``DetectCollisionBetweenTwoFishes`` below the root circle): where none does, the stage changes nothing,
+    so its columns need no narrow phase (about a third of the root-gated pairs in striker play). The
+    centres are built with the ops of the detection itself, so the booleans are the ones it would compute.
+    a, b: per-fish rows of the pass state (held pose gx, gz, gth and tail angles t0..t2)."""
+    def centres(f: dict) -> dict:
+        s = fish_points(f["gx"], f["gz"], fish_orientation(geom, f["gth"], f["t0"], f["t1"], f["t2"]))
+        return {"body": s["body"], "tail": s["tail"]}
+
+    c1, c2 = centres(a), centres(b)
+    br, tr = geom.body_radius, geom.tail_radius
+
+    def near(r: float, u: str, v: str) -> Arr:
+        return F32(r) >= _length(c1[u][0] - c2[v][0], c1[u][1] - c2[v][1])
+
+    return near(br + br, "body", "body") | near(br + tr, "body", "tail") | near(tr + br, "tail", "body") | \
+        near(tr + tr, "tail", "tail")
+
+
 def _parts(p: dict) -> list[Poly]:
     out = []
     for names in PART_VERTS:
@@ -801,7 +821,7 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             a, b = rows(st, i, fkeys), rows(st, j, fkeys)
             r1x, r1z = root_of(a)
             r2x, r2z = root_of(b)
-            gate = F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)
+            gate = (F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)) & _sub_gates(geom, a, b)
             v2x, v2z = _vel(b["sp"], b["vd"])
             orient = (a["th"], a["t0"], a["t1"], a["t2"], b["th"], b["t0"], b["t1"], b["t2"])
             start = tuple(a[k] for k in ("x", "z", "gx", "gz", "gth")) + tuple(b[k] for k in ("x", "z", "gx", "gz", "gth"))
