@@ -329,11 +329,7 @@ def _sub_gates(geom, a: dict, b: dict) -> Arr:  # noqa: ANN001
     so its columns need no narrow phase (about a third of the root-gated pairs in striker play). The
     centres are built with the ops of the detection itself, so the booleans are the ones it would compute.
     a, b: per-fish rows of the pass state (held pose gx, gz, gth and tail angles t0..t2)."""
-    def centres(f: dict) -> dict:
-        s = fish_points(f["gx"], f["gz"], fish_orientation(geom, f["gth"], f["t0"], f["t1"], f["t2"]))
-        return {"body": s["body"], "tail": s["tail"]}
-
-    c1, c2 = centres(a), centres(b)
+    c1, c2 = _held_centres(geom, a), _held_centres(geom, b)
     br, tr = geom.body_radius, geom.tail_radius
 
     def near(r: float, u: str, v: str) -> Arr:
@@ -341,6 +337,21 @@ def _sub_gates(geom, a: dict, b: dict) -> Arr:  # noqa: ANN001
 
     return near(br + br, "body", "body") | near(br + tr, "body", "tail") | near(tr + br, "tail", "body") | \
         near(tr + tr, "tail", "tail")
+
+
+def _ball_sub_gates(geom, rb: int, a: dict, bx: Arr, bz: Arr) -> Arr:  # noqa: ANN001
+    """Whether the ball meets the body or tail circle of a fish's held polygons (the gates of
+    ``DetectCollisionBetweenFishAndBall`` below the root circle; where neither does, the stage changes
+    nothing). Same ops as the detection, as in :func:`_sub_gates`."""
+    s = _held_centres(geom, a)
+    return (F32(geom.body_radius + rb) >= _length(s["body"][0] - bx, s["body"][1] - bz)) | \
+        (F32(geom.tail_radius + rb) >= _length(s["tail"][0] - bx, s["tail"][1] - bz))
+
+
+def _held_centres(geom, f: dict) -> dict:  # noqa: ANN001
+    """Body and tail circle centres of the polygons a fish holds (pose gx, gz, gth; tail angles t0..t2)."""
+    s = fish_points(f["gx"], f["gz"], fish_orientation(geom, f["gth"], f["t0"], f["t1"], f["t2"]))
+    return {"body": s["body"], "tail": s["tail"]}
 
 
 def _parts(p: dict) -> list[Poly]:
@@ -851,7 +862,7 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             a = rows(st, i, fkeys)
             bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
             rx, rz = root_of(a)
-            gate = F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)
+            gate = (F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)) & _ball_sub_gates(geom, rb, a, bx, bz)
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
                 (v1x, v1z, bx, bz, bv, bvd)
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
