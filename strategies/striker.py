@@ -277,13 +277,18 @@ AIM_FRACTIONS = (-1.0, -2 / 3, -1 / 3, 0.0, 1 / 3, 2 / 3, 1.0)  # aim z / aim_sp
 
 def _segment_dist(a: jax.Array, b: jax.Array, q: jax.Array) -> jax.Array:
     """(..., K) float32 [mm] distance of points q (K, 2) from segments a -> b ((..., 2) each); inf for points
-    not strictly ahead of a (their projection falls before a), which do not block what a is pushed along."""
-    d = b - a
-    l2 = jnp.maximum(jnp.sum(d * d, -1, keepdims=True), F32(1))
-    t = jnp.sum((q - a[..., None, :]) * d[..., None, :], -1) / l2
-    foot = a[..., None, :] + jnp.clip(t, 0, 1)[..., None] * d[..., None, :]
-    dist = jnp.sqrt(jnp.sum((q - foot) ** 2, -1))
-    return jnp.where(t > 0, dist, F32(jnp.inf))
+    not strictly ahead of a (their projection falls before a), which do not block what a is pushed along.
+
+    Written on x and z separately: reductions over a size-2 axis, batched under vmap, run ~10x slower on CPU.
+    """
+    ax, az, bx, bz = a[..., 0:1], a[..., 1:2], b[..., 0:1], b[..., 1:2]  # (..., 1) against (K,)
+    qx, qz = q[:, 0], q[:, 1]
+    dx, dz = bx - ax, bz - az
+    l2 = jnp.maximum(dx * dx + dz * dz, F32(1))
+    t = ((qx - ax) * dx + (qz - az) * dz) / l2
+    tc = jnp.clip(t, 0, 1)
+    ex, ez = qx - (ax + tc * dx), qz - (az + tc * dz)
+    return jnp.where(t > 0, jnp.sqrt(ex * ex + ez * ez), F32(jnp.inf))
 
 
 def choose_aim(g: StrikerGains, ball: jax.Array, goal_x: jax.Array, obstacles: jax.Array) -> jax.Array:
@@ -339,7 +344,7 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry, ball: jax.Arra
     # Striker: push once at its waypoint behind the ball or once the ball lies in front of it on the
     # ball->aim line; every fresh contact stops the ball dead (spec 5.3): only a sustained push moves it far.
     rel = ball[None] - pos
-    along, lateral = rel @ u, rel @ n
+    along, lateral = jnp.sum(rel * u, -1), jnp.sum(rel * n, -1)  # (not @: tiny batched dots are slow on CPU)
     head_d = jnp.sqrt(jnp.sum((ball[None] - head) ** 2, -1))
     heading_err = jnp.abs(_wrap(theta - dir_bg))
     in_zone = (own_x(pos) >= zlo) & (own_x(pos) <= zhi)
@@ -379,7 +384,7 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry, ball: jax.Arra
     target = jnp.argmin(jnp.where(blocking[None], d_so, F32(jnp.inf)), -1)  # (F,)
     any_block = jnp.any(blocking)
     blocker = opp_pos[target]  # (F, 2)
-    b_side = jnp.where((blocker - ball[None]) @ n >= 0, F32(1), F32(-1))
+    b_side = jnp.where(jnp.sum((blocker - ball[None]) * n, -1) >= 0, F32(1), F32(-1))
     ram_dest = clamp(blocker + (b_side * g.ram_side_mm)[:, None] * n[None])
     k = jnp.cumsum((role == SUPPORT).astype(I32)) - 1
     alt = jnp.where(k % 2 == 0, F32(1), F32(-1))

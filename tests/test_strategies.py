@@ -291,6 +291,25 @@ def test_striker__aims_at_the_open_part_of_the_goal_mouth() -> None:
                                atol=1e-3)
 
 
+def test_striker__segment_distance_by_hand() -> None:
+    """Segment (0, 0) -> (100, 0); points, worked out by hand:
+
+        (-10, 0)   behind the start     -> inf (does not block)
+        (50, 30)   beside the middle    -> 30
+        (150, 40)  past the end         -> |(50, 40)| = 64.0312
+        (0, 20)    level with the start -> inf (t = 0 is not strictly ahead)
+    and the same for a batch of two segments under vmap (the batched layout the policy runs in)."""
+    q = jnp.asarray([[-10.0, 0.0], [50.0, 30.0], [150.0, 40.0], [0.0, 20.0]], jnp.float32)
+    d = np.asarray(S._segment_dist(jnp.zeros(2), jnp.asarray([100.0, 0.0]), q))
+    np.testing.assert_allclose(d, [np.inf, 30.0, np.hypot(50, 40), np.inf], rtol=1e-6)
+    a = jnp.zeros((2, 2))
+    b = jnp.asarray([[100.0, 0.0], [0.0, 100.0]])
+    got = np.asarray(jax.vmap(S._segment_dist, (0, 0, None))(a, b, q))
+    np.testing.assert_allclose(got[0], d, rtol=1e-6)
+    # along (0, 0) -> (0, 100): t = 0 (inf), 0.3 (50 aside), 0.4 (150 aside), 0.2 (on the segment)
+    np.testing.assert_allclose(got[1], [np.inf, 50.0, 150.0, 0.0], rtol=1e-6, atol=1e-6)
+
+
 @pytest.mark.parametrize("is_left", [True, False])
 def test_striker__supporter_rams_a_fish_blocking_the_ball(is_left: bool) -> None:
     """3v3: an opponent parked on the ball->aim line (both aims blocked) is rammed by the supporter (fish 1):
