@@ -127,8 +127,14 @@ def _dist_d(a: jax.Array, b: jax.Array) -> jax.Array:
 
 
 def _leading_true(mask: jax.Array) -> jax.Array:
-    """How many entries at the start of ``mask`` (last axis) are True: the step count of a ``while``."""
-    return jnp.sum(jnp.cumprod(mask.astype(I32), axis=-1), axis=-1).astype(I32)
+    """How many entries at the start of ``mask`` (last axis, static length <= 15) are True: the step count of
+    a ``while``. Written out elementwise: a cumprod along a tiny axis, batched under vmap, is slow on CPU."""
+    alive = jnp.ones(mask.shape[:-1], bool)
+    count = jnp.zeros(mask.shape[:-1], I32)
+    for i in range(mask.shape[-1]):
+        alive = alive & mask[..., i]
+        count = count + alive.astype(I32)
+    return count
 
 
 def _search_up(table: jax.Array, start: int, stop: jax.Array, target: jax.Array) -> jax.Array:
