@@ -248,8 +248,13 @@ class Plan:
     aim: jax.Array
 
 
+def _len(v: jax.Array) -> jax.Array:
+    """(...) length of (..., 2) vectors, summed as x*x + z*z (a sum over the size-2 axis is slow under vmap)."""
+    return jnp.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+
+
 def _unit(v: jax.Array) -> jax.Array:
-    n = jnp.sqrt(jnp.sum(v * v, axis=-1, keepdims=True))
+    n = _len(v)[..., None]
     return v / jnp.where(n > 0, n, F32(1))
 
 
@@ -344,12 +349,13 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry, ball: jax.Arra
     # Striker: push once at its waypoint behind the ball or once the ball lies in front of it on the
     # ball->aim line; every fresh contact stops the ball dead (spec 5.3): only a sustained push moves it far.
     rel = ball[None] - pos
-    along, lateral = jnp.sum(rel * u, -1), jnp.sum(rel * n, -1)  # (not @: tiny batched dots are slow on CPU)
-    head_d = jnp.sqrt(jnp.sum((ball[None] - head) ** 2, -1))
+    along = rel[:, 0] * u[0] + rel[:, 1] * u[1]  # written out: tiny batched dots/sums are slow on CPU
+    lateral = rel[:, 0] * n[0] + rel[:, 1] * n[1]
+    head_d = _len(ball[None] - head)
     heading_err = jnp.abs(_wrap(theta - dir_bg))
     in_zone = (own_x(pos) >= zlo) & (own_x(pos) <= zhi)
     behind = jnp.broadcast_to(ball - g.approach_dis_mm * u, (f, 2))
-    at_wp = jnp.sqrt(jnp.sum((behind - pos) ** 2, -1)) < g.reach_mm
+    at_wp = _len(behind - pos) < g.reach_mm
     dir_fb = _angle(rel)
     off = _wrap(dir_fb - dir_bg)  # fish->ball direction relative to the ball->aim one
     on_line = jnp.abs(off) < g.line_deg * F32(np.pi / 180)
@@ -380,11 +386,12 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry, ball: jax.Arra
     opp_block = jnp.min(_segment_dist(ball, aim, opp_pts.reshape(-1, 2)).reshape(-1, 8), -1)  # (F,)
     blocking = opp_block < g.block_mm
     opp_pos = hull_pose(obs.opp)[0]
-    d_so = jnp.sqrt(jnp.sum((pos[:, None] - opp_pos[None]) ** 2, -1))  # (F own, F opp)
+    d_so = _len(pos[:, None] - opp_pos[None])  # (F own, F opp)
     target = jnp.argmin(jnp.where(blocking[None], d_so, F32(jnp.inf)), -1)  # (F,)
     any_block = jnp.any(blocking)
     blocker = opp_pos[target]  # (F, 2)
-    b_side = jnp.where(jnp.sum((blocker - ball[None]) * n, -1) >= 0, F32(1), F32(-1))
+    b_off = blocker - ball[None]
+    b_side = jnp.where(b_off[:, 0] * n[0] + b_off[:, 1] * n[1] >= 0, F32(1), F32(-1))
     ram_dest = clamp(blocker + (b_side * g.ram_side_mm)[:, None] * n[None])
     k = jnp.cumsum((role == SUPPORT).astype(I32)) - 1
     alt = jnp.where(k % 2 == 0, F32(1), F32(-1))
@@ -451,14 +458,14 @@ def _make(field: FieldGeometry) -> Policy:
         """(F, 2) int32 decisions and the next state (PoseToPose counters, ball estimate, set flag)."""
         times, est, seen = state
         raw = obs.ball_pos[0]
-        snap = ~seen | (jnp.sqrt(jnp.sum((raw - est) ** 2)) > F32(BALL_SNAP_MM))
+        snap = ~seen | (_len(raw - est) > F32(BALL_SNAP_MM))
         ball = jnp.where(snap, raw, est + g.ball_filter * (raw - est))
         hp, ht = hull_pose(obs.own)
         obs = dataclasses.replace(obs, own=dataclasses.replace(obs.own, pos=hp, theta=ht))
         p = plan(g, obs, field, ball)
         p2p_gains = dataclasses.replace(PoseToPoseGains(), tmp_ratio=g.pose_reach.astype(jnp.float64))
         tmp = p.pose_dest - p.pose_dis[:, None] * jnp.stack([jnp.cos(p.pose_dir), jnp.sin(p.pose_dir)], -1)
-        far = jnp.sqrt(jnp.sum((tmp - obs.own.pos) ** 2, -1)) > g.reset_mm
+        far = _len(tmp - obs.own.pos) > g.reset_mm
         times_in = jnp.where((p.mode != MODE_POSE) | far, I32(0), times)
         pv, pt, times_out = jax.vmap(
             lambda fish, d, a, s, t: pose_to_pose(fish, d, a, g.pose_ang_deg, s, t, gains=p2p_gains)
