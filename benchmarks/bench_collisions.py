@@ -134,7 +134,7 @@ def main() -> None:
     ap.add_argument("--devices", type=int, default=1, help="host CPU devices to shard the batch over (1 or 2)")
     ap.add_argument("--ref", action="store_true", help="also time the vmapped reference at B=32 (slow compile)")
     ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
-    ap.add_argument("--variants", default=None, help="comma-separated: compact, compact/4, select, cond")
+    ap.add_argument("--variants", default=None, help="comma-separated: compact, compact-root (root-circle gates only), compact/4, select, cond")
     ap.add_argument("--kernels", action="store_true", help="also time each stage kernel alone (C=256 columns)")
     args = ap.parse_args()
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
@@ -156,7 +156,7 @@ def main() -> None:
     batches = [int(x) for x in args.batches.split(",")] if args.batches else (
         [64, 256] if args.quick else [64, 256, 1024, 4096])
     variants = args.variants.split(",") if args.variants else (
-        ["compact"] if args.quick else ["compact", "compact/2", "cond", "select"])
+        ["compact"] if args.quick else ["compact", "compact-root", "compact/2", "cond", "select"])
     print(f"machine: {_cpu()}; jax {jax.__version__}; devices {jax.device_count()}; "
           f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')}")
     print("| B | variant | devices | compile s | ms/call | fish-steps/s | live pair / ball gates |")
@@ -170,16 +170,19 @@ def main() -> None:
             fish, balls, order = jax.device_put((fish, balls, order), shard)
         for var in variants:
             gating, _, div = var.partition("/")
+            sub = not gating.endswith("-root")  # "compact-root": gate on the root circles only
+            gating = gating.removesuffix("-root")
             cap = CF.default_capacity(b) // int(div) if div else None
             if args.devices > 1:
                 # Each device runs the pass on its own half of the batch (no cross-device work).
                 fn = jax.jit(jax.shard_map(
-                    lambda f, bl, o, g=gating, c=cap: CF.resolve_batch_fast(
-                        params, f, bl, o, gating=g, capacity=None if c is None else c // args.devices),
+                    lambda f, bl, o, g=gating, c=cap, sg=sub: CF.resolve_batch_fast(
+                        params, f, bl, o, gating=g, capacity=None if c is None else c // args.devices,
+                        sub_gates=sg),
                     mesh=mesh, in_specs=PartitionSpec("b"), out_specs=PartitionSpec("b")))
             else:
-                fn = jax.jit(lambda f, bl, o, g=gating, c=cap: CF.resolve_batch_fast(params, f, bl, o, gating=g,
-                                                                                      capacity=c))
+                fn = jax.jit(lambda f, bl, o, g=gating, c=cap, sg=sub: CF.resolve_batch_fast(
+                    params, f, bl, o, gating=g, capacity=c, sub_gates=sg))
             reps = 3 if b >= 1024 else 5
             comp, dt = _time(fn, (fish, balls, order), reps)
             print(f"| {b} | {var} | {args.devices} | {comp:.1f} | {dt * 1e3:.2f} | {b * 6 / dt:,.0f} | "

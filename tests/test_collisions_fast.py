@@ -88,12 +88,13 @@ def test_resolve_batch_fast__crowded_3v3_equals_reference(fast_3v3) -> None:  # 
 
 @SLOW
 def test_resolve_batch_fast__gating_variants_agree(fast_3v3) -> None:  # noqa: ANN001
-    """compact with several chunks, select and cond give identical results (gating never changes physics)."""
+    """compact with several chunks, select, cond, and compaction on the root circles only (no body/tail
+    sub-gates) give identical results (gating never changes physics)."""
     fish, balls, order = crowd(1, 16, 3)
     want = fast_3v3(fish, balls, order)
-    for gating, cap in (("select", None), ("cond", None)):
-        got = jax.jit(lambda f, b, o, g=gating, c=cap: CF.resolve_batch_fast(P, f, b, o, gating=g, capacity=c))(
-            fish, balls, order)
+    for gating, cap, sub in (("select", None, True), ("cond", None, True), ("compact", 4, False)):
+        got = jax.jit(lambda f, b, o, g=gating, c=cap, sg=sub: CF.resolve_batch_fast(
+            P, f, b, o, gating=g, capacity=c, sub_gates=sg))(fish, balls, order)
         assert_same(got, want)
 
 

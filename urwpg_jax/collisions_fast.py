@@ -798,7 +798,7 @@ def _set(a: Arr, i: Arr, v: Arr) -> Arr:
     return jax.lax.dynamic_update_index_in_dim(a, v.astype(a.dtype), i, 0)
 
 
-def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str, Arr]:
+def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: bool = True) -> dict[str, Arr]:
     """Fish loop, ball-ball before it and ball-border after it; st holds (N, B) / (M, B) batch-last arrays."""
     geom, rb = params.fish, params.ball_radius
     n, m = st["x"].shape[0], st["bx"].shape[0]
@@ -832,7 +832,9 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             a, b = rows(st, i, fkeys), rows(st, j, fkeys)
             r1x, r1z = root_of(a)
             r2x, r2z = root_of(b)
-            gate = (F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)) & _sub_gates(geom, a, b)
+            gate = F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)
+            if sub_gates:
+                gate = gate & _sub_gates(geom, a, b)
             v2x, v2z = _vel(b["sp"], b["vd"])
             orient = (a["th"], a["t0"], a["t1"], a["t2"], b["th"], b["t0"], b["t1"], b["t2"])
             start = tuple(a[k] for k in ("x", "z", "gx", "gz", "gth")) + tuple(b[k] for k in ("x", "z", "gx", "gz", "gth"))
@@ -862,7 +864,9 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int) -> dict[str
             a = rows(st, i, fkeys)
             bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
             rx, rz = root_of(a)
-            gate = (F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)) & _ball_sub_gates(geom, rb, a, bx, bz)
+            gate = F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)
+            if sub_gates:
+                gate = gate & _ball_sub_gates(geom, rb, a, bx, bz)
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
                 (v1x, v1z, bx, bz, bv, bvd)
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
@@ -947,7 +951,8 @@ def default_capacity(batch: int) -> int:
 
 def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order: jax.Array,
                        obstacles: R.Obstacles | None = None, gating: str = "compact",
-                       capacity: int | None = None) -> tuple[FishState, BallState, R.Contacts]:
+                       capacity: int | None = None, sub_gates: bool = True
+                       ) -> tuple[FishState, BallState, R.Contacts]:
     """``jax.vmap(collisions.resolve, in_axes=(None, 0, 0, 0, None))``, bit for bit, but batch-last and gated.
 
     Args:
@@ -958,6 +963,8 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
       obstacles: static obstacles or None; non-empty obstacles fall back to the vmapped reference.
       gating: "compact" (default), "cond" or "select" (see the module docstring); results are identical.
       capacity: columns per compaction chunk (default :func:`default_capacity`).
+      sub_gates: gate fish-fish and fish-ball stages on the body/tail circles too, not only the root circle
+        (results are identical; False only to measure what it saves, benchmarks/bench_collisions.py).
     Returns: (fish, balls, :class:`collisions.Contacts`) with the same batch axis.
     """
     if gating not in GATINGS:
@@ -994,7 +1001,7 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
               t0=tail[:, 0], t1=tail[:, 1], t2=tail[:, 2], hs=hs, hc=hc,
               bx=bpos[:, 0], bz=bpos[:, 1], bv=jnp.moveaxis(balls.v.astype(F32), 0, -1),
               bvd=jnp.moveaxis(balls.vdir.astype(F32), 0, -1), fb=zn, ff=zn, fp=zn, bf=zm)
-    st = _pass(params, st, gating, cap)
+    st = _pass(params, st, gating, cap, sub_gates)
     fish = fish.replace(pos=jnp.stack([back(st["x"]), back(st["z"])], -1), theta=back(st["th"]),
                         vdir=back(st["vd"]))
     balls = balls.replace(pos=jnp.moveaxis(jnp.stack([st["bx"], st["bz"]], 1), -1, 0),
