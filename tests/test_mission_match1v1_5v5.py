@@ -27,7 +27,7 @@ def test_match1v1__foul2_penalty_is_8_seconds():
     m = urwpg_jax.make("match1v1", noise=False, collide=no_collisions, minutes=1)
     run = _runner(m)
     s = m.init(jax.random.key(0))
-    s = s.replace(fish=s.fish.replace(pos=s.fish.pos.at[0].set(jnp.array([-1400.0, 0.0]))),
+    s = s.replace(fish=s.fish.replace(pos=s.fish.pos.at[0].set(jnp.array([-1400.0, 0.0], jnp.float32))),
                   balls=s.balls.replace(pos=jnp.array([[-1100.0, 300.0]], jnp.float32)))
     s = run(s, 51)
     assert np.asarray(s.rules.foul_flag).tolist() == [FOUL2, 0]
@@ -46,8 +46,8 @@ def test_match5v5__foul3_and_alternating_penalty_spots():
     run = _runner(m)
     s = m.init(jax.random.key(0))
     np.testing.assert_array_equal(np.asarray(s.fish.pos[3:5]), [[-320, 90], [-320, -90]])
-    s = s.replace(fish=s.fish.replace(pos=s.fish.pos.at[1].set(jnp.array([600.0, 300.0]))
-                                      .at[2].set(jnp.array([700.0, -300.0]))))
+    s = s.replace(fish=s.fish.replace(pos=s.fish.pos.at[1].set(jnp.array([600.0, 300.0], jnp.float32))
+                                      .at[2].set(jnp.array([700.0, -300.0], jnp.float32))))
     s = run(s)
     assert np.asarray(s.rules.foul_flag).tolist() == [0, FOUL3, FOUL3] + [0] * 7
     np.testing.assert_array_equal(np.asarray(s.fish.pos[1:3]), [[0, -1580], [90, -1580]])
