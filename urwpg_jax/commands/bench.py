@@ -31,6 +31,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ._options import add_mission, add_no_noise, add_physics
+
 NAME = "bench"
 HELP = (
     "Measure batched rollout throughput (match-steps/s, fish-steps/s, compile time) against the reference "
@@ -44,7 +46,7 @@ _CHILD_ENV = "URWPG_BENCH_CHILD"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--mission", default="match3v3", help="mission name (urwpg_jax.missions.names())")
+    add_mission(p)
     p.add_argument(
         "--strategies",
         nargs=2,
@@ -63,8 +65,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="host CPU devices to split the batch across (default: the number of CPU cores)",
     )
-    p.add_argument("--physics", choices=("urwpg", "clean"), default="urwpg", help="physics variant")
-    p.add_argument("--no-noise", action="store_true", help="switch pose and observation noise off")
+    add_physics(p)
+    add_no_noise(p)
     p.add_argument(
         "--reference-cycles",
         type=int,

@@ -21,6 +21,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from ._options import add_mission, add_no_noise, add_physics
+
 NAME = "compat"
 HELP = ("Run an IStrategy class in the reference adapter and its JAX twin in the batch simulator on the same "
         "seeds; report the first cycle and field where they differ.")
@@ -36,11 +38,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--opponent", default=None, metavar="STRATEGY",
                    help="the other team (file or built-in name, in both forms); default: STRATEGY itself")
     p.add_argument("--opponent-policy", default=None, metavar="MODULE:ATTR", help="the opponent's JAX twin")
-    p.add_argument("--mission", default="match3v3", help="mission name (urwpg_jax.missions.names())")
+    add_mission(p)
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="match seeds")
     p.add_argument("--cycles", type=int, default=200, help="cycles N to compare per seed")
-    p.add_argument("--no-noise", action="store_true", help="switch pose and observation noise off")
-    p.add_argument("--physics", choices=("urwpg", "clean"), default="urwpg", help="physics variant")
+    add_no_noise(p)
+    add_physics(p)
     p.add_argument("--atol", type=float, default=1e-4,
                    help="absolute tolerance on float fields (integers, flags and decisions compare exactly)")
 

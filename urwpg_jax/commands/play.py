@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ._options import add_mission, add_no_noise, add_physics
+
 NAME = "play"
 HELP = "Play one match between two strategies (files or built-in names) and print the result."
 
@@ -19,13 +21,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("left", metavar="LEFT",
                    help="strategy of slot 0 (starts on the left half): a .py file or a built-in name")
     p.add_argument("right", metavar="RIGHT", help="strategy of slot 1: a .py file or a built-in name")
-    p.add_argument("--mission", default="match3v3", help="mission name (urwpg_jax.missions.names())")
+    add_mission(p)
     p.add_argument("--seconds", type=int, default=None,
                    help="match length in seconds (the original offers 600, 300, 180, 60; default: 600)")
     p.add_argument("--seed", type=int, default=0, help="PRNG seed (pose and observation noise)")
-    p.add_argument("--no-noise", action="store_true", help="switch pose and observation noise off")
-    p.add_argument("--physics", choices=("urwpg", "clean"), default="urwpg",
-                   help="physics variant: the original's (quirks included) or the cleaned one")
+    add_no_noise(p)
+    add_physics(p)
     p.add_argument("--render", default=None, metavar="OUT.gif",
                    help="also write an animated GIF of the match")
     p.add_argument("--render-every", type=int, default=5, metavar="K", help="GIF: keep every K-th cycle")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._options import add_mission, add_no_noise, add_search_outputs
+
 NAME = "tournament"
 HELP = (
     "Play a round robin (or a league against --anchor opponents) between strategies over many seeds with "
@@ -21,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="strategies: names (demo, parametric, striker, demo_3v3...), tuned gains files "
         "(runs/NAME/mean.json), BASE@FILE, or LABEL=SPEC to name one in the tables",
     )
-    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+    add_mission(p)
     p.add_argument(
         "--seeds", type=int, default=32, help="seeds per pair, each played twice with sides swapped"
     )
@@ -51,13 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
     )
-    p.add_argument(
-        "--no-noise",
-        action="store_true",
-        help="turn off pose and observation noise (then every seed of a pairing plays the same match)",
-    )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    p.add_argument("--no-plots", action="store_true", help="skip heatmap.png")
+    add_no_noise(p, seeded_pairings=True)
+    add_search_outputs(p, plots="heatmap.png")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._options import add_mission, add_no_noise, add_search_outputs
+
 NAME = "tune"
 HELP = (
     "Tune a strategy's gains with CMA-ES against fixed opponents (loss = minus mean goal difference per "
@@ -12,7 +14,7 @@ HELP = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+    add_mission(p)
     p.add_argument(
         "--strategy",
         default="parametric",
@@ -77,13 +79,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="matches per batched rollout call (0: a whole generation in one call; the final "
         "re-evaluation is padded to the same size so nothing recompiles)",
     )
-    p.add_argument(
-        "--no-noise",
-        action="store_true",
-        help="turn off pose and observation noise (then every seed of a pairing plays the same match)",
-    )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-    p.add_argument("--no-plots", action="store_true", help="skip fitness.png and gains.png")
+    add_no_noise(p, seeded_pairings=True)
+    add_search_outputs(p, plots="fitness.png and gains.png")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,28 @@
+"""Command-line options shared by several ``urwpg`` subcommands (one definition each)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_mission(p: argparse.ArgumentParser) -> None:
+    """``--mission NAME`` (default match3v3)."""
+    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+
+
+def add_physics(p: argparse.ArgumentParser) -> None:
+    """``--physics {urwpg,clean}`` (default urwpg)."""
+    p.add_argument("--physics", choices=("urwpg", "clean"), default="urwpg",
+                   help="physics variant: the original's (quirks included) or the cleaned one")
+
+
+def add_no_noise(p: argparse.ArgumentParser, seeded_pairings: bool = False) -> None:
+    """``--no-noise``; seeded_pairings: say that every seed of a pairing then plays the same match."""
+    extra = " (then every seed of a pairing plays the same match)" if seeded_pairings else ""
+    p.add_argument("--no-noise", action="store_true", help=f"switch pose and observation noise off{extra}")
+
+
+def add_search_outputs(p: argparse.ArgumentParser, plots: str) -> None:
+    """``--no-progress`` and ``--no-plots`` of the search commands (plots: the files it skips)."""
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    p.add_argument("--no-plots", action="store_true", help=f"skip {plots}")
