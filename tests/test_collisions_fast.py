@@ -143,3 +143,21 @@ def test_resolve_batch_fast__clean_variant() -> None:
     fish, balls, order = crowd(4, 8, 3)
     got = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, capacity=4))(fish, balls, order)
     assert_same(got, reference(params, fish, balls, order))
+
+
+def test_voronoi_regions__near_zero_ties_take_the_acos_path() -> None:
+    """The vertex-region test compares float32 cosines instead of their double acos; where two distinct cosines
+    are too close for double acos to tell apart, the result must still be the acos comparison."""
+    f32 = lambda *v: jnp.asarray(np.asarray(v, np.float32))  # noqa: E731
+    # column 0: a clear case; column 1: a = 1e-20 < s = 2e-20, whose double acos are both pi/2 (equal: inside).
+    a, b, s = f32(0.5, 1e-20), f32(0.9, 1.0), f32(0.2, 2e-20)
+    assert np.arccos(np.float64(1e-20)) == np.arccos(np.float64(2e-20))  # the tie this test is about
+    got = jax.jit(lambda a, b, s: CF._voronoi_regions([(a, b, s)])[0])(a, b, s)
+    want = (np.arccos(np.asarray(a, np.float64)) <= np.arccos(np.asarray(s, np.float64))) & \
+        (np.arccos(np.asarray(b, np.float64)) <= np.arccos(np.asarray(s, np.float64)))
+    assert want.tolist() == [True, True]
+    assert np.asarray(got).tolist() == want.tolist()
+    # without the tie the fast path decides, and agrees with acos
+    a2 = f32(0.5, -0.3)
+    got2 = jax.jit(lambda a, b, s: CF._voronoi_regions([(a, b, s)])[0])(a2, b, s)
+    assert np.asarray(got2).tolist() == [True, False]

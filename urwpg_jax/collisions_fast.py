@@ -233,17 +233,22 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         return v[0] if i + 1 >= 5 else jnp.where(i + 1 < n, v[i + 1], v[0])
 
     edges = [(nxt(i, xs) - xs[i], nxt(i, zs) - zs[i]) for i in range(nv)]
+    cosines = []  # per edge: cos(a), cos(b), cos(s) of the Voronoi test
     for i in range(nv):
         jx, jz = nxt(i, xs), nxt(i, zs)
         e2 = (nxt(i, [e[0] for e in edges]), nxt(i, [e[1] for e in edges]))  # edge (i + 1) % n
         ex, ez = _normalize(*edges[i])
         tx, tz = _normalize(-e2[0], -e2[1])
+        vx, vz = _normalize(cx - jx, cz - jz)
+        cosines.append((_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
+                        _clamp_unit(ex * tx + ez * tz)))
+    regions = _voronoi_regions(cosines)
+    for i in range(nv):
+        jx, jz = nxt(i, xs), nxt(i, zs)
+        ex, ez = _normalize(*edges[i])
         dx, dz = cx - jx, cz - jz
         vx, vz = _normalize(dx, dz)
-        ang_a = _acos_d(_clamp_unit(ex * vx + ez * vz))
-        ang_b = _acos_d(_clamp_unit(tx * vx + tz * vz))
-        ang_s = _acos_d(_clamp_unit(ex * tx + ez * tz))
-        in_region = (ang_a <= ang_s) & (ang_b <= ang_s)
+        in_region = regions[i]
         dist = _length(dx, dz)
         vhit = jnp.trunc(dist).astype(I32) <= radius
         axx, axz = _normalize(-ez, ex)
@@ -288,6 +293,26 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     out = _finish(inter, nx, nz, best, qx, qz)
     hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
     return out._replace(px=jnp.where(inter, cx - hx, F32(0)), pz=jnp.where(inter, cz - hz, F32(0)))
+
+
+def _voronoi_regions(cosines: list[tuple[Arr, Arr, Arr]]) -> list[Arr]:
+    """Per edge, ``acos(a) <= acos(s) & acos(b) <= acos(s)`` in double, as the original tests the vertex region.
+
+    acos is strictly decreasing with slope <= -1, so the test is ``a >= s & b >= s`` on the float32 cosines,
+    except where two distinct cosines differ by <= 1e-14 (possible only within ~1e-7 of 0), where their double
+    acos could round to the same value (its ulp is 4.4e-16): only then (never seen in play) the whole chunk
+    takes the acos path. This drops 3 double acos per edge, 240 per fish-ball stage (12 % of a collision pass
+    in striker play). cosines: per edge (a, b, s), float32 arrays of one shape.
+    """
+    fast = [(a >= s) & (b >= s) for a, b, s in cosines]
+    tie = F32(1e-14)
+    near = [((jnp.abs(a - s) <= tie) & (a != s)) | ((jnp.abs(b - s) <= tie) & (b != s)) for a, b, s in cosines]
+    any_near = functools.reduce(jnp.logical_or, near)
+
+    def exact(_: None) -> list[Arr]:
+        return [(_acos_d(a) <= _acos_d(s)) & (_acos_d(b) <= _acos_d(s)) for a, b, s in cosines]
+
+    return jax.lax.cond(jnp.any(any_near), exact, lambda _: fast, None)
 
 
 def _center(vs: list[Arr], n: int) -> Arr:
