@@ -14,10 +14,15 @@ Why (spec section 12):
 
 Set ``URWPG_FAST_MATH=1`` to skip all of them (faster, no longer bit-exact with the original).
 
-One more flag is about compile time, not faithfulness: XLA's CPU backend runs LLVM at ``-O3`` by default;
-``--xla_backend_optimization_level=2`` compiles the collision pass in about two thirds of the time (13 s instead
-of 19 s on the 2-core CI machine) and runs it as fast (measured with ``urwpg bench``: 149 k fish-steps/s either
-way). It is added unless ``XLA_FLAGS`` already sets a level.
+Two more flags are about speed, not faithfulness (golden tests pass with and without them), each added unless
+``XLA_FLAGS`` already sets it:
+* XLA's CPU backend runs LLVM at ``-O3`` by default; ``--xla_backend_optimization_level=2`` compiles the
+  collision pass in about two thirds of the time and runs it as fast (measured with ``urwpg bench``).
+* XLA's CPU runtime executes every op of a while-loop or conditional body as its own thunk, which costs more
+  than the op itself on the small compacted buffers of the collision pass; ``xla_cpu_small_while_loop_byte_
+  threshold`` (default 1 kB) lets loops touching up to 2 MB be compiled into one kernel each. On recorded
+  striker-play states (B=512, 1 core) the collision pass went from 52 ms to 32 ms; 5 MB would give 29 ms but
+  2.5 s more compile.
 """
 
 from __future__ import annotations
@@ -34,7 +39,12 @@ FAITHFUL_FLAGS = (
     # emitter recurses past its thread's stack (segfault, seen in gdb); the classic emitter copes.
     "--xla_cpu_use_fusion_emitters=false",
 )
-COMPILE_FLAGS = ("--xla_backend_optimization_level=2",)
+COMPILE_FLAGS = (
+    "--xla_backend_optimization_level=2",
+    # XLA CPU runs every op of a while/cond body as its own thunk (~0.1-1 us each); loops touching less than
+    # this many bytes are compiled into one kernel instead (default 1 kB).
+    "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=2000000",
+)
 
 
 def _apply() -> None:

@@ -970,8 +970,13 @@ def _ball_ball(params: Params, st: dict[str, Arr]) -> dict[str, Arr]:
 
 
 def default_capacity(batch: int) -> int:
-    """Compaction buffer size: an eighth of the batch, at least 32 columns (measured, bench_collisions.py)."""
-    return max(32, batch // 8)
+    """Compaction buffer size: 32 columns, whatever the batch.
+
+    Measured on recorded striker-play states with the small-while-loop kernels of ``_xla_setup``: 32 beats 16,
+    64 and 128 at B = 512, 1024 and 2048 (a stage has ~0.1 B live columns; a bigger chunk mostly computes
+    padding, a smaller one pays the per-chunk overhead more often). batch: columns of the pass (unused)."""
+    del batch
+    return 32
 
 
 def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order: jax.Array,
