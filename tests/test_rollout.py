@@ -68,3 +68,58 @@ def test_rollout__batched_policy_params_per_match():
     assert np.asarray(r.trajectory.fish.target_vcode[:, 1, 0]).tolist() == [0, 0]
     assert np.asarray(r.trajectory.fish.target_vcode[:, 2, 0]).tolist() == [3, 9]
     assert np.asarray(r.trajectory.fish.target_vcode[:, 2, 1]).tolist() == [0, 0]
+
+
+_SPLIT_SCRIPT = r"""
+import sys
+from urwpg_jax._xla_setup import set_host_device_count
+set_host_device_count(2)
+import jax, jax.numpy as jnp, numpy as np
+import urwpg_jax, strategies
+from urwpg_jax.engine import NoContacts
+from urwpg_jax.policy import Policy
+from urwpg_jax.rollout import rollout, split_devices
+assert len(jax.local_devices()) == 2
+assert split_devices(4) == 2 and split_devices(3) == 1 and split_devices(4, 1) == 1
+try:
+    split_devices(4, 3)
+    raise SystemExit("devices=3 accepted")
+except ValueError as e:
+    assert "devices=3" in str(e)
+# real physics and the demo strategy: every output bit-identical whether one device or two play the batch
+m = urwpg_jax.make("match1v1", total_seconds=4)
+p = strategies.get("demo_1v1")
+keys = jax.random.split(jax.random.key(3), 4)
+one = rollout(m, (p, p), keys=keys, num_cycles=20, record=True, devices=1)
+two = rollout(m, (p, p), keys=keys, num_cycles=20, record=True)
+assert "batch" in str(two.final.fish.pos.sharding)
+for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(two)):
+    assert np.array_equal(np.asarray(a), np.asarray(b))
+# per-match policy parameters follow their match onto its device
+def decide(params, obs, key, state):
+    return jnp.tile(jnp.stack([params, jnp.int32(7)])[None], (obs.own.pos.shape[0], 1)), state
+pol = Policy(name="gear", decide=decide, default_params=jnp.int32(0))
+m0 = urwpg_jax.make("match1v1", noise=False,
+                    collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+r = rollout(m0, (pol, pol), (jnp.array([3, 5, 9, 11], jnp.int32), jnp.int32(0)),
+            keys=jax.random.split(jax.random.key(0), 4), num_cycles=3, record=True,
+            policy_params_batched=(True, False))
+assert np.asarray(r.trajectory.fish.target_vcode[:, 2, 0]).tolist() == [3, 5, 9, 11]
+print("ok")
+"""
+
+
+def test_rollout__split_across_host_devices_changes_nothing(tmp_path):
+    """With two host CPU devices (what ``urwpg`` asks XLA for on a 2-core machine) the batch is split across
+    them: every result equals the one-device rollout, and batched parameters stay with their matches."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
+    env["XLA_FLAGS"] = " ".join(f for f in env.get("XLA_FLAGS", "").split() if "device_count" not in f)
+    out = subprocess.run([sys.executable, "-c", _SPLIT_SCRIPT], env=env, capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -35,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run, _uses_cache=getattr(mod, "USES_COMPILE_CACHE", True))
+        p.set_defaults(_run=mod.run, _uses_cache=getattr(mod, "USES_COMPILE_CACHE", True),
+                       _own_devices=getattr(mod, "MANAGES_DEVICES", False))
     return parser
 
 
@@ -46,6 +48,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        if not getattr(args, "_own_devices", False):
+            # One host CPU device per core, so rollouts split their batch across all cores (XLA's CPU ops
+            # run on one core each). Before JAX starts; an XLA_FLAGS device count of the user's wins.
+            from ._xla_setup import _backend_initialised, set_host_device_count
+
+            if not _backend_initialised():
+                set_host_device_count(os.cpu_count() or 1)
         if getattr(args, "_uses_cache", True):
             compile_cache.enable()
         return int(args._run(args) or 0)

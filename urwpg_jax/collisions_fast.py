@@ -637,9 +637,10 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
     when no column is live), the kernel runs on the buffer and the results are scattered back.
     """
     b = gate.shape[0]
-    if gating == "select" or (gating == "compact" and cap >= b):
+    if gating == "select":
         outs = kernel(*ins)
         return tuple(jnp.where(gate, o, d) for o, d in zip(outs, defaults))
+    cap = min(cap, b)  # a batch smaller than a chunk still compacts, into one chunk (see the sort below)
     if gating == "cond":
         def run(_: None) -> tuple:
             outs = kernel(*ins)
@@ -647,7 +648,8 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         return jax.lax.cond(jnp.any(gate), run, lambda _: tuple(defaults), None)
     nchunk_max = -(-b // cap)
     idx = jnp.nonzero(gate, size=nchunk_max * cap, fill_value=b)[0].astype(I32)
-    count = jnp.sum(gate.astype(I32))
+    # The stage loop and the chunk loop are never compiled into one kernel, at any B (see _unhoisted).
+    count = _unhoisted(jnp.sum(gate.astype(I32)))
 
     def body(c: tuple) -> tuple:
         k, outs = c
@@ -656,10 +658,19 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         res = kernel(*(a[safe] for a in ins))
         outs = tuple(o.at[cols].set(r.astype(o.dtype), mode="drop")
                      for o, r in zip(outs, res))
-        return k + 1, outs
+        return _unhoisted(k + 1), outs
 
     _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), tuple(defaults)))
     return outs
+
+
+def _unhoisted(i: Arr) -> Arr:
+    """i (an int scalar), through a 2-element sort: XLA's small-while-loop pass (``_xla_setup``) compiles a
+    loop touching few bytes into one kernel, but never a loop holding a sort. The collision pass wants its
+    inner loops (SAT axes, polygon edges, parts) compiled that way and its fish and chunk loops not: at a
+    small B those are small too, and one kernel for the whole pass took a B=8 rollout's compile from 18 s
+    to 43 s (small scatters are expanded into loops first, so they do not stop the pass)."""
+    return jnp.sort(jnp.stack([i, i]))[0]
 
 
 # --------------------------------------------------------------------------------------------------------

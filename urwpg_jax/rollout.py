@@ -147,23 +147,58 @@ def _run_batch(mission: Mission, policies: tuple[Policy, Policy] | None, num_cyc
 _CACHE: dict[Any, Any] = {}
 
 
+def split_devices(batch: int, devices: int | None = None) -> int:
+    """How many local devices a batch of ``batch`` matches is split across: the most, up to ``devices``
+    (None: all of them, e.g. the host CPU devices the ``urwpg`` command asks XLA for, one per core), that
+    divide the batch evenly. Matches never interact, so the split changes no result."""
+    avail = len(jax.local_devices())
+    if devices is not None and not 1 <= int(devices) <= avail:
+        raise ValueError(f"rollout: devices={devices} must be in 1..{avail} (the local JAX devices); for more "
+                         f"host CPU devices set XLA_FLAGS=--xla_force_host_platform_device_count=N before JAX starts")
+    n = avail if devices is None else int(devices)
+    while batch % n:
+        n -= 1
+    return n
+
+
 def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
-              initial_decisions: str, goal_capacity: int, batched: tuple[bool, bool], open_loop: bool) -> Any:
-    key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop)
-    fn = _CACHE.get(key)
-    if fn is None:
+              initial_decisions: str, goal_capacity: int, batched: tuple[bool, bool], open_loop: bool,
+              devices: int) -> Any:
+    """The jitted rollout; with devices > 1, each device plays its share of the matches (``shard_map``).
+    Returns (function of (keys, pp0, pp1, decisions), the input shardings or None)."""
+    key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop, devices)
+    hit = _CACHE.get(key)
+    if hit is None:
         def run(keys: jax.Array, pp0: Any, pp1: Any, dec: jax.Array | None) -> Any:
             return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
                               keys, (pp0, pp1), dec)
-        fn = jax.jit(run)
-        _CACHE[key] = fn
-    return fn
+        if devices == 1:
+            hit = (jax.jit(run), None)
+        else:
+            import numpy as np
+            from jax.sharding import Mesh, NamedSharding
+            from jax.sharding import PartitionSpec as P
+
+            mesh = Mesh(np.array(jax.local_devices()[:devices]), ("batch",))
+            specs = (P("batch"), P("batch") if batched[0] else P(), P("batch") if batched[1] else P())
+            if open_loop:
+                local = run
+                specs = specs + (P("batch"),)
+            else:
+                def local(keys: jax.Array, pp0: Any, pp1: Any) -> Any:
+                    return run(keys, pp0, pp1, None)
+            # check_vma=False: the loops start from replicated constants that become per-match values
+            fn = jax.jit(jax.shard_map(local, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False))
+            hit = (fn, tuple(NamedSharding(mesh, sp) for sp in specs))
+        _CACHE[key] = hit
+    return hit
 
 
 def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, policy_params: tuple[Any, Any] | None = None,
             keys: jax.Array | None = None, num_cycles: int | None = None, record: bool = False,
             decisions: jax.Array | None = None, policy_params_batched: tuple[bool, bool] = (False, False),
-            initial_decisions: str = "rest", goal_capacity: int = DEFAULT_GOAL_CAPACITY) -> RolloutResult:
+            initial_decisions: str = "rest", goal_capacity: int = DEFAULT_GOAL_CAPACITY,
+            devices: int | None = None) -> RolloutResult:
     """Play B matches for a fixed number of cycles.
 
     Args:
@@ -178,6 +213,8 @@ def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, pol
       initial_decisions: "rest" (the first cycle runs V0/T7, as in the original server, whose strategies are
         first called after cycle 1) or "observe" (the first cycle's decisions come from the initial state).
       goal_capacity: G, the number of goals kept in ``goal_cycles``/``goal_slots``.
+      devices: split the batch across up to this many local devices (None: all; see :func:`split_devices`).
+        The ``urwpg`` command gives XLA one host CPU device per core; a plain Python process has one.
     """
     if keys is None:
         raise ValueError("rollout: keys is required, a (B,) array of PRNG keys (e.g. jax.random.split(key, B))")
@@ -208,7 +245,14 @@ def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, pol
         pp = tuple(policy_params) if policy_params is not None else (pols[0].default_params,
                                                                      pols[1].default_params)
         batched = tuple(bool(x) for x in policy_params_batched)
-    fn = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched, open_loop)  # type: ignore[arg-type]
-    s, w, gc, gs, fouls, done, final, traj = fn(keys, pp[0], pp[1], decisions)
+    n_dev = split_devices(b, devices)
+    fn, shardings = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched,  # type: ignore[arg-type]
+                              open_loop, n_dev)
+    if shardings is None:
+        out = fn(keys, pp[0], pp[1], decisions)
+    else:  # place each input on the mesh (batched ones split, the rest replicated)
+        args = (keys, pp[0], pp[1]) + ((decisions,) if open_loop else ())
+        out = fn(*(jax.device_put(a, sh) for a, sh in zip(args, shardings)))
+    s, w, gc, gs, fouls, done, final, traj = out
     return RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done, final=final,
                          trajectory=traj)

@@ -40,6 +40,7 @@ HELP = (
 )
 
 USES_COMPILE_CACHE = False  # compile_seconds must be cold compiles
+MANAGES_DEVICES = True  # --devices asks XLA for its own host device count
 DEFAULT_BATCHES = (64, 256, 1024)
 QUICK = {"batch": [4], "cycles": 8, "repeats": 1, "reference_cycles": 3}
 _CHILD_ENV = "URWPG_BENCH_CHILD"
@@ -191,7 +192,7 @@ def sharded_rollout(mission: Any, policies: tuple[Any, Any], cycles: int, device
     from ..rollout import rollout
 
     def local(keys: Any) -> Any:
-        r = rollout(mission, policies, keys=keys, num_cycles=cycles)
+        r = rollout(mission, policies, keys=keys, num_cycles=cycles, devices=1)  # inside shard_map already
         return r.scores, r.done
 
     cpus = jax.devices("cpu")
