@@ -784,11 +784,12 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     order = jnp.asarray(order, jnp.int32)
 
     def per_fish(i: jax.Array, st: _Pass) -> _Pass:
-        f1 = order[i]
+        f1 = order[g.unhoisted(i)]  # the fish and pair loops stay out of one-kernel compilation (compile time)
         v1 = velocity_vector(fish.v[f1], st.vdir[f1])  # once per fish, before its obstacles
         st = _fish_obstacles(params, st, fish, f1, v1, obst)
 
         def pair(j: jax.Array, st: _Pass) -> _Pass:
+            j = g.unhoisted(j)
             f2 = order[j]
             return jax.lax.cond(j > i, lambda s: _fish_fish_pair(params, s, fish, f1, f2, v1), lambda s: s, st)
 

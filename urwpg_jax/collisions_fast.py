@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import collisions as R
-from .geometry import F32, F64, I32, INF
+from .geometry import F32, F64, I32, INF, unhoisted
 from .params import Params
 from .shapes import (BODY, HULL_VERTS, LEFT_CAUDAL, LEFT_PECTORAL, PART_SIZES, PART_VERTS, RIGHT_CAUDAL,
                      RIGHT_PECTORAL, TAIL1, TAIL2, TAIL3, fish_orientation, fish_points)
@@ -648,8 +648,8 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         return jax.lax.cond(jnp.any(gate), run, lambda _: tuple(defaults), None)
     nchunk_max = -(-b // cap)
     idx = jnp.nonzero(gate, size=nchunk_max * cap, fill_value=b)[0].astype(I32)
-    # The stage loop and the chunk loop are never compiled into one kernel, at any B (see _unhoisted).
-    count = _unhoisted(jnp.sum(gate.astype(I32)))
+    # The stage loop and the chunk loop are never compiled into one kernel, at any B (see geometry.unhoisted).
+    count = unhoisted(jnp.sum(gate.astype(I32)))
 
     def body(c: tuple) -> tuple:
         k, outs = c
@@ -658,19 +658,10 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         res = kernel(*(a[safe] for a in ins))
         outs = tuple(o.at[cols].set(r.astype(o.dtype), mode="drop")
                      for o, r in zip(outs, res))
-        return _unhoisted(k + 1), outs
+        return unhoisted(k + 1), outs
 
     _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), tuple(defaults)))
     return outs
-
-
-def _unhoisted(i: Arr) -> Arr:
-    """i (an int scalar), through a 2-element sort: XLA's small-while-loop pass (``_xla_setup``) compiles a
-    loop touching few bytes into one kernel, but never a loop holding a sort. The collision pass wants its
-    inner loops (SAT axes, polygon edges, parts) compiled that way and its fish and chunk loops not: at a
-    small B those are small too, and one kernel for the whole pass took a B=8 rollout's compile from 18 s
-    to 43 s (small scatters are expanded into loops first, so they do not stop the pass)."""
-    return jnp.sort(jnp.stack([i, i]))[0]
 
 
 # --------------------------------------------------------------------------------------------------------

@@ -21,6 +21,18 @@ I32 = jnp.int32
 INF = np.float32(np.inf)
 
 
+def unhoisted(i: jax.Array) -> jax.Array:
+    """i (an integer scalar, unchanged), through a 2-element sort, to keep the loop it is in out of one kernel.
+
+    XLA's small-while-loop pass (``_xla_setup``) compiles every loop touching few bytes into one kernel, but
+    never a loop holding a sort. That is what the collision pass wants for its inner loops (SAT axes,
+    polygon edges, parts), not for its fish and chunk loops: at a small batch those are small too, and one
+    kernel for the whole pass compiles for minutes (a B=8 rollout: 43 s instead of 18 s; the one-match
+    reference step twice as long). Small scatters are expanded into loops first, so they do not stop it.
+    """
+    return jnp.sort(jnp.stack([i, i]))[0]
+
+
 def length(x: jax.Array, z: jax.Array) -> jax.Array:
     """``Vector3.Length()``: float32 [mm], any shape."""
     return jnp.sqrt(x * x + z * z)
