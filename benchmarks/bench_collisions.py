@@ -2,6 +2,7 @@
 
 Usage:
   python benchmarks/bench_collisions.py [--quick] [--devices 1|2] [--ref] [--batches 64,256,...] [--kernels]
+                                        [--scenes crowd|play]
 
 Reports, per batch size B and design variant: compile seconds and fish-steps/s of one collision pass
 (``resolve_batch_fast`` on scenes where all six fish pile on the ball, near walls and goal blocks too),
@@ -9,7 +10,10 @@ the fraction of live (gated-in) columns, and with ``--ref`` the vmapped referenc
 at a small B. ``--devices 2`` shards the batch over two host CPU devices (a fresh process is needed:
 XLA's device count is fixed when JAX starts). ``--kernels`` times each stage kernel alone (fish-fish,
 fish-ball, fish-border) on C gathered columns: microseconds per column per stage, the profile that says
-which stage to work on. Timings: best of a few calls, machine shared, +-10 % or worse.
+which stage to work on. ``--scenes play`` times the pass on recorded striker-vs-striker play instead of the
+synthetic crowds (the states just before the collision pass, sampled from 60-s matches with noise; its mix of
+live stages is the one a rollout sees: about 0.14 of the fish pairs root-gated against 0.31 in the crowds).
+Timings: best of a few calls, machine shared, +-10 % or worse.
 """
 
 from __future__ import annotations
@@ -66,6 +70,36 @@ def crowd(seed: int, b: int, f: int = 3):  # noqa: ANN201
     ex = rng.random(b) < 0.5
     order[ex] = np.concatenate([np.arange(f, n), np.arange(f)]).astype(np.int32)
     return fish, balls, jnp.asarray(order)
+
+
+def recorded_play(b: int, seed: int = 3):  # noqa: ANN201
+    """B pre-collision states of striker-vs-striker play: 32 60-s matches with noise are recorded, states are
+    sampled every few cycles after kick-off, and each is advanced to just before its collision pass
+    (decisions from the next recorded cycle, ``engine.before_collisions``). Returns (fish, balls, order)."""
+    import jax
+    import jax.numpy as jnp
+
+    import strategies
+    import urwpg_jax
+    from urwpg_jax import engine
+    from urwpg_jax.rollout import rollout
+
+    m = urwpg_jax.make("match3v3", total_seconds=60)
+    p = strategies.get("striker")
+    n, t = 32, 340
+    tr = rollout(m, (p, p), keys=jax.random.split(jax.random.PRNGKey(seed), n), num_cycles=t, record=True,
+                 devices=1).trajectory
+    ts = np.linspace(20, t - 1, -(-b // n)).astype(int)
+
+    def take(a, shift: int = 0):  # noqa: ANN001, ANN202
+        a = np.asarray(a)[:, ts + shift]
+        return jnp.asarray(a.reshape((-1,) + a.shape[2:])[:b])
+
+    states = jax.tree_util.tree_map(take, tr)
+    dec = jnp.stack([take(tr.fish.target_vcode, 1), take(tr.fish.target_tcode, 1)], -1).reshape(b, 2, 3, 2)
+    keys = jax.random.split(jax.random.PRNGKey(seed + 1), b)
+    s, order = jax.vmap(lambda k, st, d: engine.before_collisions(m, k, st, d))(keys, states, dec)
+    return s.fish, s.balls, order
 
 
 def _time(fn, args, reps: int) -> tuple[float, float]:  # noqa: ANN001
@@ -136,6 +170,8 @@ def main() -> None:
     ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
     ap.add_argument("--variants", default=None, help="comma-separated: compact, compact-root (root-circle gates only), compact/4, select, cond")
     ap.add_argument("--kernels", action="store_true", help="also time each stage kernel alone (C=256 columns)")
+    ap.add_argument("--scenes", choices=("crowd", "play"), default="crowd",
+                    help="synthetic crowded scenes, or states recorded from striker-vs-striker play")
     args = ap.parse_args()
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
     from urwpg_jax import _xla_setup
@@ -162,7 +198,7 @@ def main() -> None:
     print("| B | variant | devices | compile s | ms/call | fish-steps/s | live pair / ball gates |")
     print("|---|---|---|---|---|---|---|")
     for b in batches:
-        fish, balls, order = crowd(0, b)
+        fish, balls, order = crowd(0, b) if args.scenes == "crowd" else recorded_play(b)
         live = live_fraction(params, fish, balls, order)
         if args.devices > 1:
             mesh = Mesh(np.array(jax.devices()[: args.devices]), ("b",))
