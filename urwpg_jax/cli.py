@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="urwpg",
         description="Faithful, batched JAX simulator of URWPGSim2D robotic-fish water polo, for strategy search.",
         epilog="Compiled programs are cached on disk (urwpg_jax.compile_cache): $URWPG_CACHE_DIR, default "
-               "~/.cache/urwpg-jax/xla; URWPG_CACHE_DIR=off switches the cache off.",
+               "~/.cache/urwpg-jax/xla; URWPG_CACHE_DIR=off switches the cache off. Batched rollouts use one host "
+               "CPU device per core (XLA_FLAGS=--xla_force_host_platform_device_count=N sets another count).",
     )
     parser.add_argument("--version", action="version", version=f"urwpg-jax {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

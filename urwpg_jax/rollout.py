@@ -1,5 +1,8 @@
 """Batched, fixed-length match rollouts: ``lax.scan`` over cycles, ``vmap`` over matches.
 
+With several local devices (the ``urwpg`` command makes one host CPU device per core) the batch is split
+across them with ``shard_map``; the results are the same, since matches never interact.
+
 Each match has its own key. A finished match stops changing (the engine's step is an absorbing no-op once
 ``done``), so every match of a batch runs the same number of cycles and stays aligned.
 
