@@ -16,7 +16,7 @@ from strategies import striker as S
 TUNED = pathlib.Path(__file__).resolve().parents[1] / "strategies" / "tuned"
 
 
-@pytest.mark.parametrize("name", ["striker_v3.json", "striker_v4.json"])
+@pytest.mark.parametrize("name", ["striker_v3.json", "striker_v4.json", "striker_v6.json"])
 def test_shipped_tuned_gains_load_within_bounds(name: str) -> None:
     c = load_strategy(str(TUNED / name))
     assert c.base == "striker"
