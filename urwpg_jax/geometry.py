@@ -27,8 +27,9 @@ def unhoisted(i: jax.Array) -> jax.Array:
     XLA's small-while-loop pass (``_xla_setup``) compiles every loop touching few bytes into one kernel, but
     never a loop holding a sort. That is what the collision pass wants for its inner loops (SAT axes,
     polygon edges, parts), not for its fish and chunk loops: at a small batch those are small too, and one
-    kernel for the whole pass compiles for minutes (a B=8 rollout: 43 s instead of 18 s; the one-match
-    reference step twice as long). Small scatters are expanded into loops first, so they do not stop it.
+    kernel for the whole pass takes far longer to compile (a B=8 rollout: 43 s instead of 18 s; the
+    one-match reference step 50 s instead of 24 s). Small scatters are expanded into loops first, so they
+    do not stop it.
     """
     return jnp.sort(jnp.stack([i, i]))[0]
 
