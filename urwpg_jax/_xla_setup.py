@@ -23,6 +23,10 @@ Two more flags are about speed, not faithfulness (golden tests pass with and wit
   threshold`` (default 1 kB) lets loops touching up to 2 MB be compiled into one kernel each. On recorded
   striker-play states (B=512, 1 core) the collision pass went from 52 ms to 32 ms; 5 MB would give 29 ms but
   2.5 s more compile.
+And the pass list that disables algsimp also disables ``reshape-mover`` (it moves reshapes, no arithmetic):
+on the rollout module it and the other simplification passes kept undoing each other, so the pipelines ran to
+their 25-iteration cap; without it they settle in 11 and 5 (XLA compile of a striker rollout 17.4 -> 15.3 s,
+the same run time).
 """
 
 from __future__ import annotations
@@ -33,7 +37,10 @@ import warnings
 
 FAITHFUL_FLAGS = (
     "--xla_cpu_max_isa=AVX",
-    "--xla_disable_hlo_passes=algsimp",
+    # algsimp: faithfulness (above). reshape-mover only moves reshapes and transposes (no arithmetic) but on
+    # the rollout module it undoes what the other simplification passes do, so XLA's simplification pipelines
+    # ran to their 25-iteration cap (11 and 5 iterations without it): 2 s less compile, the same speed.
+    "--xla_disable_hlo_passes=algsimp,reshape-mover",
     "--xla_allow_excess_precision=false",
     # Without algsimp the fused expressions of the collision pass get deep enough that the MLIR fusion
     # emitter recurses past its thread's stack (segfault, seen in gdb); the classic emitter copes.
