@@ -233,21 +233,20 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         return v[0] if i + 1 >= 5 else jnp.where(i + 1 < n, v[i + 1], v[0])
 
     edges = [(nxt(i, xs) - xs[i], nxt(i, zs) - zs[i]) for i in range(nv)]
-    cosines = []  # per edge: cos(a), cos(b), cos(s) of the Voronoi test
+    geo, cosines = [], []  # per edge: its unit vector and centre - end vertex; cos(a), cos(b), cos(s)
     for i in range(nv):
         jx, jz = nxt(i, xs), nxt(i, zs)
         e2 = (nxt(i, [e[0] for e in edges]), nxt(i, [e[1] for e in edges]))  # edge (i + 1) % n
         ex, ez = _normalize(*edges[i])
         tx, tz = _normalize(-e2[0], -e2[1])
-        vx, vz = _normalize(cx - jx, cz - jz)
+        dx, dz = cx - jx, cz - jz
+        vx, vz = _normalize(dx, dz)
+        geo.append((jx, jz, ex, ez, dx, dz, vx, vz))
         cosines.append((_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
                         _clamp_unit(ex * tx + ez * tz)))
     regions = _voronoi_regions(cosines)
     for i in range(nv):
-        jx, jz = nxt(i, xs), nxt(i, zs)
-        ex, ez = _normalize(*edges[i])
-        dx, dz = cx - jx, cz - jz
-        vx, vz = _normalize(dx, dz)
+        jx, jz, ex, ez, dx, dz, vx, vz = geo[i]
         in_region = regions[i]
         dist = _length(dx, dz)
         vhit = jnp.trunc(dist).astype(I32) <= radius

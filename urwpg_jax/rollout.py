@@ -167,12 +167,13 @@ def split_devices(batch: int, devices: int | None = None) -> int:
 def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycles: int, record: bool,
               initial_decisions: str, goal_capacity: int, batched: tuple[bool, bool], open_loop: bool,
               devices: int) -> Any:
-    """The jitted rollout; with devices > 1, each device plays its share of the matches (``shard_map``).
-    Returns (function of (keys, pp0, pp1, decisions), the input shardings or None)."""
+    """The jitted rollout, a function of (keys, pp0, pp1) plus the decisions when open-loop; with devices > 1
+    each device plays its share of the matches (``shard_map``). Returns (function, the input shardings to
+    place its arguments with, or None on one device)."""
     key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop, devices)
     hit = _CACHE.get(key)
     if hit is None:
-        def run(keys: jax.Array, pp0: Any, pp1: Any, dec: jax.Array | None) -> Any:
+        def run(keys: jax.Array, pp0: Any, pp1: Any, dec: jax.Array | None = None) -> Any:
             return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
                               keys, (pp0, pp1), dec)
         if devices == 1:
@@ -184,17 +185,22 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
 
             mesh = Mesh(np.array(jax.local_devices()[:devices]), ("batch",))
             specs = (P("batch"), P("batch") if batched[0] else P(), P("batch") if batched[1] else P())
-            if open_loop:
-                local = run
-                specs = specs + (P("batch"),)
-            else:
-                def local(keys: jax.Array, pp0: Any, pp1: Any) -> Any:
-                    return run(keys, pp0, pp1, None)
+            specs += (P("batch"),) if open_loop else ()
             # check_vma=False: the loops start from replicated constants that become per-match values
-            fn = jax.jit(jax.shard_map(local, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False))
+            fn = jax.jit(jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False))
             hit = (fn, tuple(NamedSharding(mesh, sp) for sp in specs))
         _CACHE[key] = hit
     return hit
+
+
+def compiled_rollout(mission: Mission, policies: tuple[Policy, Policy], num_cycles: int, devices: int
+                     ) -> tuple[Any, tuple[Any, ...] | None]:
+    """The jitted closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for
+    callers that time its compile apart (``urwpg bench``): ``fn(keys, pp0, pp1)`` returns (scores, winner,
+    goal_cycles, goal_slots, fouls, done, final, trajectory); the shardings (None on one device) place its
+    arguments on the devices."""
+    return _compiled(mission, tuple(policies), int(num_cycles), False, "rest", DEFAULT_GOAL_CAPACITY,  # type: ignore[arg-type]
+                     (False, False), False, int(devices))
 
 
 def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, policy_params: tuple[Any, Any] | None = None,
@@ -251,11 +257,10 @@ def rollout(mission: Mission, policies: tuple[Policy, Policy] | None = None, pol
     n_dev = split_devices(b, devices)
     fn, shardings = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched,  # type: ignore[arg-type]
                               open_loop, n_dev)
-    if shardings is None:
-        out = fn(keys, pp[0], pp[1], decisions)
-    else:  # place each input on the mesh (batched ones split, the rest replicated)
-        args = (keys, pp[0], pp[1]) + ((decisions,) if open_loop else ())
-        out = fn(*(jax.device_put(a, sh) for a, sh in zip(args, shardings)))
+    args = (keys, pp[0], pp[1]) + ((decisions,) if open_loop else ())
+    if shardings is not None:  # place each input on the mesh (batched ones split, the rest replicated)
+        args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings))
+    out = fn(*args)
     s, w, gc, gs, fouls, done, final, traj = out
     return RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done, final=final,
                          trajectory=traj)

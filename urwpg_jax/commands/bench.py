@@ -179,35 +179,6 @@ def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
     )
 
 
-def sharded_rollout(mission: Any, policies: tuple[Any, Any], cycles: int, devices: int) -> tuple[Any, Any]:
-    """A jitted ``keys (B, 2) -> (scores (B, 2), done (B,))`` rollout whose batch is split over ``devices``.
-
-    Returns: (function, the input sharding to place the keys with).
-    """
-    import jax
-    import numpy as np
-    from jax.sharding import Mesh, NamedSharding
-    from jax.sharding import PartitionSpec as P
-
-    from ..rollout import rollout
-
-    def local(keys: Any) -> Any:
-        r = rollout(mission, policies, keys=keys, num_cycles=cycles, devices=1)  # inside shard_map already
-        return r.scores, r.done
-
-    cpus = jax.devices("cpu")
-    if devices > len(cpus):
-        raise ValueError(f"--devices={devices} but JAX has {len(cpus)} CPU devices")
-    mesh = Mesh(np.array(cpus[:devices]), ("batch",))
-    if devices == 1:
-        return jax.jit(local), NamedSharding(mesh, P("batch"))
-    # check_vma=False: the simulator's loops start from replicated constants that become per-match values
-    fn = jax.shard_map(
-        local, mesh=mesh, in_specs=P("batch"), out_specs=(P("batch"), P("batch")), check_vma=False
-    )
-    return jax.jit(fn), NamedSharding(mesh, P("batch"))
-
-
 def _cpu_seconds() -> float:
     t = os.times()
     return t.user + t.system
@@ -230,16 +201,23 @@ def measure_batch(
             f"--batch {batch} is not a multiple of --devices {devices}; use e.g. "
             f"{-(-batch // devices) * devices}"
         )
-    fn, sharding = sharded_rollout(mission, policies, cycles, devices)
-    keys = jax.device_put(jax.random.split(jax.random.PRNGKey(seed), batch), sharding)
+    from ..rollout import compiled_rollout, split_devices
+
+    split_devices(batch, devices)  # refuses more devices than JAX has
+    fn, shardings = compiled_rollout(mission, policies, cycles, devices)
+    args = (jax.random.split(jax.random.PRNGKey(seed), batch), policies[0].default_params,
+            policies[1].default_params)
+    if shardings is not None:
+        args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings))
     t0 = time.perf_counter()
-    compiled = fn.lower(keys).compile()
+    compiled = fn.lower(*args).compile()
     compile_s = time.perf_counter() - t0
     times = []
     cpu0, wall0 = _cpu_seconds(), time.perf_counter()
     for _ in range(max(1, repeats)):
         t = time.perf_counter()
-        scores, done = compiled(keys)
+        out = compiled(*args)
+        scores, done = out[0], out[5]
         jax.block_until_ready((scores, done))
         times.append(time.perf_counter() - t)
     cores = (_cpu_seconds() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
