@@ -213,45 +213,36 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     """``geometry.poly_circle`` batch-last (lists of (C,) vertex arrays).
 
     n: the polygon's vertex count, a Python int (exactly n vertices, e.g. a goal block), or a traced int in
-    {3, 4, 5} for a padded 5-vertex part polygon: then edge i runs from vertex i to vertex (i + 1) % n, both
-    picked with selects, and edges i >= n are skipped, so one instance serves every fish part (compile time)
-    with the same arithmetic. static: the action point uses the full MTV (a static polygon) or half of it.
+    {3, 4, 5} for a padded 5-vertex part polygon: then edges i >= n are skipped, so one instance serves every
+    fish part (compile time) with the same arithmetic. Edge i runs from vertex i to vertex (i + 1) % n. The
+    edges are tested in order in a loop of one body (compile time: five unrolled edges were most of the
+    fish-ball stage's code). static: the action point uses the full MTV (a static polygon) or half of it.
     """
-    traced = not isinstance(n, int)
-    nv = 5 if traced else n
+    nv = n if isinstance(n, int) else 5
     xs, zs = xs[:nv], zs[:nv]
     shape = cx.shape
     rf = F32(radius)
-    done = jnp.zeros(shape, bool)
-    inter = jnp.zeros(shape, bool)
-    best = jnp.full(shape, INF, F32)
-    nx = nz = qx = qz = jnp.zeros(shape, F32)
+    xv = jnp.stack([jnp.broadcast_to(v, shape) for v in xs])  # (nv, C)
+    zv = jnp.stack([jnp.broadcast_to(v, shape) for v in zs])
 
-    def nxt(i: int, v: list[Arr]) -> Arr:  # item (i + 1) % n
-        if not traced:
-            return v[(i + 1) % n]
-        return v[0] if i + 1 >= 5 else jnp.where(i + 1 < n, v[i + 1], v[0])
+    def nxt(i: Arr) -> Arr:  # (i + 1) % n for 0 <= i < n
+        return jnp.where(i + 1 < n, i + 1, 0)
 
-    edges = [(nxt(i, xs) - xs[i], nxt(i, zs) - zs[i]) for i in range(nv)]
-    geo, cosines = [], []  # per edge: its unit vector and centre - end vertex; cos(a), cos(b), cos(s)
-    for i in range(nv):
-        jx, jz = nxt(i, xs), nxt(i, zs)
-        e2 = (nxt(i, [e[0] for e in edges]), nxt(i, [e[1] for e in edges]))  # edge (i + 1) % n
-        ex, ez = _normalize(*edges[i])
-        tx, tz = _normalize(-e2[0], -e2[1])
+    def edge(i: Arr, c: tuple) -> tuple:
+        best, nx, nz, qx, qz, inter, done = c
+        j = nxt(i)
+        k = nxt(j)
+        jx, jz = _row(xv, j), _row(zv, j)
+        ex, ez = _normalize(jx - _row(xv, i), jz - _row(zv, i))
+        tx, tz = _normalize(-(_row(xv, k) - jx), -(_row(zv, k) - jz))  # -(edge (i + 1) % n)
         dx, dz = cx - jx, cz - jz
         vx, vz = _normalize(dx, dz)
-        geo.append((jx, jz, ex, ez, dx, dz, vx, vz))
-        cosines.append((_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
-                        _clamp_unit(ex * tx + ez * tz)))
-    regions = _voronoi_regions(cosines)
-    for i in range(nv):
-        jx, jz, ex, ez, dx, dz, vx, vz = geo[i]
-        in_region = regions[i]
+        (in_region,) = _voronoi_regions([(_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
+                                          _clamp_unit(ex * tx + ez * tz))])
         dist = _length(dx, dz)
         vhit = jnp.trunc(dist).astype(I32) <= radius
         axx, axz = _normalize(-ez, ex)
-        da = [axx * xs[k] + axz * zs[k] for k in range(nv)]  # padding repeats the last vertex: same min/argmin
+        da = [axx * xs[q] + axz * zs[q] for q in range(nv)]  # padding repeats the last vertex: same min/argmin
         min_a, pmx, pmz = _min_arg(da, xs, zs, True)
         max_a, pMx, pMz = _min_arg(da, xs, zs, False)
         mnx, mnz = cx - axx * rf, cz - axz * rf
@@ -263,10 +254,10 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         over = gap <= 0
         ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
         g = jnp.abs(gap)
-        if traced:  # in the fish-ball loop body: materialise the shared terms once (see _barrier)
-            in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
-                (in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz), n)
-        live = ~done & (i < n) if traced else ~done
+        # materialise the shared terms once (see _barrier)
+        in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
+            (in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz), i)
+        live = ~done & (i < n)
         v_sel = live & in_region & vhit
         s_sel = live & ~in_region
         s_upd = s_sel & over & (g < best)
@@ -277,8 +268,11 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         qz = jnp.where(v_sel, jz, jnp.where(s_upd, ptz, qz))
         inter = jnp.where(live, jnp.where(in_region, vhit, over), inter)
         done = done | v_sel | (s_sel & ~over)
-        if traced:
-            best, nx, nz, qx, qz, inter, done = _barrier((best, nx, nz, qx, qz, inter, done), n)
+        return best, nx, nz, qx, qz, inter, done
+
+    z = jnp.zeros(shape, F32)
+    zb = jnp.zeros(shape, bool)
+    best, nx, nz, qx, qz, inter, _ = jax.lax.fori_loop(0, nv, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb))
 
     def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
         s3 = (v[0] + v[1]) + v[2]
@@ -286,7 +280,7 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         s5 = s4 + v[4]
         return jnp.where(n == 3, s3, jnp.where(n == 4, s4, s5)) / n.astype(F32)
 
-    ctx, ctz = (ctr(xs), ctr(zs)) if traced else (_center(xs, n), _center(zs, n))
+    ctx, ctz = (_center(xs, n), _center(zs, n)) if isinstance(n, int) else (ctr(xs), ctr(zs))
     flip = ((ctx - cx) * nx + (ctz - cz) * nz) < 0
     nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
     out = _finish(inter, nx, nz, best, qx, qz)
