@@ -424,31 +424,29 @@ def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, 
     ma = [jnp.asarray(_EDGE_MASKS[:, e].reshape(8, 1, 1)) for e in range(5)]
     mb = [jnp.asarray(_EDGE_MASKS[:, e].reshape(1, 8, 1)) for e in range(5)]
     r = _sat(a, b, ma, mb, _centers(q1, all8, (8, 1)), _centers(q2, all8, (1, 8)), static=False)
-    # The 64 results in the original's pair order, in 8 blocks of 8 (a loop keeps compile time down).
+    # The 64 results in the original's pair order, summed in a loop of one body (compile time).
     flat = np.asarray(_FP[:, 0] * 8 + _FP[:, 1])
-    gate = jnp.stack(gates)[np.asarray(_FP[:, 2])].reshape((8, 8) + gate_root.shape)
+    gate = jnp.stack(gates)[np.asarray(_FP[:, 2])]  # (64, C)
 
-    def blocks(a: Arr) -> Arr:
-        return a.reshape((64,) + a.shape[2:])[flat].reshape((8, 8) + a.shape[2:])
+    def ordered(a: Arr) -> Arr:
+        return a.reshape((64,) + a.shape[2:])[flat]
 
-    rb_ = H(*(blocks(jnp.broadcast_to(a, r.hit.shape)) for a in r))
+    rb_ = H(*(ordered(jnp.broadcast_to(a, r.hit.shape)) for a in r))
     lens = _len64(rb_.mx, rb_.mz)
     hx, hz = rb_.mx * F32(0.5), rb_.mz * F32(0.5)
 
-    def body(k: Arr, c: tuple) -> tuple:
+    def body(k: Arr, c: tuple) -> tuple:  # corrections and the longest MTV depend on the order
         x1, z1, x2, z2, best, maxdis, anyh = c
         rk, gk, lk, hxk, hzk = (jax.tree_util.tree_map(lambda a: _row(a, k), t) for t in (rb_, gate, lens, hx, hz))
-        for q in range(8):  # corrections and the longest MTV depend on the order
-            h = gk[q] & rk.hit[q]
-            x1, z1 = jnp.where(h, x1 + hxk[q], x1), jnp.where(h, z1 + hzk[q], z1)
-            x2, z2 = jnp.where(h, x2 - hxk[q], x2), jnp.where(h, z2 - hzk[q], z2)
-            best, maxdis = _keep_longest(best, maxdis, rk.pick((q,)), h, lk[q])
-            anyh = anyh | h
-        return x1, z1, x2, z2, best, maxdis, anyh
+        h = gk & rk.hit
+        x1, z1 = jnp.where(h, x1 + hxk, x1), jnp.where(h, z1 + hzk, z1)
+        x2, z2 = jnp.where(h, x2 - hxk, x2), jnp.where(h, z2 - hzk, z2)
+        best, maxdis = _keep_longest(best, maxdis, rk, h, lk)
+        return x1, z1, x2, z2, best, maxdis, anyh | h
 
     init = (p1[0], p1[1], p2[0], p2[1], H.none(gate_root.shape), jnp.zeros(gate_root.shape, F32),
             jnp.zeros(gate_root.shape, bool))
-    x1, z1, x2, z2, best, _, anyh = jax.lax.fori_loop(0, 8, body, init)
+    x1, z1, x2, z2, best, _, anyh = jax.lax.fori_loop(0, 64, body, init)
     return (x1, z1), (x2, z2), best, anyh
 
 
@@ -566,15 +564,16 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
     mb = [True, True, True, False, True]
     r = _sat(a, blk, ma, mb, _centers(parts, idx, (8,)), cb, static=True)
     lens = _len64(r.mx, r.mz)
-    best, maxdis = H.none(x0.shape), jnp.zeros(x0.shape, F32)
-    x, z = x0, z0
-    for i in range(8):
-        ri = r.pick((i,))
+
+    def part(i: Arr, c: tuple) -> tuple:  # in part order (a loop of one body: compile time)
+        x, z, best, maxdis = c
+        ri = H(*(_row(a, i) for a in r))
         x, z = jnp.where(ri.hit, x + ri.mx, x), jnp.where(ri.hit, z + ri.mz, z)
-        best, maxdis = _keep_longest(best, maxdis, ri, ri.hit, lens[i])
-    block_hit = r.hit[0]
-    for i in range(1, 8):
-        block_hit = block_hit | r.hit[i]
+        best, maxdis = _keep_longest(best, maxdis, ri, ri.hit, _row(lens, i))
+        return x, z, best, maxdis
+
+    x, z, best, _ = jax.lax.fori_loop(0, 8, part, (x0, z0, H.none(x0.shape), jnp.zeros(x0.shape, F32)))
+    block_hit = jnp.any(r.hit, axis=0)
     s2 = fish_points(x, z, o_cur)  # rebuilt by CalculateFishPostion after any block hit
     hx = [jnp.where(block_hit, s2[n][0], s[n][0]) for n in HULL_VERTS]
     hz = [jnp.where(block_hit, s2[n][1], s[n][1]) for n in HULL_VERTS]
@@ -644,17 +643,38 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
     # The stage loop and the chunk loop are never compiled into one kernel, at any B (see geometry.unhoisted).
     count = unhoisted(jnp.sum(gate.astype(I32)))
 
+    # Inputs and outputs travel packed by dtype: one gather and one scatter per dtype instead of one per array
+    # (each is a kernel of its own; compile time).
+    in_packed = _pack(ins)
+    out_dtypes = [jnp.result_type(d) for d in defaults]
+
     def body(c: tuple) -> tuple:
         k, outs = c
         cols = jax.lax.dynamic_slice_in_dim(idx, k * cap, cap)
         safe = jnp.minimum(cols, b - 1)
-        res = kernel(*(a[safe] for a in ins))
-        outs = tuple(o.at[cols].set(r.astype(o.dtype), mode="drop")
-                     for o, r in zip(outs, res))
+        res = kernel(*_unpack({t: a[:, safe] for t, a in in_packed[0].items()}, in_packed[1]))
+        res_packed, _ = _pack(tuple(r.astype(t) for r, t in zip(res, out_dtypes)))
+        outs = {t: o.at[:, cols].set(res_packed[t], mode="drop") for t, o in outs.items()}
         return unhoisted(k + 1), outs
 
-    _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), tuple(defaults)))
-    return outs
+    out_packed, out_layout = _pack(tuple(defaults))
+    _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
+    return _unpack(outs, out_layout)
+
+
+def _pack(arrs: tuple[Arr, ...]) -> tuple[dict, list]:
+    """(B,) arrays -> ({dtype name: (K, B) stacked}, layout to undo it)."""
+    groups: dict[str, list[Arr]] = {}
+    layout = []
+    for a in arrs:
+        t = jnp.result_type(a).name
+        layout.append((t, len(groups.setdefault(t, []))))
+        groups[t].append(a)
+    return {t: jnp.stack(v) for t, v in groups.items()}, layout
+
+
+def _unpack(packed: dict, layout: list) -> tuple[Arr, ...]:
+    return tuple(packed[t][i] for t, i in layout)
 
 
 # --------------------------------------------------------------------------------------------------------
