@@ -15,7 +15,10 @@ applied in cycle t+1 and no policy is called.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
+from collections.abc import Iterator
 from typing import Any
 
 import jax
@@ -150,6 +153,57 @@ def _run_batch(mission: Mission, policies: tuple[Policy, Policy] | None, num_cyc
 _CACHE: dict[Any, Any] = {}
 
 
+@contextlib.contextmanager
+def _gspmd() -> Iterator[None]:
+    """Partition with GSPMD instead of Shardy, with XLA's C++ warnings muted, for the duration.
+
+    Why: the rollout's shard_map body is all manual (each device plays its own matches), so partitioning has
+    nothing to decide, yet Shardy's import/export of the whole module took 2.3 s of a 21 s compile (GSPMD:
+    0.3 s; results identical, tested). GSPMD logs a deprecation warning at each propagation, hence the mute.
+    Without the (private) switch in some JAX version this does nothing: Shardy, slower, same results.
+    """
+    try:
+        from jax._src import config as jax_config
+        from jax._src.lib import utils as jax_utils
+        switch = jax_config.use_shardy_partitioner
+        mute = jax_utils.absl_set_min_log_level
+    except (ImportError, AttributeError):
+        yield
+        return
+    mute(2)  # errors only
+    try:
+        with switch(False):
+            yield
+    finally:
+        mute(int(os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1")))
+
+
+class _Rollout:
+    """A jitted rollout compiled ahead of time, once per argument signature (shapes, dtypes, shardings).
+
+    ``compile(*args)`` returns the compiled executable (``urwpg bench`` times it); calling runs it. On several
+    devices tracing, lowering and compiling happen under :func:`_gspmd`.
+    """
+
+    def __init__(self, fn: Any, multi_device: bool) -> None:
+        self._fn = fn
+        self._multi = multi_device
+        self._compiled: dict[Any, Any] = {}
+
+    def compile(self, *args: Any) -> Any:
+        leaves, tree = jax.tree_util.tree_flatten(args)
+        key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
+        hit = self._compiled.get(key)
+        if hit is None:
+            with _gspmd() if self._multi else contextlib.nullcontext():
+                hit = self._fn.lower(*args).compile()
+            self._compiled[key] = hit
+        return hit
+
+    def __call__(self, *args: Any) -> Any:
+        return self.compile(*args)(*args)
+
+
 def split_devices(batch: int, devices: int | None = None) -> int:
     """How many local devices a batch of ``batch`` matches is split across: the most, up to ``devices``
     (None: all of them, e.g. the host CPU devices the ``urwpg`` command asks XLA for, one per core), that
@@ -177,7 +231,7 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
             return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
                               keys, (pp0, pp1), dec)
         if devices == 1:
-            hit = (jax.jit(run), None)
+            hit = (_Rollout(jax.jit(run), False), None)
         else:
             import numpy as np
             from jax.sharding import Mesh, NamedSharding
@@ -188,15 +242,15 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
             specs += (P("batch"),) if open_loop else ()
             # check_vma=False: the loops start from replicated constants that become per-match values
             fn = jax.jit(jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False))
-            hit = (fn, tuple(NamedSharding(mesh, sp) for sp in specs))
+            hit = (_Rollout(fn, True), tuple(NamedSharding(mesh, sp) for sp in specs))
         _CACHE[key] = hit
     return hit
 
 
 def compiled_rollout(mission: Mission, policies: tuple[Policy, Policy], num_cycles: int, devices: int
                      ) -> tuple[Any, tuple[Any, ...] | None]:
-    """The jitted closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for
-    callers that time its compile apart (``urwpg bench``): ``fn(keys, pp0, pp1)`` returns (scores, winner,
+    """The closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for callers
+    that time its compile apart (``urwpg bench``: ``fn.compile(*args)``): ``fn(keys, pp0, pp1)`` returns (scores, winner,
     goal_cycles, goal_slots, fouls, done, final, trajectory); the shardings (None on one device) place its
     arguments on the devices."""
     return _compiled(mission, tuple(policies), int(num_cycles), False, "rest", DEFAULT_GOAL_CAPACITY,  # type: ignore[arg-type]

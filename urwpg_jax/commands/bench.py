@@ -210,7 +210,7 @@ def measure_batch(
     if shardings is not None:
         args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings))
     t0 = time.perf_counter()
-    compiled = fn.lower(*args).compile()
+    compiled = fn.compile(*args)
     compile_s = time.perf_counter() - t0
     times = []
     cpu0, wall0 = _cpu_seconds(), time.perf_counter()
