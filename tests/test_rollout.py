@@ -123,3 +123,17 @@ def test_rollout__split_across_host_devices_changes_nothing(tmp_path):
     out = subprocess.run([sys.executable, "-c", _SPLIT_SCRIPT], env=env, capture_output=True, text=True,
                          timeout=600, cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
+    # the multi-device rollout compiles under GSPMD (compile time) without XLA's deprecation warnings reaching
+    # the user, and the rest of the C++ logging is as it was
+    assert "GSPMD" not in out.stderr, out.stderr[-3000:]
+
+
+def test_gspmd_scope_restores_the_partitioner() -> None:
+    from jax._src import config as jax_config
+
+    from urwpg_jax.rollout import _gspmd
+
+    assert jax_config.use_shardy_partitioner.value is True
+    with _gspmd():
+        assert jax_config.use_shardy_partitioner.value is False
+    assert jax_config.use_shardy_partitioner.value is True
