@@ -689,16 +689,13 @@ def _st(x: Arr, z: Arr) -> Arr:
 
 
 def _twice(det: Callable, start: tuple, rollback: Callable) -> tuple:
-    """(det(start), det(rollback(det(start)))) with one instance of det (a 2-step scan: compile time)."""
-    dummy = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), jax.eval_shape(det, *start))
-
-    def body(prev: tuple, k: Arr) -> tuple:
-        back = rollback(prev)
-        inp = tuple(jnp.where(k == 0, a, b) for a, b in zip(start, back))
+    """(det(start), det(rollback(det(start)))) with one instance of det (a 2-step scan: compile time); the
+    carry is det's next input, so det is traced once (no shape probe)."""
+    def body(inp: tuple, _: Arr) -> tuple:
         out = det(*inp)
-        return out, out
+        return tuple(rollback(out)), out
 
-    _, ys = jax.lax.scan(body, dummy, jnp.arange(2))
+    _, ys = jax.lax.scan(body, tuple(start), jnp.arange(2))
     return jax.tree_util.tree_map(lambda a: a[0], ys), jax.tree_util.tree_map(lambda a: a[1], ys)
 
 
