@@ -39,6 +39,7 @@ import numpy as np
 
 from . import collisions as R
 from .geometry import F32, F64, I32, INF, unhoisted
+from .ops import where
 from .params import Params
 from .shapes import (BODY, HULL_VERTS, LEFT_CAUDAL, LEFT_PECTORAL, PART_SIZES, PART_VERTS, RIGHT_CAUDAL,
                      RIGHT_PECTORAL, TAIL1, TAIL2, TAIL3, fish_orientation, fish_points)
@@ -58,12 +59,12 @@ def _length(x: Arr, z: Arr) -> Arr:
 def _normalize(x: Arr, z: Arr) -> tuple[Arr, Arr]:
     n = _length(x, z)
     ok = n != 0
-    k = F32(1) / jnp.where(ok, n, F32(1))
-    return jnp.where(ok, x * k, x), jnp.where(ok, z * k, z)
+    k = F32(1) / where(ok, n, F32(1))
+    return where(ok, x * k, x), where(ok, z * k, z)
 
 
 def _clamp_unit(c: Arr) -> Arr:
-    return jnp.where(c > 1, F32(1), jnp.where(c < -1, F32(-1), c))
+    return where(c > 1, F32(1), where(c < -1, F32(-1), c))
 
 
 def _acos_d(c: Arr) -> Arr:
@@ -87,7 +88,7 @@ class H(NamedTuple):
         return H(jnp.zeros(shape, bool), z, z, z, z, z, z)
 
     def where(self, c: Arr, other: H) -> H:
-        return H(*(jnp.where(c, a, b) for a, b in zip(self, other)))
+        return H(*(where(c, a, b) for a, b in zip(self, other)))
 
     def pick(self, idx: tuple) -> H:
         return H(*(a[idx] for a in self))
@@ -101,9 +102,9 @@ class H(NamedTuple):
 
 def _finish(hit: Arr, nx: Arr, nz: Arr, depth: Arr, px: Arr, pz: Arr) -> H:
     zero = F32(0)
-    depth = jnp.where(hit, depth, zero)
-    nx, nz = jnp.where(hit, nx, zero), jnp.where(hit, nz, zero)
-    return H(hit, nx, nz, nx * depth, nz * depth, jnp.where(hit, px, zero), jnp.where(hit, pz, zero))
+    depth = where(hit, depth, zero)
+    nx, nz = where(hit, nx, zero), where(hit, nz, zero)
+    return H(hit, nx, nz, nx * depth, nz * depth, where(hit, px, zero), where(hit, pz, zero))
 
 
 Poly = tuple[list[Arr], list[Arr]]  # (x of 5 vertices, z of 5 vertices), padded by repeating the last
@@ -114,7 +115,7 @@ def _min_arg(d: list[Arr], xs: list[Arr], zs: list[Arr], less: bool) -> tuple[Ar
     m, px, pz = d[0], xs[0], zs[0]
     for v in range(1, len(d)):
         b = (d[v] < m) if less else (d[v] > m)
-        m, px, pz = jnp.where(b, d[v], m), jnp.where(b, xs[v], px), jnp.where(b, zs[v], pz)
+        m, px, pz = where(b, d[v], m), where(b, xs[v], px), where(b, zs[v], pz)
     return m, px, pz
 
 
@@ -174,18 +175,18 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
         min_a, pmx, pmz, max_a, pMx, pMz, min_b, max_b = _barrier(
             (min_a, pmx, pmz, max_a, pMx, pMz, min_b, max_b), i)
         case1 = min_a < min_b
-        gap = jnp.where(case1, min_b - max_a, min_a - max_b)
+        gap = where(case1, min_b - max_a, min_a - max_b)
         over = gap <= 0
-        ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
+        ptx, ptz = where(case1, pMx, pmx), where(case1, pMz, pmz)
         g = jnp.abs(gap)
         upd = real & alive & over & (g < best)
         flip = (dcx * axx + dcz * axz) < 0
         upd, flip, g, ptx, ptz, over = _barrier((upd, flip, g, ptx, ptz, over), i)
-        best = jnp.where(upd, g, best)
-        nx = jnp.where(upd, jnp.where(flip, -axx, axx), nx)
-        nz = jnp.where(upd, jnp.where(flip, -axz, axz), nz)
-        cpx = jnp.where(upd, ptx, cpx)
-        cpz = jnp.where(upd, ptz, cpz)
+        best = where(upd, g, best)
+        nx = where(upd, where(flip, -axx, axx), nx)
+        nz = where(upd, where(flip, -axz, axz), nz)
+        cpx = where(upd, ptx, cpx)
+        cpz = where(upd, ptz, cpz)
         alive = alive & (over | ~real)
         return alive, best, nx, nz, cpx, cpz
 
@@ -206,7 +207,7 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
         ax2, az2 = out.mx + out.px, out.mz + out.pz
     else:
         ax2, az2 = out.px + out.mx * F32(0), out.pz + out.mz * F32(0)
-    return out._replace(px=jnp.where(alive, ax2, F32(0)), pz=jnp.where(alive, az2, F32(0)))
+    return out._replace(px=where(alive, ax2, F32(0)), pz=where(alive, az2, F32(0)))
 
 
 def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, radius: int, static: bool) -> H:
@@ -226,7 +227,7 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     zv = jnp.stack([jnp.broadcast_to(v, shape) for v in zs])
 
     def nxt(i: Arr) -> Arr:  # (i + 1) % n for 0 <= i < n
-        return jnp.where(i + 1 < n, i + 1, 0)
+        return where(i + 1 < n, i + 1, 0)
 
     def edge(i: Arr, c: tuple) -> tuple:
         best, nx, nz, qx, qz, inter, done = c
@@ -250,9 +251,9 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         b0, b1 = axx * mnx + axz * mnz, axx * mxx + axz * mxz
         min_b, max_b = jnp.minimum(b0, b1), jnp.maximum(b0, b1)
         case1 = min_a < min_b
-        gap = jnp.where(case1, min_b - max_a, min_a - max_b)
+        gap = where(case1, min_b - max_a, min_a - max_b)
         over = gap <= 0
-        ptx, ptz = jnp.where(case1, pMx, pmx), jnp.where(case1, pMz, pmz)
+        ptx, ptz = where(case1, pMx, pmx), where(case1, pMz, pmz)
         g = jnp.abs(gap)
         # materialise the shared terms once (see _barrier)
         in_region, vhit, dist, vx, vz, axx, axz, g, over, ptx, ptz = _barrier(
@@ -261,12 +262,12 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         v_sel = live & in_region & vhit
         s_sel = live & ~in_region
         s_upd = s_sel & over & (g < best)
-        best = jnp.where(v_sel, rf - dist, jnp.where(s_upd, g, best))
-        nx = jnp.where(v_sel, vx, jnp.where(s_upd, axx, nx))
-        nz = jnp.where(v_sel, vz, jnp.where(s_upd, axz, nz))
-        qx = jnp.where(v_sel, jx, jnp.where(s_upd, ptx, qx))
-        qz = jnp.where(v_sel, jz, jnp.where(s_upd, ptz, qz))
-        inter = jnp.where(live, jnp.where(in_region, vhit, over), inter)
+        best = where(v_sel, rf - dist, where(s_upd, g, best))
+        nx = where(v_sel, vx, where(s_upd, axx, nx))
+        nz = where(v_sel, vz, where(s_upd, axz, nz))
+        qx = where(v_sel, jx, where(s_upd, ptx, qx))
+        qz = where(v_sel, jz, where(s_upd, ptz, qz))
+        inter = where(live, where(in_region, vhit, over), inter)
         done = done | v_sel | (s_sel & ~over)
         return best, nx, nz, qx, qz, inter, done
 
@@ -278,14 +279,14 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         s3 = (v[0] + v[1]) + v[2]
         s4 = s3 + v[3]
         s5 = s4 + v[4]
-        return jnp.where(n == 3, s3, jnp.where(n == 4, s4, s5)) / n.astype(F32)
+        return where(n == 3, s3, where(n == 4, s4, s5)) / n.astype(F32)
 
     ctx, ctz = (_center(xs, n), _center(zs, n)) if isinstance(n, int) else (ctr(xs), ctr(zs))
     flip = ((ctx - cx) * nx + (ctz - cz) * nz) < 0
-    nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
+    nx, nz = where(flip, -nx, nx), where(flip, -nz, nz)
     out = _finish(inter, nx, nz, best, qx, qz)
     hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
-    return out._replace(px=jnp.where(inter, cx - hx, F32(0)), pz=jnp.where(inter, cz - hz, F32(0)))
+    return out._replace(px=where(inter, cx - hx, F32(0)), pz=where(inter, cz - hz, F32(0)))
 
 
 def _voronoi_regions(cosines: list[tuple[Arr, Arr, Arr]]) -> list[Arr]:
@@ -322,7 +323,7 @@ def _len64(mx: Arr, mz: Arr) -> Arr:
 def _keep_longest(best: H, maxdis: Arr, new: H, active: Arr, l: Arr | None = None) -> tuple[H, Arr]:
     l = _len64(new.mx, new.mz) if l is None else l
     better = active & new.hit & (l > maxdis.astype(F64))
-    return new.where(better, best), jnp.where(better, l.astype(F32), maxdis)
+    return new.where(better, best), where(better, l.astype(F32), maxdis)
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -439,8 +440,8 @@ def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, 
         x1, z1, x2, z2, best, maxdis, anyh = c
         rk, gk, lk, hxk, hzk = (jax.tree_util.tree_map(lambda a: _row(a, k), t) for t in (rb_, gate, lens, hx, hz))
         h = gk & rk.hit
-        x1, z1 = jnp.where(h, x1 + hxk, x1), jnp.where(h, z1 + hzk, z1)
-        x2, z2 = jnp.where(h, x2 - hxk, x2), jnp.where(h, z2 - hzk, z2)
+        x1, z1 = where(h, x1 + hxk, x1), where(h, z1 + hzk, z1)
+        x2, z2 = where(h, x2 - hxk, x2), where(h, z2 - hzk, z2)
         best, maxdis = _keep_longest(best, maxdis, rk, h, lk)
         return x1, z1, x2, z2, best, maxdis, anyh | h
 
@@ -483,8 +484,8 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
 
     def body(k: Arr, c: tuple) -> tuple:
         x, z, bx, bz, best, maxdis, polys, anyh, anyb = c
-        anyb = jnp.where(k == nb, anyh, anyb)
-        polys = jax.lax.cond(k == nb, lambda _: tuple(jnp.where(anyh, a, b) for a, b in zip(
+        anyb = where(k == nb, anyh, anyb)
+        polys = jax.lax.cond(k == nb, lambda _: tuple(where(anyh, a, b) for a, b in zip(
             _poly_stack(fish_points(x, z, o_cur)), polys)), lambda _: polys, None)
         part = seq[k]
         px, pz = _row(polys[0], part), _row(polys[1], part)
@@ -492,13 +493,13 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
                          static=False)
         r = H(*_barrier(tuple(r), k))
         is_body = k < len(R.BALL_BODY_PARTS)
-        gate = jnp.where(is_body, gate_body, gate_tail)
+        gate = where(is_body, gate_body, gate_tail)
         h = gate & r.hit
-        x, z = jnp.where(h, x + r.mx * F32(0.5), x), jnp.where(h, z + r.mz * F32(0.5), z)
+        x, z = where(h, x + r.mx * F32(0.5), x), where(h, z + r.mz * F32(0.5), z)
         pec = is_body & (part != BODY)  # the pectorals push the ball 1.5 times harder
-        ux = jnp.where(pec, (F32(1.5) * r.mx) * F32(0.5), r.mx * F32(0.5))
-        uz = jnp.where(pec, (F32(1.5) * r.mz) * F32(0.5), r.mz * F32(0.5))
-        bx, bz = jnp.where(h, bx - ux, bx), jnp.where(h, bz - uz, bz)
+        ux = where(pec, (F32(1.5) * r.mx) * F32(0.5), r.mx * F32(0.5))
+        uz = where(pec, (F32(1.5) * r.mz) * F32(0.5), r.mz * F32(0.5))
+        bx, bz = where(h, bx - ux, bx), where(h, bz - uz, bz)
         best, maxdis = _keep_longest(best, maxdis, r, gate)
         return x, z, bx, bz, best, maxdis, polys, anyh | h, anyb
 
@@ -511,11 +512,11 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
 def _block(params: Params, x: Arr, z: Arr) -> tuple[list[Arr], list[Arr], Arr]:
     """Goal block of the quadrant of (x, z): 4 vertices (x list, z list) and the quadrant q (LT, LB, RT, RB)."""
     blocks = params.field.goal_blocks_array()  # (4, 4, 2)
-    q = jnp.where((x <= 0) & (z <= 0), 0, jnp.where((x >= 0) & (z <= 0), 2, jnp.where((x <= 0) & (z >= 0), 1, 3)))
+    q = where((x <= 0) & (z <= 0), 0, where((x >= 0) & (z <= 0), 2, where((x <= 0) & (z >= 0), 1, 3)))
 
     def sel(v: int, c: int) -> Arr:
         k = blocks[:, v, c]
-        return jnp.where(q == 0, k[0], jnp.where(q == 1, k[1], jnp.where(q == 2, k[2], k[3]))).astype(F32)
+        return where(q == 0, k[0], where(q == 1, k[1], where(q == 2, k[2], k[3]))).astype(F32)
 
     return [sel(v, 0) for v in range(4)], [sel(v, 1) for v in range(4)], q
 
@@ -524,14 +525,14 @@ def _arg_first(vals: list[Arr], less: bool) -> Arr:
     m, k = vals[0], jnp.zeros(vals[0].shape, I32)
     for i in range(1, len(vals)):
         b = (vals[i] < m) if less else (vals[i] > m)
-        m, k = jnp.where(b, vals[i], m), jnp.where(b, I32(i), k)
+        m, k = where(b, vals[i], m), where(b, I32(i), k)
     return k
 
 
 def _take(vals: list[Arr], k: Arr) -> Arr:
     out = vals[-1]
     for i in range(len(vals) - 2, -1, -1):
-        out = jnp.where(k == i, vals[i], out)
+        out = where(k == i, vals[i], out)
     return out
 
 
@@ -568,15 +569,15 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
     def part(i: Arr, c: tuple) -> tuple:  # in part order (a loop of one body: compile time)
         x, z, best, maxdis = c
         ri = H(*(_row(a, i) for a in r))
-        x, z = jnp.where(ri.hit, x + ri.mx, x), jnp.where(ri.hit, z + ri.mz, z)
+        x, z = where(ri.hit, x + ri.mx, x), where(ri.hit, z + ri.mz, z)
         best, maxdis = _keep_longest(best, maxdis, ri, ri.hit, _row(lens, i))
         return x, z, best, maxdis
 
     x, z, best, _ = jax.lax.fori_loop(0, 8, part, (x0, z0, H.none(x0.shape), jnp.zeros(x0.shape, F32)))
     block_hit = jnp.any(r.hit, axis=0)
     s2 = fish_points(x, z, o_cur)  # rebuilt by CalculateFishPostion after any block hit
-    hx = [jnp.where(block_hit, s2[n][0], s[n][0]) for n in HULL_VERTS]
-    hz = [jnp.where(block_hit, s2[n][1], s[n][1]) for n in HULL_VERTS]
+    hx = [where(block_hit, s2[n][0], s[n][0]) for n in HULL_VERTS]
+    hz = [where(block_hit, s2[n][1], s[n][1]) for n in HULL_VERTS]
     mx, mz = best.mx, best.mz
     top_half = q % 2 == 0
     left_half = q < 2
@@ -584,15 +585,15 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
     hx_min, hx_max = _take(hx, i_min_x), _take(hx, i_max_x)
     hit_top = top_half & (hz_min + mz <= F32(fd.top + 5))
     hit_bot = ~top_half & (hz_max + mz >= F32(fd.bottom - 5))
-    z = jnp.where(hit_top, z + ((F32(fd.top + 5) - hz_min) - mz), z)
-    z = jnp.where(hit_bot, z + ((F32(fd.bottom - 5) - hz_max) - mz), z)
+    z = where(hit_top, z + ((F32(fd.top + 5) - hz_min) - mz), z)
+    z = where(hit_bot, z + ((F32(fd.bottom - 5) - hz_max) - mz), z)
     xb, zb = x, z  # the pose the polygons are rebuilt at after a block hit
     hit_left = left_half & (hx_min + mx <= F32(fd.left + 5))
     hit_right = ~left_half & (hx_max + mx >= F32(fd.right - 5))
-    x = jnp.where(hit_left, x + ((F32(fd.left + 5) - hx_min) - mx), x)
-    x = jnp.where(hit_right, x - (((hx_max + mx) - F32(fd.right)) + F32(5)), x)
+    x = where(hit_left, x + ((F32(fd.left + 5) - hx_min) - mx), x)
+    x = where(hit_right, x - (((hx_max + mx) - F32(fd.right)) + F32(5)), x)
     flag = best.hit | hit_top | hit_bot | hit_left | hit_right
-    return (jnp.where(inside, x0, x), jnp.where(inside, z0, z)), ~inside & flag, inside, block_hit, (xb, zb)
+    return (where(inside, x0, x), where(inside, z0, z)), ~inside & flag, inside, block_hit, (xb, zb)
 
 
 def _detect_ball_border(params: Params, bx: Arr, bz: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
@@ -600,21 +601,21 @@ def _detect_ball_border(params: Params, bx: Arr, bz: Arr) -> tuple[Arr, Arr, Arr
     fd, rb = params.field, params.ball_radius
     kx, kz, q = _block(params, bx, bz)
     r = _poly_circle(kx, kz, 4, bx, bz, rb, static=True)
-    x, z = jnp.where(r.hit, bx - r.mx, bx), jnp.where(r.hit, bz - r.mz, bz)
+    x, z = where(r.hit, bx - r.mx, bx), where(r.hit, bz - r.mz, bz)
     hit, nx, nz = r.hit, r.nx, r.nz
     top_half, left_half = q % 2 == 0, q < 2
     zt, zb = F32(fd.top + 10 + rb), F32(fd.bottom - 10 - rb)
     xl, xr = F32(fd.left + 10 + rb), F32(fd.right - 10 - rb)
     h_top = top_half & (z <= zt)
     h_bot = ~top_half & (z >= zb)
-    z = jnp.where(h_top, zt, jnp.where(h_bot, zb, z))
-    nx = jnp.where(h_top, F32(0), jnp.where(h_bot, F32(0), nx))
-    nz = jnp.where(h_top, F32(1), jnp.where(h_bot, F32(-1), nz))
+    z = where(h_top, zt, where(h_bot, zb, z))
+    nx = where(h_top, F32(0), where(h_bot, F32(0), nx))
+    nz = where(h_top, F32(1), where(h_bot, F32(-1), nz))
     h_left = left_half & (x <= xl)
     h_right = ~left_half & (x >= xr)
-    x = jnp.where(h_left, xl, jnp.where(h_right, xr, x))
-    nx = jnp.where(h_left, F32(1), jnp.where(h_right, F32(-1), nx))
-    nz = jnp.where(h_left, F32(0), jnp.where(h_right, F32(0), nz))
+    x = where(h_left, xl, where(h_right, xr, x))
+    nx = where(h_left, F32(1), where(h_right, F32(-1), nx))
+    nz = where(h_left, F32(0), where(h_right, F32(0), nz))
     return x, z, hit | h_top | h_bot | h_left | h_right, nx, nz
 
 
@@ -631,12 +632,12 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
     b = gate.shape[0]
     if gating == "select":
         outs = kernel(*ins)
-        return tuple(jnp.where(gate, o, d) for o, d in zip(outs, defaults))
+        return tuple(where(gate, o, d) for o, d in zip(outs, defaults))
     cap = min(cap, b)  # a batch smaller than a chunk still compacts, into one chunk (see the sort below)
     if gating == "cond":
         def run(_: None) -> tuple:
             outs = kernel(*ins)
-            return tuple(jnp.where(gate, o, d) for o, d in zip(outs, defaults))
+            return tuple(where(gate, o, d) for o, d in zip(outs, defaults))
         return jax.lax.cond(jnp.any(gate), run, lambda _: tuple(defaults), None)
     nchunk_max = -(-b // cap)
     idx = jnp.nonzero(gate, size=nchunk_max * cap, fill_value=b)[0].astype(I32)
@@ -708,8 +709,8 @@ def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2) -> Callable:  # 
         o2 = fish_orientation(geom, gt2, a2, b2, c2)
         p1, p2, r, anyh = _detect_fish_fish(geom, (x1, z1), (gx1, gz1), o1, (x2, z2), (gx2, gz2), o2)
         # a hit rebuilds both fish's polygons at their corrected pose (CalculateFishPostion)
-        return (p1[0], p1[1], jnp.where(anyh, p1[0], gx1), jnp.where(anyh, p1[1], gz1), jnp.where(anyh, th1, gt1),
-                p2[0], p2[1], jnp.where(anyh, p2[0], gx2), jnp.where(anyh, p2[1], gz2), jnp.where(anyh, th2, gt2),
+        return (p1[0], p1[1], where(anyh, p1[0], gx1), where(anyh, p1[1], gz1), where(anyh, th1, gt1),
+                p2[0], p2[1], where(anyh, p2[0], gx2), where(anyh, p2[1], gz2), where(anyh, th2, gt2),
                 r, anyh)
 
     return det
@@ -743,21 +744,21 @@ def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # no
     clean = params.physics == "clean"
     r1, r2 = H(*d1[10:17]), H(*d2[10:17])
     h2 = r2.hit
-    f1x, f1z = jnp.where(h2, d2[0], d1[0]), jnp.where(h2, d2[1], d1[1])
-    f2x, f2z = jnp.where(h2, d2[5], d1[5]), jnp.where(h2, d2[6], d1[6])
+    f1x, f1z = where(h2, d2[0], d1[0]), where(h2, d2[1], d1[1])
+    f2x, f2z = where(h2, d2[5], d1[5]), where(h2, d2[6], d1[6])
     res = r2.where(h2, r1) if clean else r2
     hd1 = R.head_point(params, _st(d2[2], d2[3]), d2[4])  # PolygonVertices[0] as held
     hd2 = R.head_point(params, _st(d2[7], d2[8]), d2[9])
     va, vb, dwa, dwb = R.response_fish_fish(res.normal(), _st(v1x, v1z), _st(v2x, v2z), hd1, hd2,
                                             _st(f1x, f1z), _st(f2x, f2z), res.action(), th1, th2, clean)
     hit = r1.hit
-    nth1 = jnp.where(hit, th1 + dwa * F32(0.01), th1)
-    nvd1 = jnp.where(hit, vd1 + dwa * F32(0.01), vd1)
-    nth2 = jnp.where(hit, th2 + dwb * F32(0.01), th2)
-    nvd2 = jnp.where(hit, vd2 + dwb * F32(0.01), vd2)
-    n1x, n1z = jnp.where(hit, f1x + va[:, 0] * F32(0.01), d1[0]), jnp.where(hit, f1z + va[:, 1] * F32(0.01), d1[1])
-    n2x, n2z = jnp.where(hit, f2x + vb[:, 0] * F32(0.01), d1[5]), jnp.where(hit, f2z + vb[:, 1] * F32(0.01), d1[6])
-    g = [jnp.where(hit, b, a) for a, b in zip(d1[:10], d2[:10])]
+    nth1 = where(hit, th1 + dwa * F32(0.01), th1)
+    nvd1 = where(hit, vd1 + dwa * F32(0.01), vd1)
+    nth2 = where(hit, th2 + dwb * F32(0.01), th2)
+    nvd2 = where(hit, vd2 + dwb * F32(0.01), vd2)
+    n1x, n1z = where(hit, f1x + va[:, 0] * F32(0.01), d1[0]), where(hit, f1z + va[:, 1] * F32(0.01), d1[1])
+    n2x, n2z = where(hit, f2x + vb[:, 0] * F32(0.01), d1[5]), where(hit, f2z + vb[:, 1] * F32(0.01), d1[6])
+    g = [where(hit, b, a) for a, b in zip(d1[:10], d2[:10])]
     hs1, hc1 = _half_trig(g[4])
     hs2, hc2 = _half_trig(g[9])
     return (n1x, n1z, nth1, nvd1, g[2], g[3], g[4], hs1, hc1,
@@ -785,7 +786,7 @@ def _ball_kernel(params: Params, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx
     def det(x, z, gx, gz, gt, bx, bz) -> tuple:  # noqa: ANN001
         o = fish_orientation(geom, gt, a, b, c)
         p, bb, r, _, anyh = _detect_fish_ball(geom, rb, (x, z), (gx, gz), o, o_cur, (bx, bz))
-        return (p[0], p[1], jnp.where(anyh, p[0], gx), jnp.where(anyh, p[1], gz), jnp.where(anyh, th, gt),
+        return (p[0], p[1], where(anyh, p[0], gx), where(anyh, p[1], gz), where(anyh, th, gt),
                 bb[0], bb[1], r)
 
     def rollback(prev: tuple) -> tuple:  # the half-cycle rollback (spec 5.3)
@@ -795,21 +796,21 @@ def _ball_kernel(params: Params, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx
     d1, d2 = _twice(det, (x, z, gx, gz, gt, bx, bz), rollback)
     r1, r2 = d1[7], d2[7]
     h2 = r2.hit
-    pfx, pfz = jnp.where(h2, d2[0], d1[0]), jnp.where(h2, d2[1], d1[1])
-    pbx, pbz = jnp.where(h2, d2[5], d1[5]), jnp.where(h2, d2[6], d1[6])
+    pfx, pfz = where(h2, d2[0], d1[0]), where(h2, d2[1], d1[1])
+    pbx, pbz = where(h2, d2[5], d1[5]), where(h2, d2[6], d1[6])
     res = r2.where(h2, r1) if clean else r2
     head = R.head_point(params, _st(d2[2], d2[3]), d2[4])
     vf2, vb2, dw = R.response_fish_ball(res.normal(), _st(v1x, v1z), _st(vbx, vbz), head, _st(pfx, pfz),
                                         res.action(), th, clean)
     sp, d = R.speed_and_direction(vb2, vb2[:, 1])
     hit = r1.hit
-    nth = jnp.where(hit, th + dw * F32(0.01), th)
-    nx = jnp.where(hit, pfx + vf2[:, 0] * F32(0.01), d1[0])
-    nz = jnp.where(hit, pfz + vf2[:, 1] * F32(0.01), d1[1])
-    nvd = jnp.where(hit, vd + dw * F32(0.01), vd)
-    nbx, nbz = jnp.where(hit, pbx, d1[5]), jnp.where(hit, pbz, d1[6])
-    nbv, nbvd = jnp.where(hit, sp, bv), jnp.where(hit, d, bvd)
-    g = [jnp.where(hit, q, p_) for p_, q in zip(d1[2:5], d2[2:5])]
+    nth = where(hit, th + dw * F32(0.01), th)
+    nx = where(hit, pfx + vf2[:, 0] * F32(0.01), d1[0])
+    nz = where(hit, pfz + vf2[:, 1] * F32(0.01), d1[1])
+    nvd = where(hit, vd + dw * F32(0.01), vd)
+    nbx, nbz = where(hit, pbx, d1[5]), where(hit, pbz, d1[6])
+    nbv, nbvd = where(hit, sp, bv), where(hit, d, bvd)
+    g = [where(hit, q, p_) for p_, q in zip(d1[2:5], d2[2:5])]
     hs, hc = _half_trig(g[2])
     return nx, nz, nth, nvd, g[0], g[1], g[2], hs, hc, nbx, nbz, nbv, nbvd, hit
 
@@ -819,7 +820,7 @@ def _border_kernel(params: Params, x, z, th, gx, gz, gt, a, b, c) -> tuple[Arr, 
     o_cur = fish_orientation(params.fish, th, a, b, c)
     (nx, nz), flag, inside, block_hit, (xb, zb) = _detect_fish_border(params, (x, z), (gx, gz), o, o_cur)
     reb = ~inside & block_hit
-    ngx, ngz, ngt = jnp.where(reb, xb, gx), jnp.where(reb, zb, gz), jnp.where(reb, th, gt)
+    ngx, ngz, ngt = where(reb, xb, gx), where(reb, zb, gz), where(reb, th, gt)
     hs, hc = _half_trig(ngt)
     return nx, nz, ngx, ngz, ngt, hs, hc, flag
 
@@ -882,15 +883,15 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
             # circles meet, step 1 (after the rollback) on those where a part pair hit (about 1 in 3 in a crowd).
             def detect(prev: tuple, k: Arr) -> tuple:
                 back = _pair_rollback(prev, v1x, v1z, v2x, v2z)
-                ins = tuple(jnp.where(k == 0, p0, p1) for p0, p1 in zip(start, back)) + orient
-                out = _gated(jnp.where(k == 0, gate, prev[17]), ins, zeros, det_k, gating, cap)
+                ins = tuple(where(k == 0, p0, p1) for p0, p1 in zip(start, back)) + orient
+                out = _gated(where(k == 0, gate, prev[17]), ins, zeros, det_k, gating, cap)
                 return out, out
 
             _, ds = jax.lax.scan(detect, zeros, jnp.arange(2))
             d1, d2 = tuple(q[0] for q in ds), tuple(q[1] for q in ds)
             res = _pair_response(params, a["th"], a["vd"], v1x, v1z, b["th"], b["vd"], v2x, v2z, d1, d2)
             dflt = tuple(a[k] for k in okeys) + tuple(b[k] for k in okeys) + (zb,)
-            o = tuple(jnp.where(d1[17], r, q) for r, q in zip(res, dflt))
+            o = tuple(where(d1[17], r, q) for r, q in zip(res, dflt))
             st = put(put(dict(st), i, okeys, o[:9]), j, okeys, o[9:18])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st
@@ -935,8 +936,8 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
         x, z, hit, nx, nz = first
         v2 = R.response_ball_static(_st(nx, nz), R.velocity_vector(bv, bvd), 0.001)
         sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
-        vals = (jnp.where(hit, second[0], x), jnp.where(hit, second[1], z), jnp.where(hit, sp, bv),
-                jnp.where(hit, d, bvd))
+        vals = (where(hit, second[0], x), where(hit, second[1], z), where(hit, sp, bv),
+                where(hit, d, bvd))
         return put(dict(st), k, ("bx", "bz", "bv", "bvd"), vals)
 
     st = jax.lax.fori_loop(0, m, ball_border, dict(st))
@@ -962,21 +963,21 @@ def _ball_ball(params: Params, st: dict[str, Arr]) -> dict[str, Arr]:
                 nx, nz = _normalize(dx, dz)
                 hit = dist <= (rb + rb)
                 s = (F32(rb + rb) - dist) / F32(2)
-                return (jnp.where(hit, ax_ + nx * s, ax_), jnp.where(hit, az_ + nz * s, az_),
-                        jnp.where(hit, bx - nx * s, bx), jnp.where(hit, bz - nz * s, bz), hit, nx, nz)
+                return (where(hit, ax_ + nx * s, ax_), where(hit, az_ + nz * s, az_),
+                        where(hit, bx - nx * s, bx), where(hit, bz - nz * s, bz), hit, nx, nz)
             ax_, az_, bx, bz, hit, nx, nz = sep(st["bx"][k], st["bz"][k], st["bx"][q], st["bz"][q])
             va, vb = R.response_ball_ball(_st(nx, nz), vk, vm)
             spa, da = R.speed_and_direction(va, va[:, 1])
             spb, db = R.speed_and_direction(vb, vb[:, 1])
-            bv = st["bv"].at[k].set(jnp.where(hit, spa, st["bv"][k])).at[q].set(jnp.where(hit, spb, st["bv"][q]))
-            bvd = st["bvd"].at[k].set(jnp.where(hit, da, st["bvd"][k]))
+            bv = st["bv"].at[k].set(where(hit, spa, st["bv"][k])).at[q].set(where(hit, spb, st["bv"][q]))
+            bvd = st["bvd"].at[k].set(where(hit, da, st["bvd"][k]))
             if clean:
-                bvd = bvd.at[q].set(jnp.where(hit, db, bvd[q]))
+                bvd = bvd.at[q].set(where(hit, db, bvd[q]))
             else:
-                bvd = bvd.at[k].set(jnp.where(hit, db, bvd[k]))
+                bvd = bvd.at[k].set(where(hit, db, bvd[k]))
             a2x, a2z, b2x, b2z, _, _, _ = sep(ax_, az_, bx, bz)
-            st["bx"] = st["bx"].at[k].set(jnp.where(hit, a2x, ax_)).at[q].set(jnp.where(hit, b2x, bx))
-            st["bz"] = st["bz"].at[k].set(jnp.where(hit, a2z, az_)).at[q].set(jnp.where(hit, b2z, bz))
+            st["bx"] = st["bx"].at[k].set(where(hit, a2x, ax_)).at[q].set(where(hit, b2x, bx))
+            st["bz"] = st["bz"].at[k].set(where(hit, a2z, az_)).at[q].set(where(hit, b2z, bz))
             st["bv"], st["bvd"] = bv, bvd
     return st
 

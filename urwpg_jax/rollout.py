@@ -249,10 +249,10 @@ def _compiled(mission: Mission, policies: tuple[Policy, Policy] | None, num_cycl
 
 def compiled_rollout(mission: Mission, policies: tuple[Policy, Policy], num_cycles: int, devices: int
                      ) -> tuple[Any, tuple[Any, ...] | None]:
-    """The closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for callers
-    that time its compile apart (``urwpg bench``: ``fn.compile(*args)``): ``fn(keys, pp0, pp1)`` returns (scores, winner,
-    goal_cycles, goal_slots, fouls, done, final, trajectory); the shardings (None on one device) place its
-    arguments on the devices."""
+    """The closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for
+    callers that time its compile apart (``urwpg bench``: ``fn.compile(*args)``): ``fn(keys, pp0, pp1)``
+    returns (scores, winner, goal_cycles, goal_slots, fouls, done, final, trajectory); the shardings (None on
+    one device) place its arguments on the devices."""
     return _compiled(mission, tuple(policies), int(num_cycles), False, "rest", DEFAULT_GOAL_CAPACITY,  # type: ignore[arg-type]
                      (False, False), False, int(devices))
 

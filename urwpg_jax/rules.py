@@ -58,6 +58,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .match_state import MatchState
+from .ops import where
 from .params import Params
 from .state import F32, I32
 
@@ -145,7 +146,7 @@ def _fish_j(n: int, f: int) -> jax.Array:
 
 def left_slot(state: MatchState) -> jax.Array:
     """() int32 the strategy slot on the LEFT half (``TeamsRef[0]``)."""
-    return jnp.where(state.exchanged, 1, 0).astype(I32)
+    return where(state.exchanged, 1, 0).astype(I32)
 
 
 def fish_is_left(state: MatchState, f: int) -> jax.Array:
@@ -197,17 +198,17 @@ def _set_fish(state: MatchState, mask: jax.Array, pos: jax.Array | None = None, 
     fish = state.fish
     p = fish.pos
     if pos is not None:
-        p = jnp.where(mask[:, None], pos.astype(F32), p)
+        p = where(mask[:, None], pos.astype(F32), p)
     if x is not None:
-        p = p.at[:, 0].set(jnp.where(mask, jnp.asarray(x, F32), p[:, 0]))
+        p = p.at[:, 0].set(where(mask, jnp.asarray(x, F32), p[:, 0]))
     if z is not None:
-        p = p.at[:, 1].set(jnp.where(mask, jnp.asarray(z, F32), p[:, 1]))
-    th = fish.theta if theta is None else jnp.where(mask, jnp.asarray(theta, F32), fish.theta)
+        p = p.at[:, 1].set(where(mask, jnp.asarray(z, F32), p[:, 1]))
+    th = fish.theta if theta is None else where(mask, jnp.asarray(theta, F32), fish.theta)
     return state.replace(fish=fish.replace(pos=p, theta=th))
 
 
 def _select(cond: jax.Array, a: MatchState, b: MatchState) -> MatchState:
-    return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
+    return jax.tree_util.tree_map(lambda x, y: where(cond, x, y), a, b)
 
 
 def reset_kickoff(state: MatchState, left_layout: np.ndarray, right_layout: np.ndarray,
@@ -223,8 +224,8 @@ def reset_kickoff(state: MatchState, left_layout: np.ndarray, right_layout: np.n
     f = n // 2
     is_left = fish_is_left(state, f)
     j = _fish_j(n, f)
-    pos = jnp.where(is_left[:, None], jnp.asarray(left_layout, F32)[j], jnp.asarray(right_layout, F32)[j])
-    theta = jnp.where(is_left, F32(0), PI_F)
+    pos = where(is_left[:, None], jnp.asarray(left_layout, F32)[j], jnp.asarray(right_layout, F32)[j])
+    theta = where(is_left, F32(0), PI_F)
     zeros_f = jnp.zeros((n,), F32)
     v0 = jnp.zeros((n,), I32)
     t7 = jnp.full((n,), 7, I32)
@@ -270,13 +271,13 @@ def dead_ball(params: Params, cfg: RuleConfig, state: MatchState) -> MatchState:
     limit = cfg.dead_ball_ms // params.ms_per_cycle
     hit = both & (dur >= limit)
     is_dead = in_corner & jnp.any(hit)
-    stop = jnp.where(jnp.any(hit), jnp.argmax(hit), n - 1)  # the original returns at the first hit
+    stop = where(jnp.any(hit), jnp.argmax(hit), n - 1)  # the original returns at the first hit
     new_touch = jnp.stack([cum_a[stop], cum_b[stop]])
     new_dur = dur[stop]
     zero2 = jnp.zeros((2,), I32)
     rules = rules.replace(
-        dead_ball_touch=jnp.where(in_corner, new_touch, zero2).astype(I32),
-        dead_ball_duration=jnp.where(in_corner, new_dur, 0).astype(I32),
+        dead_ball_touch=where(in_corner, new_touch, zero2).astype(I32),
+        dead_ball_duration=where(in_corner, new_dur, 0).astype(I32),
         dead_balls=rules.dead_balls + is_dead.astype(I32),
     )
     state = state.replace(rules=rules)
@@ -305,18 +306,18 @@ def dead_ball(params: Params, cfg: RuleConfig, state: MatchState) -> MatchState:
         # only fish in the ball's half (beyond the centre circle) are moved; the "other" team's fish 0 goes
         # one row above, the rest use rows (j - 3)
         cc = F32(fd.center_circle_radius)
-        z_alt = jnp.where(j == 0, p[1] - F32(3 * bw), p[1] + F32(3 * bw) * (j - F32(3)))
+        z_alt = where(j == 0, p[1] - F32(3 * bw), p[1] + F32(3 * bw) * (j - F32(3)))
         x = state.fish.pos[:, 0]
         ball_left = p[0] < 0
-        move = jnp.where(ball_left, x < -cc, x > cc)
-        own_row = jnp.where(ball_left, is_left, ~is_left)  # the team whose half it is uses rows j - 1
-        z_new = jnp.where(own_row, z_line, z_alt)
-        placed = _set_fish(placed, move, x=jnp.where(is_left, x_left, x_right), z=z_new,
-                           theta=jnp.where(is_left, F32(0), PI_F))
+        move = where(ball_left, x < -cc, x > cc)
+        own_row = where(ball_left, is_left, ~is_left)  # the team whose half it is uses rows j - 1
+        z_new = where(own_row, z_line, z_alt)
+        placed = _set_fish(placed, move, x=where(is_left, x_left, x_right), z=z_new,
+                           theta=where(is_left, F32(0), PI_F))
     else:
         every = jnp.ones((n,), bool)
-        placed = _set_fish(placed, every, x=jnp.where(is_left, x_left, x_right), z=z_line,
-                           theta=jnp.where(is_left, F32(0), PI_F))
+        placed = _set_fish(placed, every, x=where(is_left, x_left, x_right), z=z_line,
+                           theta=where(is_left, F32(0), PI_F))
     placed = placed.replace(pause_needed=jnp.asarray(True))
     return _select(is_dead, placed, state)
 
@@ -332,12 +333,12 @@ def _penalty_spot(params: Params, cfg: RuleConfig, state: MatchState, k: jax.Arr
     if cfg.style == "5v5":
         kf = k.astype(F32)
         half = F32(0.5) * (kf - F32(0.5))
-        a = F32(0.25) + jnp.where(k % 2 == 0, half, -half)  # 0.25 + 0.5(k-0.5)(-1)^k: the sign is on the 2nd term
+        a = F32(0.25) + where(k % 2 == 0, half, -half)  # 0.25 + 0.5(k-0.5)(-1)^k: the sign is on the 2nd term
         x = a * F32(2 * bw)
-        z = jnp.where(is_left, z_top, -z_top)
-        th = jnp.where(is_left, HALF_PI_F, -HALF_PI_F)
+        z = where(is_left, z_top, -z_top)
+        th = where(is_left, HALF_PI_F, -HALF_PI_F)
     else:
-        flag = jnp.where(is_left, -1, 1)
+        flag = where(is_left, -1, 1)
         x = (flag * k * (2 * bw)).astype(F32)
         z = jnp.full((n,), z_top, F32)
         th = jnp.full((n,), HALF_PI_F, F32)
@@ -365,10 +366,10 @@ def serve_penalties(params: Params, cfg: RuleConfig, state: MatchState, foul_typ
     state = _set_fish(state, place, x=x, z=z, theta=th)
     zero = jnp.zeros((n,), I32)
     rules = rules.replace(
-        fouled_cycles=jnp.where(release, 0, served).astype(I32),
-        foul_flag=jnp.where(release, FOUL_NONE, rules.foul_flag).astype(I32),
-        forbidden_count=jnp.where(release & (foul_type == FOUL1), zero, rules.forbidden_count),
-        goal_area_count=jnp.where(release & (foul_type != FOUL1), zero, rules.goal_area_count),
+        fouled_cycles=where(release, 0, served).astype(I32),
+        foul_flag=where(release, FOUL_NONE, rules.foul_flag).astype(I32),
+        forbidden_count=where(release & (foul_type == FOUL1), zero, rules.forbidden_count),
+        goal_area_count=where(release & (foul_type != FOUL1), zero, rules.goal_area_count),
     )
     return state.replace(rules=rules), rank_offset + per_team.sum(axis=1)
 
@@ -388,9 +389,9 @@ def _clear_when_ball_out(state: MatchState, in_zone: jax.Array) -> MatchState:
     """Ball in neither forbidden zone: clear the zone, goal-area and fouled counters of un-fouled fish."""
     rules = state.rules
     clear = ~in_zone & (rules.foul_flag == FOUL_NONE)
-    rules = rules.replace(forbidden_count=jnp.where(clear, 0, rules.forbidden_count).astype(I32),
-                          fouled_cycles=jnp.where(clear, 0, rules.fouled_cycles).astype(I32),
-                          goal_area_count=jnp.where(clear, 0, rules.goal_area_count).astype(I32))
+    rules = rules.replace(forbidden_count=where(clear, 0, rules.forbidden_count).astype(I32),
+                          fouled_cycles=where(clear, 0, rules.fouled_cycles).astype(I32),
+                          goal_area_count=where(clear, 0, rules.goal_area_count).astype(I32))
     return state.replace(rules=rules)
 
 
@@ -407,21 +408,21 @@ def foul1_detect(params: Params, cfg: RuleConfig, state: MatchState) -> MatchSta
     rules = state.rules
     in_l, in_r, defending = _zone_defender_mask(params, state)
     pos = state.fish.pos
-    in_zone = jnp.where(in_l, fish_in_forbidden_zone(params, pos, True), fish_in_forbidden_zone(params, pos, False))
-    count = jnp.where(defending, jnp.where(in_zone, rules.forbidden_count + 1, 0), rules.forbidden_count)
+    in_zone = where(in_l, fish_in_forbidden_zone(params, pos, True), fish_in_forbidden_zone(params, pos, False))
+    count = where(defending, where(in_zone, rules.forbidden_count + 1, 0), rules.forbidden_count)
     limit = cfg.zone_ms // params.ms_per_cycle
     cand = defending & (count > limit)
     idx = jnp.arange(n)
     first = jnp.argmax(cand)
     later = cand & (idx > first) & (count < count[first])
     last_later = n - 1 - jnp.argmax(later[::-1])
-    chosen = jnp.where(jnp.any(later), last_later, first)
+    chosen = where(jnp.any(later), last_later, first)
     fire = jnp.sum(cand) >= cfg.foul1_min_fish
     fouled = fire & (idx == chosen)
     rules = rules.replace(
-        forbidden_count=jnp.where(fouled, 0, count).astype(I32),
-        foul_flag=jnp.where(fouled, FOUL1, rules.foul_flag).astype(I32),
-        fouled_cycles=jnp.where(fouled, 0, rules.fouled_cycles).astype(I32),
+        forbidden_count=where(fouled, 0, count).astype(I32),
+        foul_flag=where(fouled, FOUL1, rules.foul_flag).astype(I32),
+        fouled_cycles=where(fouled, 0, rules.fouled_cycles).astype(I32),
     )
     state = _count_foul(state.replace(rules=rules), fouled)
     return _clear_when_ball_out(state, in_l | in_r)
@@ -432,13 +433,13 @@ def foul2_detect(params: Params, cfg: RuleConfig, state: MatchState) -> MatchSta
     rules = state.rules
     in_l, in_r, defending = _zone_defender_mask(params, state)
     pos = state.fish.pos
-    in_goal = jnp.where(in_l, fish_in_goal(params, pos, True), fish_in_goal(params, pos, False))
-    count = jnp.where(defending, jnp.where(in_goal, rules.goal_area_count + 1, 0), rules.goal_area_count)
+    in_goal = where(in_l, fish_in_goal(params, pos, True), fish_in_goal(params, pos, False))
+    count = where(defending, where(in_goal, rules.goal_area_count + 1, 0), rules.goal_area_count)
     fouled = defending & (count > cfg.zone_ms // params.ms_per_cycle)
     rules = rules.replace(
-        goal_area_count=jnp.where(fouled, 0, count).astype(I32),
-        foul_flag=jnp.where(fouled, FOUL2, rules.foul_flag).astype(I32),
-        fouled_cycles=jnp.where(fouled, 0, rules.fouled_cycles).astype(I32),
+        goal_area_count=where(fouled, 0, count).astype(I32),
+        foul_flag=where(fouled, FOUL2, rules.foul_flag).astype(I32),
+        fouled_cycles=where(fouled, 0, rules.fouled_cycles).astype(I32),
     )
     state = _count_foul(state.replace(rules=rules), fouled)
     return _clear_when_ball_out(state, in_l | in_r)
@@ -452,14 +453,14 @@ def foul3_detect(params: Params, cfg: RuleConfig, state: MatchState) -> MatchSta
     is_left = fish_is_left(state, f)
     cc = F32(params.field.center_circle_radius)
     x = state.fish.pos[:, 0]
-    fwd = jnp.where(is_left, x > cc, x < -cc)  # went toward the opponent
-    back = jnp.where(is_left, x < -cc, x > cc)  # went toward its own goal
+    fwd = where(is_left, x > cc, x < -cc)  # went toward the opponent
+    back = where(is_left, x < -cc, x > cc)  # went toward its own goal
     fouled = (((j == 1) | (j == 2)) & fwd) | (((j == 3) | (j == 4)) & back)
     rules = state.rules
     rules = rules.replace(
-        foul_flag=jnp.where(fouled, FOUL3, rules.foul_flag).astype(I32),
-        fouled_cycles=jnp.where(fouled, 0, rules.fouled_cycles).astype(I32),
-        goal_area_count=jnp.where(fouled, 0, rules.goal_area_count).astype(I32),
+        foul_flag=where(fouled, FOUL3, rules.foul_flag).astype(I32),
+        fouled_cycles=where(fouled, 0, rules.fouled_cycles).astype(I32),
+        goal_area_count=where(fouled, 0, rules.goal_area_count).astype(I32),
     )
     return _count_foul(state.replace(rules=rules), fouled)
 
@@ -482,9 +483,9 @@ def _clear_team_fouls(state: MatchState, team_mask: jax.Array) -> MatchState:
     r = state.rules
     z = jnp.zeros_like(r.foul_flag)
     return state.replace(rules=r.replace(
-        foul_flag=jnp.where(team_mask, z, r.foul_flag), fouled_cycles=jnp.where(team_mask, z, r.fouled_cycles),
-        goal_area_count=jnp.where(team_mask, z, r.goal_area_count),
-        forbidden_count=jnp.where(team_mask, z, r.forbidden_count)))
+        foul_flag=where(team_mask, z, r.foul_flag), fouled_cycles=where(team_mask, z, r.fouled_cycles),
+        goal_area_count=where(team_mask, z, r.goal_area_count),
+        forbidden_count=where(team_mask, z, r.forbidden_count)))
 
 
 def _clock(state: MatchState, seconds: int, ms_per_cycle: int) -> MatchState:
@@ -501,7 +502,7 @@ def goal(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -
     in_r = ~in_l & ball_in_goal(params, b, False)
     scored = in_l | in_r
     ls = left_slot(state)
-    scorer = jnp.where(in_l, 1 - ls, ls)  # a left-goal counts for the team on the right half
+    scorer = where(in_l, 1 - ls, ls)  # a left-goal counts for the team on the right half
     team = _team_of(n, f)
     after = _clear_team_fouls(state, team == scorer)
     after = after.replace(scores=after.scores.at[scorer].add(1), pause_needed=jnp.asarray(True))
