@@ -90,9 +90,6 @@ class H(NamedTuple):
     def where(self, c: Arr, other: H) -> H:
         return H(*(where(c, a, b) for a, b in zip(self, other)))
 
-    def pick(self, idx: tuple) -> H:
-        return H(*(a[idx] for a in self))
-
     def normal(self) -> Arr:
         return jnp.stack([self.nx, self.nz], -1)
 
