@@ -323,7 +323,7 @@ def test_resolve__recorded_cycles_with_contacts_are_bit_exact(name: str) -> None
     field = "4500" if cs["f"] == 5 else "3000"
     fish, balls, con = _batched_cycle(field)(run["fish"], run["balls"], run["dec"], run["order"])
     n = 2 * cs["f"]
-    fish, con = jax.tree_util.tree_map(lambda a: a[:, :n], (fish, con))
+    fish, con = jax.tree_util.tree_map(lambda a: a[:, :n] if a.ndim >= 2 else a, (fish, con))
     ef, eb = cs["exp_fish"], cs["exp_balls"]
     keep = ~cs["fouled"]
     bad = []

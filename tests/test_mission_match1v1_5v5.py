@@ -8,7 +8,7 @@ import numpy as np
 
 import urwpg_jax
 from urwpg_jax.engine import no_collisions
-from urwpg_jax.rules import FOUL2, FOUL3, HALF_PI_F
+from urwpg_jax.rules.water_polo import FOUL2, FOUL3, HALF_PI_F
 from urwpg_jax.testing import check_mission
 
 

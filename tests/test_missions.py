@@ -24,7 +24,7 @@ import pytest
 import urwpg_jax
 from urwpg_jax import missions
 from urwpg_jax.engine import no_collisions
-from urwpg_jax.rules import FOUL1, FOUL2, HALF_PI_F, PI_F
+from urwpg_jax.rules.water_polo import FOUL1, FOUL2, HALF_PI_F, PI_F
 
 F = 3
 REST = jnp.tile(jnp.array([0, 7], jnp.int32), (2, F, 1))

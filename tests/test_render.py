@@ -15,7 +15,7 @@ from urwpg_jax.match_state import MatchState
 from urwpg_jax.params import FieldGeometry, Params
 from urwpg_jax.replay import Replay, _geometry, _validated, load_replay, write_replay
 from urwpg_jax.shapes import TAIL3, fish_shape
-from urwpg_jax.state import BallState, FishState
+from urwpg_jax.state import BallState, Contacts, FishState
 
 
 def golden_replay(name: str = "match3v3_crowd_600") -> Replay:
@@ -207,7 +207,7 @@ def _traj(rows: int) -> MatchState:
             scores=np.array([c, 0], np.int32),
             done=np.bool_(False),
             pause_needed=np.bool_(False),
-            fish_ball_contact=np.zeros(2, bool),
+            contacts=Contacts.none(fish, 1),
             rules=(),
         )
 

@@ -23,7 +23,7 @@ from urwpg_jax.replay import (
     save_replay,
     write_replay,
 )
-from urwpg_jax.state import BallState, FishState
+from urwpg_jax.state import BallState, Contacts, FishState
 
 
 def _state(c: int, n_per_team: int = 3) -> MatchState:
@@ -44,7 +44,7 @@ def _state(c: int, n_per_team: int = 3) -> MatchState:
         scores=np.array([0, int(c >= 2)], np.int32),
         done=np.bool_(c == 4),
         pause_needed=np.bool_(False),
-        fish_ball_contact=np.zeros(n, bool),
+        contacts=Contacts.none(fish, 1),
         rules=(),
     )
 

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 import urwpg_jax
-from urwpg_jax.engine import NoContacts
+from urwpg_jax.state import Contacts
 from urwpg_jax.policy import Policy, constant_policy
 from urwpg_jax.rollout import _goal_table, rollout
 
 
-def _teleport_while_slot0_left(params, fish, balls, order, obstacles=None):
+def _teleport_while_slot0_left(params, fish, balls, order, obstacles=None, ball_radii=None):
     """A fake collision pass: the ball jumps into the right goal while slot 0's fish 0 is on the left half."""
     go = fish.pos[0, 0] < 0
     pos = jnp.where(go, jnp.array([[1420.0, 0.0]], jnp.float32), balls.pos)
-    return fish, balls.replace(pos=pos), NoContacts(fish_ball=jnp.zeros((fish.pos.shape[0],), bool))
+    return fish, balls.replace(pos=pos), Contacts.none(fish, 1)
 
 
 def test_goal_table__cycles_and_slots_with_padding():
@@ -44,7 +44,7 @@ def test_rollout__done_mask_freezes_finished_match():
 def test_rollout__open_loop_decisions_and_shapes():
     """Open-loop decisions act one cycle later than their index; result shapes are (B, ...)."""
     m = urwpg_jax.make("match1v1", noise=False, total_seconds=60,
-                       collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+                       collide=lambda p, f, b, *a: (f, b, Contacts.none(f, 1)))
     dec = jnp.tile(jnp.array([14, 7], jnp.int32), (3, 5, 2, 1, 1))
     r = rollout(m, keys=jax.random.split(jax.random.key(0), 3), num_cycles=5, record=True, decisions=dec)
     assert r.scores.shape == (3, 2) and r.goal_cycles.shape == (3, 32) and r.fouls.shape == (3, 2)
@@ -60,7 +60,7 @@ def test_rollout__batched_policy_params_per_match():
 
     pol = Policy(name="gear", decide=decide, default_params=jnp.int32(0))
     m = urwpg_jax.make("match1v1", noise=False,
-                       collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+                       collide=lambda p, f, b, *a: (f, b, Contacts.none(f, 1)))
     gears = jnp.array([3, 9], jnp.int32)
     r = rollout(m, (pol, pol), (gears, jnp.int32(0)), keys=jax.random.split(jax.random.key(0), 2), num_cycles=3,
                 record=True, policy_params_batched=(True, False))
@@ -76,7 +76,7 @@ from urwpg_jax._xla_setup import set_host_device_count
 set_host_device_count(2)
 import jax, jax.numpy as jnp, numpy as np
 import urwpg_jax, strategies
-from urwpg_jax.engine import NoContacts
+from urwpg_jax.state import Contacts
 from urwpg_jax.policy import Policy
 from urwpg_jax.rollout import rollout, split_devices
 assert len(jax.local_devices()) == 2
@@ -100,7 +100,7 @@ def decide(params, obs, key, state):
     return jnp.tile(jnp.stack([params, jnp.int32(7)])[None], (obs.own.pos.shape[0], 1)), state
 pol = Policy(name="gear", decide=decide, default_params=jnp.int32(0))
 m0 = urwpg_jax.make("match1v1", noise=False,
-                    collide=lambda p, f, b, o, ob=None: (f, b, NoContacts(jnp.zeros((2,), bool))))
+                    collide=lambda p, f, b, *a: (f, b, Contacts.none(f, 1)))
 r = rollout(m0, (pol, pol), (jnp.array([3, 5, 9, 11], jnp.int32), jnp.int32(0)),
             keys=jax.random.split(jax.random.key(0), 4), num_cycles=3, record=True,
             policy_params_batched=(True, False))

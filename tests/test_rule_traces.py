@@ -21,8 +21,8 @@ from _golden import f32, load
 
 from urwpg_jax import engine, make
 from urwpg_jax.match_state import MatchState
-from urwpg_jax.rules import RulesState
-from urwpg_jax.state import BallState, FishState
+from urwpg_jax.rules.water_polo import RulesState
+from urwpg_jax.state import BallState, Contacts, FishState
 
 SCENES = ("deadball", "foul1", "foul2", "goals", "clutch")
 SLOT = {"Team1": 0, "Team2": 1}
@@ -81,7 +81,7 @@ def _state(row: dict) -> MatchState:
         total_seconds=jnp.asarray(300 if period == 3 else 60, jnp.int32),
         exchanged=jnp.asarray(row["exchanged"]), period=jnp.asarray(period, jnp.int32),
         scores=jnp.asarray(_scores(row), jnp.int32), done=jnp.asarray(not row["running"] and row["cycle"] > 0),
-        pause_needed=jnp.zeros((), bool), fish_ball_contact=jnp.zeros((2 * F,), bool), rules=rules,
+        pause_needed=jnp.zeros((), bool), contacts=Contacts.none(fs, 1), rules=rules,
     )
 
 

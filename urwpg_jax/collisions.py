@@ -34,7 +34,7 @@ from .geometry import F32, F64, Hit
 from .params import Params
 from .shapes import (BODY, LEFT_CAUDAL, LEFT_PECTORAL, PART_SIZES, RIGHT_CAUDAL, RIGHT_PECTORAL, TAIL1, TAIL2,
                      TAIL3, fish_shape)
-from .state import BallState, FishState
+from .state import BallState, Contacts, FishState
 
 # Fish-fish part pairs of DetectCollisionBetweenTwoFishes, in the original's order: (part of f1, part of f2,
 # gate) with gate 0 body-body, 1 body1-tail2, 2 tail1-body2, 3 tail-tail.
@@ -58,6 +58,49 @@ PART_EDGE_MASKS = np.stack([g.edge_mask(n) for n in PART_SIZES])  # (8, 5)
 # --------------------------------------------------------------------------------------------------------
 # Obstacles and contacts
 # --------------------------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class RectSpec:
+    """A ``RectangularObstacle`` as a mission constructs it (``new RectangularObstacle(name, position, ...,
+    lengthMm, widthMm, directionDeg)``). x, z: ``PositionMm`` [mm] (float32); length, width: [mm] (int);
+    direction_deg: [deg] (float32)."""
+
+    name: str
+    x: float
+    z: float
+    length: int
+    width: int
+    direction_deg: float = 0.0
+    color: str = "#606060"
+
+
+@dataclasses.dataclass(frozen=True)
+class RoundSpec:
+    """A ``RoundedObstacle``: name, centre x, z [mm] (float32), radius [mm] (int)."""
+
+    name: str
+    x: float
+    z: float
+    radius: int
+    color: str = "#606060"
+
+
+def rect_vertices(spec: RectSpec) -> tuple[np.ndarray, np.float32, int]:
+    """``RectangularStatic.CalculateCollisionDetectionParas`` in float32: ((4, 2) vertices [mm], DirectionRad,
+    CircumcircleRadiusMm). Vertex order as the original's: (-L/2, -W/2), (+L/2, -W/2), (+L/2, +W/2), (-L/2, +W/2)
+    in the rectangle's frame."""
+    f32 = np.float32
+    d = f32(spec.direction_deg) * f32(0.0174532924)  # MathHelper.ToRadians
+    sine, cosine = f32(np.sin(np.float64(d))), f32(np.cos(np.float64(d)))
+    ln, wd = f32(spec.length), f32(spec.width)
+    x, z = f32(spec.x), f32(spec.z)
+    two = f32(2)
+    lc, ws, ls, wc = ln * cosine / two, wd * sine / two, ln * sine / two, wd * cosine / two
+    verts = np.array([[x - lc + ws, z - ls - wc], [x + lc + ws, z + ls - wc],
+                      [x + lc - ws, z + ls + wc], [x - lc - ws, z - ls + wc]], np.float32)
+    radius = int(np.sqrt(np.float64(spec.length * spec.length + spec.width * spec.width))) // 2
+    return verts, d, radius
+
+
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class Obstacles:
@@ -67,7 +110,9 @@ class Obstacles:
       rect: (K, 4, 2) float32 [mm] rectangle vertices in the original's order.
       rect_center: (K, 2) float32 [mm] ``PositionMm`` of each rectangle (its centre).
       rect_radius: (K,) int32 [mm] ``CircumcircleRadiusMm`` = (int)sqrt(L^2 + W^2) / 2.
+      rect_length, rect_width: (K,) int32 [mm] ``LengthMm``/``WidthMm``; rect_direction: (K,) float32 [rad].
       round_center: (L, 2) float32 [mm]. round_radius: (L,) int32 [mm].
+      rect_names, round_names, rect_colors, round_colors: static names and drawing colours.
     """
 
     rect: jax.Array
@@ -75,11 +120,18 @@ class Obstacles:
     rect_radius: jax.Array
     round_center: jax.Array
     round_radius: jax.Array
+    rect_length: jax.Array = None  # type: ignore[assignment]
+    rect_width: jax.Array = None  # type: ignore[assignment]
+    rect_direction: jax.Array = None  # type: ignore[assignment]
+    rect_names: tuple[str, ...] = dataclasses.field(default=(), metadata={"static": True})
+    round_names: tuple[str, ...] = dataclasses.field(default=(), metadata={"static": True})
+    rect_colors: tuple[str, ...] = dataclasses.field(default=(), metadata={"static": True})
+    round_colors: tuple[str, ...] = dataclasses.field(default=(), metadata={"static": True})
 
     @staticmethod
     def make(rect: np.ndarray | None = None, round_center: np.ndarray | None = None,
              round_radius: np.ndarray | None = None) -> Obstacles:
-        """Build from rectangle vertices (K, 4, 2) and circles; centre and circumradius are derived."""
+        """Build from rectangle vertices (K, 4, 2) and circles; centre, sizes and circumradius are derived."""
         r = np.zeros((0, 4, 2), np.float32) if rect is None else np.asarray(rect, np.float32)
         if r.ndim != 3 or r.shape[1:] != (4, 2):
             raise ValueError(f"rect has shape {r.shape}; it must be (K, 4, 2) rectangle vertices [mm]")
@@ -90,31 +142,38 @@ class Obstacles:
         side1 = np.linalg.norm(r[:, 1] - r[:, 0], axis=-1)
         side2 = np.linalg.norm(r[:, 2] - r[:, 1], axis=-1)
         rad = (np.sqrt(side1**2 + side2**2)).astype(np.int64) // 2
+        k = r.shape[0]
+        direction = np.arctan2(r[:, 1, 1] - r[:, 0, 1], r[:, 1, 0] - r[:, 0, 0]).astype(np.float32)
         return Obstacles(rect=jnp.asarray(r), rect_center=jnp.asarray(r.mean(axis=1)),
                          rect_radius=jnp.asarray(rad.astype(np.int32)), round_center=jnp.asarray(rc),
-                         round_radius=jnp.asarray(rr))
+                         round_radius=jnp.asarray(rr), rect_length=jnp.asarray(np.rint(side1).astype(np.int32)),
+                         rect_width=jnp.asarray(np.rint(side2).astype(np.int32)),
+                         rect_direction=jnp.asarray(direction),
+                         rect_names=tuple(f"obs{i + 1}" for i in range(k)),
+                         round_names=tuple(f"round{i + 1}" for i in range(rr.shape[0])),
+                         rect_colors=("#606060",) * k, round_colors=("#606060",) * rr.shape[0])
+
+    @staticmethod
+    def from_specs(rects: tuple[RectSpec, ...] = (), rounds: tuple[RoundSpec, ...] = ()) -> Obstacles:
+        """Build as the original constructs them (vertices by ``CalculateCollisionDetectionParas``)."""
+        vs = [rect_vertices(r) for r in rects]
+        k, n = len(rects), len(rounds)
+        return Obstacles(
+            rect=jnp.asarray(np.stack([v for v, _, _ in vs]) if vs else np.zeros((0, 4, 2), np.float32)),
+            rect_center=jnp.asarray(np.array([[r.x, r.z] for r in rects], np.float32).reshape(k, 2)),
+            rect_radius=jnp.asarray(np.array([rad for _, _, rad in vs], np.int32).reshape(k)),
+            round_center=jnp.asarray(np.array([[r.x, r.z] for r in rounds], np.float32).reshape(n, 2)),
+            round_radius=jnp.asarray(np.array([r.radius for r in rounds], np.int32).reshape(n)),
+            rect_length=jnp.asarray(np.array([r.length for r in rects], np.int32).reshape(k)),
+            rect_width=jnp.asarray(np.array([r.width for r in rects], np.int32).reshape(k)),
+            rect_direction=jnp.asarray(np.array([d for _, d, _ in vs], np.float32).reshape(k)),
+            rect_names=tuple(r.name for r in rects), round_names=tuple(r.name for r in rounds),
+            rect_colors=tuple(r.color for r in rects), round_colors=tuple(r.color for r in rounds),
+        )
 
     @staticmethod
     def empty() -> Obstacles:
         return Obstacles.make()
-
-
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class Contacts:
-    """Collision flags of this cycle (``RoboFish.Collision`` / ``Ball.Collision``).
-
-    Attributes:
-      fish_ball, fish_fish, fish_pool, fish_obstacle: (N,) bool ``FISH_BALL``, ``FISH_FISH``, ``FISH_POOL``
-        (walls and goal blocks), ``FISH_OBSTACLE``.
-      ball_fish: (M,) bool the ball was hit by a fish this cycle.
-    """
-
-    fish_ball: jax.Array
-    fish_fish: jax.Array
-    fish_pool: jax.Array
-    fish_obstacle: jax.Array
-    ball_fish: jax.Array
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -318,7 +377,7 @@ def _rebuilt(hit: jax.Array, pos: jax.Array, theta: jax.Array, gpos: jax.Array, 
 
 
 def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array,
-                     gpos: jax.Array | None = None, gth: jax.Array | None = None
+                     gpos: jax.Array | None = None, gth: jax.Array | None = None, radius: int | None = None
                      ) -> tuple[jax.Array, jax.Array, Hit, jax.Array, jax.Array]:
     """``DetectCollisionBetweenFishAndBall`` for one fish and one ball: gates, 8 parts, in-place corrections.
 
@@ -326,10 +385,10 @@ def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax
     moved the fish away from (stale geometry, see :func:`resolve`); corrections move ``pos``.
 
     Args: pos (2,), theta (), tail (3,) of the fish; bpos (2,) ball; gpos (2,), gth () the pose of its
-      polygons (None: the current pose).
+      polygons (None: the current pose); radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
     Returns: (fish pos, ball pos, result, gpos, gth) with the polygon pose after the call.
     """
-    fg, rb = params.fish, params.ball_radius
+    fg, rb = params.fish, params.ball_radius if radius is None else int(radius)
     gpos, gth = _geo(pos, theta, gpos, gth)
     shp = _shape1(params, gpos, gth, tail)
     gate_root = F32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
@@ -475,12 +534,14 @@ def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: j
             jnp.where(inside, gth, gt))
 
 
-def detect_ball_border(params: Params, bpos: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+def detect_ball_border(params: Params, bpos: jax.Array, radius: int | None = None
+                       ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """``DetectCollisionBetweenBallAndBorder``: goal block (circle test, ball -= MTV), then wall clamps.
 
+    Args: bpos (2,) [mm]; radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
     Returns (ball pos, hit, normal (2,)): the normal of the last test that hit (walls override the block).
     """
-    fd, rb = params.field, params.ball_radius
+    fd, rb = params.field, params.ball_radius if radius is None else int(radius)
     block, q = _goal_block(params, bpos)
     r = g.poly_circle(block, 4, bpos, rb, static=True)
     b = jnp.where(r.hit, bpos - r.mtv, bpos)
@@ -534,11 +595,11 @@ def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from:
                                bvdir=st.bvdir.at[k].set(jnp.where(hit, d, st.bvdir[k])))
 
 
-def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles) -> _Pass:
+def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int, ...]) -> _Pass:
     """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again)."""
     clean = params.physics == "clean"
-    rb = params.ball_radius
     for k in range(st.bpos.shape[0]):
+        rb = radii[k]
         vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
         for n in range(obst.rect.shape[0]):
             r = g.poly_circle(obst.rect[n], 4, st.bpos[k], rb, static=True)
@@ -561,19 +622,21 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles) -> _Pass:
     return st
 
 
-def _ball_ball(params: Params, st: _Pass) -> _Pass:
+def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean)."""
     clean = params.physics == "clean"
-    rb = params.ball_radius
     m_balls = st.bpos.shape[0]
     for k in range(m_balls):
         vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
         for m in range(k + 1, m_balls):
             vm = velocity_vector(st.bv[m], st.bvdir[m])
 
-            def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-                hit, nrm, dist = g.circle_circle(a, rb, b, rb)
-                s = (F32(rb + rb) - dist) / F32(2)
+            ra, rm = radii[k], radii[m]
+
+            def sep(a: jax.Array, b: jax.Array, ra: int = ra, rm: int = rm
+                    ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+                hit, nrm, dist = g.circle_circle(a, ra, b, rm)
+                s = (F32(ra + rm) - dist) / F32(2)
                 return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
             a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
             va, vb = response_ball_ball(nrm, vk, vm)
@@ -706,18 +769,19 @@ def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f
         f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
 
 
-def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array) -> _Pass:
+def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array,
+               rb: int) -> _Pass:
     """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
     tail = fish.tail[f1]
     vb = velocity_vector(st.bv[k], st.bvdir[k])
     th = st.theta[f1]
-    p, b, r1, gp, gt = detect_fish_ball(params, st.pos[f1], th, tail, st.bpos[k], st.gpos[f1], st.gth[f1])
+    p, b, r1, gp, gt = detect_fish_ball(params, st.pos[f1], th, tail, st.bpos[k], st.gpos[f1], st.gth[f1], rb)
 
     def hit_branch(_: None) -> tuple:
         q = p - F32(0.05) * v1
         c = b - vb * F32(0.05)
-        q2, c2, r2, gp2, gt2 = detect_fish_ball(params, q, th, tail, c, gp, gt)
+        q2, c2, r2, gp2, gt2 = detect_fish_ball(params, q, th, tail, c, gp, gt, rb)
         pf = jnp.where(r2.hit, q2, p)
         pb = jnp.where(r2.hit, c2, b)
         res = r2.where(r2.hit, r1) if clean else r2
@@ -739,22 +803,33 @@ def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int
         f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag))
 
 
-def _ball_border(params: Params, st: _Pass) -> _Pass:
+def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
     clean = params.physics == "clean"
     for k in range(st.bpos.shape[0]):
         vel = velocity_vector(st.bv[k], st.bvdir[k])
-        b, hit, n = detect_ball_border(params, st.bpos[k])
+        b, hit, n = detect_ball_border(params, st.bpos[k], radii[k])
         v2 = response_ball_static(n, vel, 0.001)
         # The original takes the sign from velocityAfterCollisionB.Z, which is always 0 (spec 5.6).
         st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-        b2, _, _ = detect_ball_border(params, b)
+        b2, _, _ = detect_ball_border(params, b, radii[k])
         st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
     return st
 
 
+def ball_radii_of(params: Params, num_balls: int, ball_radii: tuple[int, ...] | None) -> tuple[int, ...]:
+    """Each ball's ``RadiusMm`` (python ints): ``ball_radii`` or ``params.ball_radius`` for every ball."""
+    if ball_radii is None:
+        return (int(params.ball_radius),) * num_balls
+    radii = tuple(int(r) for r in ball_radii)
+    if len(radii) != num_balls:
+        raise ValueError(f"ball_radii has {len(radii)} entries for {num_balls} balls; give one RadiusMm per ball")
+    return radii
+
+
 def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
-            obstacles: Obstacles | None = None) -> tuple[FishState, BallState, Contacts]:
+            obstacles: Obstacles | None = None, ball_radii: tuple[int, ...] | None = None
+            ) -> tuple[FishState, BallState, Contacts]:
     """``Mission.ProcessCollision`` for one match (spec 5.1), sequential and in place.
 
     Geometry: each fish enters with polygons built at its current pose (``ProcessFishLocomotion`` rebuilt
@@ -768,19 +843,21 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
       balls: (M,) balls after this cycle's ball update.
       order: (N,) int32 fish indices in ``TeamsRef`` order (``match_state.teams_ref_order``).
       obstacles: static obstacles, or None.
+      ball_radii: (M,) static ``RadiusMm`` per ball (None: ``params.ball_radius`` for every ball).
     Returns: (fish with pos/theta/vdir corrected, balls with pos/v/vdir, :class:`Contacts`). Fish speeds are
       never changed by collisions (the original only nudges positions and headings).
     """
     n = fish.pos.shape[0]
     m = balls.pos.shape[0]
+    radii = ball_radii_of(params, m, ball_radii)
     obst = Obstacles.empty() if obstacles is None else obstacles
     zn, zm = jnp.zeros((n,), bool), jnp.zeros((m,), bool)
     pos, theta = fish.pos.astype(F32), fish.theta.astype(F32)
     st = _Pass(pos=pos, theta=theta, vdir=fish.vdir.astype(F32), gpos=pos, gth=theta,
                bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
                f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm)
-    st = _ball_obstacles(params, st, obst)
-    st = _ball_ball(params, st)
+    st = _ball_obstacles(params, st, obst, radii)
+    st = _ball_ball(params, st, radii)
     order = jnp.asarray(order, jnp.int32)
 
     def per_fish(i: jax.Array, st: _Pass) -> _Pass:
@@ -795,22 +872,25 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
 
         st = jax.lax.fori_loop(0, n, pair, st)
         for k in range(m):
-            st = _fish_ball(params, st, fish, f1, k, v1)
+            st = _fish_ball(params, st, fish, f1, k, v1, radii[k])
         p, flag, gp, gt = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1], st.gpos[f1],
                                              st.gth[f1])
         return dataclasses.replace(st, pos=st.pos.at[f1].set(p), gpos=st.gpos.at[f1].set(gp),
                                    gth=st.gth.at[f1].set(gt), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
-    st = _ball_border(params, st)
-    st = _ball_obstacles(params, st, obst)
-    fish = fish.replace(pos=st.pos, theta=st.theta, vdir=st.vdir)
+    st = _ball_border(params, st, radii)
+    st = _ball_obstacles(params, st, obst, radii)
+    out_fish = fish.replace(pos=st.pos, theta=st.theta, vdir=st.vdir)
     balls = balls.replace(pos=st.bpos, v=st.bv, vdir=st.bvdir)
-    return fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
-                                 fish_obstacle=st.f_obst, ball_fish=st.b_fish)
+    return out_fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
+                                     fish_obstacle=st.f_obst, ball_fish=st.b_fish, polygon_pos=st.gpos,
+                                     polygon_theta=st.gth, polygon_tail=fish.tail.astype(F32),
+                                     aborted=jnp.zeros((), bool))
 
 
 def resolve_batch(params: Params, fish: FishState, balls: BallState, order: jax.Array,
-                  obstacles: Obstacles | None = None) -> tuple[FishState, BallState, Contacts]:
+                  obstacles: Obstacles | None = None, ball_radii: tuple[int, ...] | None = None
+                  ) -> tuple[FishState, BallState, Contacts]:
     """:func:`resolve` over a leading batch axis B of fish, balls and order (obstacles shared)."""
-    return jax.vmap(lambda f, b, o: resolve(params, f, b, o, obstacles))(fish, balls, order)
+    return jax.vmap(lambda f, b, o: resolve(params, f, b, o, obstacles, ball_radii))(fish, balls, order)

@@ -24,8 +24,8 @@ batch-major with tiny reductions and gathers, ~1 % of peak, and the unrolled pas
   ``CalculateFishPostion``, :func:`shapes.fish_orientation`); polygons are rebuilt from the new position with
   :func:`shapes.fish_points`, exactly as the original rebuilds them.
 
-Obstacles are not implemented in the fast kernels: with non-empty obstacles :func:`resolve_batch_fast` falls
-back to the vmapped reference (correct, slow).
+Obstacles and balls of different radii are not implemented in the fast kernels yet: with non-empty obstacles
+or unequal ball radii :func:`resolve_batch_fast` falls back to the vmapped reference (correct, slow).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from .ops import where
 from .params import Params
 from .shapes import (BODY, HULL_VERTS, LEFT_CAUDAL, LEFT_PECTORAL, PART_SIZES, PART_VERTS, RIGHT_CAUDAL,
                      RIGHT_PECTORAL, TAIL1, TAIL2, TAIL3, fish_orientation, fish_points)
-from .state import BallState, FishState
+from .state import BallState, Contacts, FishState
 
 Arr = jax.Array
 GATINGS = ("compact", "cond", "select")
@@ -571,6 +571,7 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
         return x, z, best, maxdis
 
     x, z, best, _ = jax.lax.fori_loop(0, 8, part, (x0, z0, H.none(x0.shape), jnp.zeros(x0.shape, F32)))
+    xb, zb = x, z  # the pose the polygons are rebuilt at after a block hit (the wall clamps rebuild nothing)
     block_hit = jnp.any(r.hit, axis=0)
     s2 = fish_points(x, z, o_cur)  # rebuilt by CalculateFishPostion after any block hit
     hx = [where(block_hit, s2[n][0], s[n][0]) for n in HULL_VERTS]
@@ -584,7 +585,6 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
     hit_bot = ~top_half & (hz_max + mz >= F32(fd.bottom - 5))
     z = where(hit_top, z + ((F32(fd.top + 5) - hz_min) - mz), z)
     z = where(hit_bot, z + ((F32(fd.bottom - 5) - hz_max) - mz), z)
-    xb, zb = x, z  # the pose the polygons are rebuilt at after a block hit
     hit_left = left_half & (hx_min + mx <= F32(fd.left + 5))
     hit_right = ~left_half & (hx_max + mx >= F32(fd.right - 5))
     x = where(hit_left, x + ((F32(fd.left + 5) - hx_min) - mx), x)
@@ -990,9 +990,9 @@ def default_capacity(batch: int) -> int:
 
 
 def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order: jax.Array,
-                       obstacles: R.Obstacles | None = None, gating: str = "compact",
-                       capacity: int | None = None, sub_gates: bool = True
-                       ) -> tuple[FishState, BallState, R.Contacts]:
+                       obstacles: R.Obstacles | None = None, ball_radii: tuple[int, ...] | None = None,
+                       gating: str = "compact", capacity: int | None = None, sub_gates: bool = True
+                       ) -> tuple[FishState, BallState, Contacts]:
     """``jax.vmap(collisions.resolve, in_axes=(None, 0, 0, 0, None))``, bit for bit, but batch-last and gated.
 
     Args:
@@ -1001,11 +1001,13 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
       balls: BallState: pos (B, M, 2), v/vdir (B, M).
       order: (B, N) int32 fish indices in ``TeamsRef`` order per match.
       obstacles: static obstacles or None; non-empty obstacles fall back to the vmapped reference.
+      ball_radii: (M,) static ``RadiusMm`` per ball (None: ``params.ball_radius``); unequal radii fall back
+        to the vmapped reference.
       gating: "compact" (default), "cond" or "select" (see the module docstring); results are identical.
       capacity: columns per compaction chunk (default :func:`default_capacity`).
       sub_gates: gate fish-fish and fish-ball stages on the body/tail circles too, not only the root circle
         (results are identical; False only to measure what it saves, benchmarks/bench_collisions.py).
-    Returns: (fish, balls, :class:`collisions.Contacts`) with the same batch axis.
+    Returns: (fish, balls, :class:`~urwpg_jax.state.Contacts`) with the same batch axis.
     """
     if gating not in GATINGS:
         raise ValueError(f"gating={gating!r} is not one of {GATINGS}")
@@ -1014,8 +1016,12 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
     bsz, n = fish.pos.shape[:2]
     if order.shape != (bsz, n):
         raise ValueError(f"order has shape {order.shape}; it must be (B, N) = {(bsz, n)} (TeamsRef order per match)")
-    if obstacles is not None and (obstacles.rect.shape[0] or obstacles.round_center.shape[0]):
-        return R.resolve_batch(params, fish, balls, order, obstacles)
+    radii = R.ball_radii_of(params, balls.pos.shape[1], ball_radii)
+    if (obstacles is not None and (obstacles.rect.shape[0] or obstacles.round_center.shape[0])) or \
+            len(set(radii)) > 1:
+        return R.resolve_batch(params, fish, balls, order, obstacles, radii)
+    if radii and radii[0] != params.ball_radius:  # one radius for every ball: the kernels read params
+        params = params.replace(ball_radius=radii[0])
     cap = default_capacity(bsz) if capacity is None else int(capacity)
     if cap < 1:
         raise ValueError(f"capacity={capacity} must be >= 1 (columns per compaction chunk)")
@@ -1046,6 +1052,9 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
                         vdir=back(st["vd"]))
     balls = balls.replace(pos=jnp.moveaxis(jnp.stack([st["bx"], st["bz"]], 1), -1, 0),
                           v=jnp.moveaxis(st["bv"], -1, 0), vdir=jnp.moveaxis(st["bvd"], -1, 0))
-    contacts = R.Contacts(fish_ball=back(st["fb"]), fish_fish=back(st["ff"]), fish_pool=back(st["fp"]),
-                          fish_obstacle=jnp.zeros((bsz, n), bool), ball_fish=jnp.moveaxis(st["bf"], -1, 0))
+    contacts = Contacts(fish_ball=back(st["fb"]), fish_fish=back(st["ff"]), fish_pool=back(st["fp"]),
+                        fish_obstacle=jnp.zeros((bsz, n), bool), ball_fish=jnp.moveaxis(st["bf"], -1, 0),
+                        polygon_pos=jnp.stack([back(st["gx"]), back(st["gz"])], -1),
+                        polygon_theta=back(st["gth"]), polygon_tail=fish.tail.astype(F32),
+                        aborted=jnp.zeros((bsz,), bool))
     return fish, balls, contacts

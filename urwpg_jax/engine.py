@@ -1,11 +1,18 @@
 """One server cycle of the original (``MissionSvr.NextStepProcessDetail``, spec 2.1), for one match.
 
-Order: ``RemainingCycles--`` -> ``SetDecisionsToFishes`` (clamped 0..15) -> fish locomotion (pose, then speeds,
-with ``GlobalInterference`` pose noise) -> ball locomotion -> collisions (``collisions.resolve``, fish in
+Order: ``RemainingCycles--`` -> ``SetDecisionsToFishes`` (clamped 0..15; a mission may override fish, as
+花样游泳's server-driven fish 0 and 生存挑战's speed cap) -> fish locomotion (pose, then speeds, with
+``GlobalInterference`` pose noise) -> ball locomotion -> collisions (``collisions.resolve``, fish in
 TeamsRef order) -> the mission's control rules -> the tail animation that ``RoboFish.Draw`` would run
 (``DeflectionAngleOfJoint1`` of the TargetTactic at the post-rules clock, straightened when a message box was
 shown), after which ``pause_needed`` is cleared as the server does. A finished match (``done``) is an absorbing
 no-op. The strategies' next decisions are not part of the step (see :mod:`urwpg_jax.rollout`).
+
+Exceptions of the original: where the original's step throws (a mission's collision routine or rule indexing
+past a list), its server catches the exception and skips the rest of the cycle. The collision pass or the
+rules then set ``contacts.aborted``: the work after the throw point is discarded (the rules when the pass
+threw), ``Draw`` does not animate the tails, ``IsPauseNeeded`` is not cleared, and the strategies are not
+called (so the decisions in force stay, :mod:`urwpg_jax.rollout`).
 
 Noise: one ``GlobalInterference`` draw per fish and per ball from ``key`` (the original shares one
 tick-seeded draw between everything computed in the same millisecond; a seeded port cannot reproduce that).
@@ -13,39 +20,51 @@ tick-seeded draw between everything computed in the same millisecond; a seeded p
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import jax
 import jax.numpy as jnp
 
 from .ball import update_ball
-from .fish import locomotion, pose_noise, set_decisions
+from .fish import locomotion, pose_noise
 from .match_state import MatchState, teams_ref_order
 from .shapes import tail_angles
-from .state import F32
+from .params import Params
+from .state import F32, Contacts, FishState
 
-if TYPE_CHECKING:
-    from .missions.base import Mission
 
-CollideFn = Callable[..., tuple[Any, Any, Any]]
+class Mission(Protocol):
+    """What the engine needs of a mission (:class:`urwpg_jax.missions.base.Mission` implements it; the
+    engine does not import the missions, which build on it)."""
+
+    name: str
+    params: Params
+    num_teams: int
+    fish_per_team: int
+    collide: Any
+    can_abort: bool
+
+    @property
+    def obstacles(self) -> Any: ...
+
+    @property
+    def ball_radii(self) -> tuple[int, ...]: ...
+
+    def set_decisions(self, state: MatchState, decisions: jax.Array, key: jax.Array) -> FishState: ...
+
+    def apply_rules(self, state: MatchState) -> MatchState: ...
+
+# (params, fish, balls, order, obstacles, ball_radii) -> (fish, balls, Contacts)
+CollideFn = Callable[..., tuple[Any, Any, Contacts]]
 
 USE_FAST_COLLISIONS = True  # the batch-last kernel (collisions_fast): bit-identical, tests/test_collisions_fast.py
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class NoContacts:
-    """Contacts of :func:`no_collisions`. fish_ball: (N,) bool, all False."""
-
-    fish_ball: jax.Array
-
-
-def no_collisions(params: Any, fish: Any, balls: Any, order: jax.Array, obstacles: Any = None
-                  ) -> tuple[Any, Any, NoContacts]:
+def no_collisions(params: Any, fish: Any, balls: Any, order: jax.Array, obstacles: Any = None,
+                  ball_radii: Any = None) -> tuple[Any, Any, Contacts]:
     """An identity collision pass (for rule tests where collisions are irrelevant)."""
-    return fish, balls, NoContacts(fish_ball=jnp.zeros((fish.pos.shape[0],), bool))
+    return fish, balls, Contacts.none(fish, balls.pos.shape[-2])
 
 
 def default_collide() -> CollideFn:
@@ -56,11 +75,12 @@ def default_collide() -> CollideFn:
 
 
 def _check_decisions(mission: Mission, decisions: jax.Array, batch: tuple[int, ...] = ()) -> jax.Array:
-    f = mission.fish_per_team
+    t, f = mission.num_teams, mission.fish_per_team
     decisions = jnp.asarray(decisions)
-    if decisions.shape != (*batch, 2, f, 2):
-        raise ValueError(f"decisions: expected shape {(*batch, 2, f, 2)} [slot, fish, VCode/TCode], got "
-                         f"{decisions.shape}; pass one [VCode, TCode] per fish of both strategy slots")
+    if decisions.shape != (*batch, t, f, 2):
+        raise ValueError(f"decisions: expected shape {(*batch, t, f, 2)} [slot, fish, VCode/TCode] for "
+                         f"{mission.name} ({t} team(s) of {f}), got {decisions.shape}; pass one [VCode, TCode] "
+                         "per fish of every strategy slot")
     return decisions
 
 
@@ -68,28 +88,41 @@ def before_collisions(mission: Mission, key: jax.Array, state: MatchState, decis
                       ) -> tuple[MatchState, jax.Array]:
     """Clock, decisions, fish and ball locomotion of one match; returns (state, TeamsRef fish order (N,))."""
     params = mission.params
-    f = mission.fish_per_team
+    t, f = mission.num_teams, mission.fish_per_team
     k_fish, k_ball = jax.random.split(key)
     s = state.replace(remaining_cycles=state.remaining_cycles - 1)
-    fish = set_decisions(s.fish, decisions.reshape(2 * f, 2))
+    # The server-side draws (花样游泳's fish 0) get a key of their own, leaving the pose-noise stream as is.
+    fish = mission.set_decisions(s, decisions.reshape(t * f, 2), jax.random.fold_in(key, 2))
     fish = locomotion(params, fish, pose_noise(params, k_fish, fish.v, fish.omega))
     m = s.balls.pos.shape[0]
     zero_m = jnp.zeros((m,), F32)
     balls = update_ball(params, s.balls, pose_noise(params, k_ball, zero_m, zero_m)[:, 2])
-    return s.replace(fish=fish, balls=balls), teams_ref_order(s.exchanged, f)
+    return s.replace(fish=fish, balls=balls), teams_ref_order(s.exchanged, f, t)
 
 
-def after_collisions(mission: Mission, state: MatchState, fish_ball_contact: jax.Array) -> MatchState:
+def _select(cond: jax.Array, a: Any, b: Any) -> Any:
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
+
+
+def after_collisions(mission: Mission, state: MatchState, contacts: Contacts) -> MatchState:
     """The mission's rules, then the tail animation, for one match after its collision pass."""
     params = mission.params
-    s = mission.apply_rules(state.replace(fish_ball_contact=jnp.asarray(fish_ball_contact, bool)))
-    fs = s.fish
-    tail = tail_angles(fs.target_vcode, fs.target_tcode, s.cycle(params.ms_per_cycle), params.ms_per_cycle,
-                       fs.init_phase, clear=s.pause_needed)
+    s = state.replace(contacts=contacts)
+    ruled = mission.apply_rules(s)
+    if mission.can_abort:  # the pass threw: ProcessControlRules never ran
+        ruled = _select(contacts.aborted, s, ruled)
+    fs = ruled.fish
+    tail = tail_angles(fs.target_vcode, fs.target_tcode, ruled.cycle(params.ms_per_cycle), params.ms_per_cycle,
+                       fs.init_phase, clear=ruled.pause_needed)
     # RoboFish.Draw animates the tail only while the mission runs: the cycle that ends the match keeps the
     # previous angles (recorded in match3v3_goal_600 and match3v3_rules_clutch).
-    tail = jnp.where(s.done, fs.tail, tail)
-    return s.replace(fish=fs.replace(tail=tail), pause_needed=jnp.zeros((), bool))
+    keep = ruled.done
+    pause = jnp.zeros((), bool)
+    if mission.can_abort:  # a cycle that threw skips Draw and the server's pause click
+        keep = keep | ruled.contacts.aborted
+        pause = ruled.contacts.aborted & ruled.pause_needed
+    tail = jnp.where(keep, fs.tail, tail)
+    return ruled.replace(fish=fs.replace(tail=tail), pause_needed=pause)
 
 
 def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Array) -> MatchState:
@@ -99,7 +132,7 @@ def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Arr
       mission: the (static) mission; supplies params, rules, obstacles and the collision function.
       key: PRNG key for this cycle's pose noise (unused when ``params.pose_noise`` is off).
       state: the match.
-      decisions: (2, F, 2) integer [VCode, TCode] by strategy slot, the decisions in force this cycle
+      decisions: (T, F, 2) integer [VCode, TCode] by strategy slot, the decisions in force this cycle
         (out-of-range gears are clamped to 0..15 as ``SetDecisionsToFishes`` does).
     Returns: the state after the cycle (unchanged if ``state.done``).
     """
@@ -108,8 +141,9 @@ def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Arr
 
     def live(s: MatchState) -> MatchState:
         s, order = before_collisions(mission, key, s, decisions)
-        fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles)
-        return after_collisions(mission, s.replace(fish=fish, balls=balls), contacts.fish_ball)
+        fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles,
+                                        mission.ball_radii)
+        return after_collisions(mission, s.replace(fish=fish, balls=balls), contacts)
 
     return jax.lax.cond(state.done, lambda s: s, live, state)
 
@@ -122,7 +156,7 @@ def default_collide_batch() -> CollideFn:
         return resolve_batch_fast
     from . import collisions  # noqa: PLC0415
 
-    return jax.vmap(collisions.resolve, in_axes=(None, 0, 0, 0, None))
+    return collisions.resolve_batch
 
 
 def step_batch(mission: Mission, keys: jax.Array, states: MatchState, decisions: jax.Array) -> MatchState:
@@ -131,7 +165,7 @@ def step_batch(mission: Mission, keys: jax.Array, states: MatchState, decisions:
     The collision narrow phase dominates a faithful step, and runs far faster written across the batch than
     vmapped per match (spec/performance.md), so the step is split around it. Results equal ``vmap(step)``.
 
-    Args: keys: (B,) keys. states: MatchState with leading axis B. decisions: (B, 2, F, 2).
+    Args: keys: (B,) keys. states: MatchState with leading axis B. decisions: (B, T, F, 2).
     """
     b = keys.shape[0]
     decisions = _check_decisions(mission, decisions, (b,))
@@ -139,9 +173,9 @@ def step_batch(mission: Mission, keys: jax.Array, states: MatchState, decisions:
         return jax.vmap(lambda k, s, d: step(mission, k, s, d))(keys, states, decisions)
     collide = default_collide_batch()
     s, order = jax.vmap(lambda k, st, d: before_collisions(mission, k, st, d))(keys, states, decisions)
-    fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles)
-    new = jax.vmap(lambda st, c: after_collisions(mission, st, c))(s.replace(fish=fish, balls=balls),
-                                                                    contacts.fish_ball)
+    fish, balls, contacts = collide(mission.params, s.fish, s.balls, order, mission.obstacles,
+                                    mission.ball_radii)
+    new = jax.vmap(lambda st, c: after_collisions(mission, st, c))(s.replace(fish=fish, balls=balls), contacts)
     done = states.done
 
     def keep(old: jax.Array, nw: jax.Array) -> jax.Array:  # a finished match absorbs the step

@@ -1,8 +1,9 @@
 """The state of one match: fish, balls, clock, score and the mission's own rule counters.
 
 Team-indexed arrays are indexed by *strategy slot* (0 = the strategy given first, 1 = second), fixed for the
-whole match. The original's ``TeamsRef`` order is slot order before the half-court exchange and reversed after
-it; :func:`teams_ref_order` maps between them. Slot s plays on the LEFT half iff ``(s == 0) != exchanged``.
+whole match; a mission has 1 or 2 teams (slots). The original's ``TeamsRef`` order is slot order before the
+half-court exchange and reversed after it; :func:`teams_ref_order` maps between them. Slot s plays on the
+LEFT half iff ``(s == 0) != exchanged``.
 """
 
 from __future__ import annotations
@@ -13,25 +14,26 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from .state import I32, BallState, FishState
+from .state import I32, BallState, Contacts, FishState
 
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class MatchState:
-    """One match.
+    """One match. T = number of teams (1 or 2), F = fish per team, N = T * F, M = balls.
 
     Attributes:
-      fish: FishState with N = 2 * fish_per_team fish, index = slot * fish_per_team + j.
+      fish: FishState with N fish, index = slot * F + j.
       balls: BallState with M balls.
       remaining_cycles: () int32 ``CommonPara.RemainingCycles``.
       total_seconds: () int32 ``CommonPara.TotalSeconds`` (300 after a tie goes to clutch-shot time).
       exchanged: () bool ``IsExchangedHalfCourt``.
       period: () int32 ``CompetitionPeriod`` (0 normal, 3 clutch shot, 4 shootout).
-      scores: (2,) int32 goals per strategy slot.
-      done: () bool the match is over; further steps leave the state unchanged.
+      scores: (T,) int32 ``TeamsRef[i].Para.Score`` per strategy slot.
+      done: () bool the match is over (``IsRunning`` went false); further steps leave the state unchanged.
       pause_needed: () bool ``IsPauseNeeded``: a message box was shown this cycle (tails straighten once).
-      fish_ball_contact: (N,) bool the fish touched a ball in this cycle's collision pass (``FISH_BALL``).
+      contacts: :class:`~urwpg_jax.state.Contacts` of this cycle's collision pass (collision flags, the pose
+        the collision polygons were built at, whether the original's step threw).
       rules: the mission's own counters (a pytree of arrays; see each mission).
     """
 
@@ -44,11 +46,25 @@ class MatchState:
     scores: jax.Array
     done: jax.Array
     pause_needed: jax.Array
-    fish_ball_contact: jax.Array
+    contacts: Contacts
     rules: Any
 
     def replace(self, **changes: Any) -> MatchState:
         return dataclasses.replace(self, **changes)
+
+    @property
+    def fish_ball_contact(self) -> jax.Array:
+        """(N,) bool ``FISH_BALL`` of this cycle (``contacts.fish_ball``)."""
+        return self.contacts.fish_ball
+
+    @property
+    def aborted(self) -> jax.Array:
+        """() bool the original's step threw this cycle (the strategies were not called after it)."""
+        return self.contacts.aborted
+
+    @property
+    def num_teams(self) -> int:
+        return int(self.scores.shape[-1])
 
     def cycle(self, ms_per_cycle: int) -> jax.Array:
         """() int32 cycles played, ``TotalSeconds*1000/MsPerCycle - RemainingCycles`` (the tail clock)."""
@@ -60,14 +76,18 @@ def slot_is_left(exchanged: jax.Array, slot: int | jax.Array) -> jax.Array:
     return (jnp.asarray(slot) == 0) != exchanged
 
 
-def teams_ref_index(exchanged: jax.Array, slot: int | jax.Array) -> jax.Array:
+def teams_ref_index(exchanged: jax.Array, slot: int | jax.Array, num_teams: int = 2) -> jax.Array:
     """() int32 the slot's index in ``TeamsRef`` (the ``teamId`` its strategy is called with)."""
+    if num_teams == 1:
+        return jnp.zeros((), I32)
     return jnp.where(exchanged, 1 - jnp.asarray(slot), jnp.asarray(slot)).astype(I32)
 
 
-def teams_ref_order(exchanged: jax.Array, fish_per_team: int) -> jax.Array:
-    """(2F,) int32 fish indices in ``TeamsRef`` team order, fish order (the collision pass order)."""
+def teams_ref_order(exchanged: jax.Array, fish_per_team: int, num_teams: int = 2) -> jax.Array:
+    """(T F,) int32 fish indices in ``TeamsRef`` team order, fish order (the collision pass order)."""
     f = fish_per_team
-    straight = jnp.arange(2 * f, dtype=I32)
+    straight = jnp.arange(num_teams * f, dtype=I32)
+    if num_teams == 1:
+        return straight
     swapped = jnp.concatenate([straight[f:], straight[:f]])
     return jnp.where(exchanged, swapped, straight)

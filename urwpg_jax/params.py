@@ -16,6 +16,10 @@ import numpy as np
 
 PhysicsVariant = Literal["urwpg", "clean"]
 PHYSICS_VARIANTS: tuple[str, ...] = ("urwpg", "clean")
+# Where the strategies' clone of the mission is taken (spec 2.1 step 8): "rules" right after
+# ProcessControlRules, before Draw rebuilds the collision polygons (the original server's usual order, so the
+# clone's PolygonVertices lag the final pose after a push or a re-placement); "draw" after Draw.
+CLONE_POINTS: tuple[str, ...] = ("rules", "draw")
 
 # Core.DataBasedOnExperiment (spec 2.2): float32 values of the shipped DLL.
 V_TABLE_MMPS = np.array(
@@ -186,6 +190,8 @@ class Params:
       pose_noise: apply ``GlobalInterference`` to poses (static).
       obs_noise: apply ``ImageProcessInterference`` to what strategies see (static).
       physics: "urwpg" (the original, quirks included) or "clean" (quirks fixed; see docs/physics.md).
+      clone_point: "rules" (default) or "draw": which pose the strategies' ``PolygonVertices`` are built at
+        (see ``CLONE_POINTS``; static).
     """
 
     tables: Tables
@@ -196,8 +202,12 @@ class Params:
     pose_noise: bool = _static(True)
     obs_noise: bool = _static(True)
     physics: str = _static("urwpg")
+    clone_point: str = _static("rules")
 
     def __post_init__(self) -> None:
+        if self.clone_point not in CLONE_POINTS:
+            raise ValueError(f"clone_point={self.clone_point!r} must be one of {CLONE_POINTS} (where the "
+                             "strategies' mission clone is taken: after the rules, or after Draw)")
         if self.physics not in PHYSICS_VARIANTS:
             raise ValueError(
                 f"physics={self.physics!r} is not a physics variant; choose one of {PHYSICS_VARIANTS}"
@@ -216,3 +226,28 @@ class Params:
     @staticmethod
     def default(**overrides: object) -> Params:
         return Params(tables=Tables.default(), **overrides)  # type: ignore[arg-type]
+
+# The 3000x2000 pool of 1v1/3v3 (goal blocks at 4 mm/px, inner edge +-1348).
+FIELD_3000 = FieldGeometry()
+
+# Missions without goals (IsGoalBlockNeeded false) draw the goal blocks at pixel (5000, 5000), far off the
+# pool; the vertices below are what the original computes from that on a 1920x1080 screen (recorded by the
+# oracle in every such mission). The quadrant logic of the border tests still runs, and never hits them.
+FIELD_3000_NO_GOALS = FieldGeometry(
+    goal_blocks=(
+        ((18400.0, 18900.0), (18400.0, 19700.0), (18248.0, 19700.0), (18248.0, 18900.0)),
+        ((18400.0, 18900.0), (18400.0, 18100.0), (18248.0, 18100.0), (18248.0, 18900.0)),
+        ((18400.0, 18900.0), (18400.0, 19700.0), (18552.0, 19700.0), (18552.0, 18900.0)),
+        ((18400.0, 18900.0), (18400.0, 18100.0), (18552.0, 18100.0), (18552.0, 18900.0)),
+    ),
+)
+FIELD_4500_NO_GOALS = FieldGeometry(
+    length_x=4500,
+    length_z=3000,
+    goal_blocks=(
+        ((27600.0, 28350.0), (27600.0, 29646.0), (27450.0, 29646.0), (27450.0, 28350.0)),
+        ((27600.0, 28350.0), (27600.0, 27054.0), (27450.0, 27054.0), (27450.0, 28350.0)),
+        ((27600.0, 28350.0), (27600.0, 29646.0), (27750.0, 29646.0), (27750.0, 28350.0)),
+        ((27600.0, 28350.0), (27600.0, 27054.0), (27750.0, 27054.0), (27750.0, 28350.0)),
+    ),
+)

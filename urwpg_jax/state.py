@@ -103,3 +103,46 @@ class BallState:
         pos = jnp.asarray(pos, F32)
         m = pos.shape[0]
         return BallState(pos=pos, v=jnp.zeros((m,), F32), vdir=jnp.zeros((m,), F32))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Contacts:
+    """What one collision pass leaves besides the moved fish and balls (``RoboFish.Collision`` flags and more).
+
+    Attributes:
+      fish_ball, fish_fish, fish_pool, fish_obstacle: (N,) bool ``FISH_BALL``, ``FISH_FISH``, ``FISH_POOL``
+        (walls and goal blocks), ``FISH_OBSTACLE`` set this cycle.
+      ball_fish: (M,) bool the ball was hit by a fish this cycle.
+      polygon_pos: (N, 2) float32 [mm], polygon_theta: (N,) float32 [rad], polygon_tail: (N, 3) float32
+        [rad]: the pose and tail angles each fish's collision polygons (``PolygonVertices`` and the part
+        polygons) were last built with. The pass rebuilds them only in its detectors, so they can lag the
+        final pose (a wall clamp, a response nudge, a re-placement by the rules); the strategies' clone of
+        the mission is taken before ``Draw`` rebuilds them (spec 2.1, :mod:`urwpg_jax.observe`).
+      aborted: () bool the original's pass threw an exception this cycle (its server skips the rest of the
+        cycle: later collision stages, the rules, ``Draw`` and the strategy calls).
+    """
+
+    fish_ball: jax.Array
+    fish_fish: jax.Array
+    fish_pool: jax.Array
+    fish_obstacle: jax.Array
+    ball_fish: jax.Array
+    polygon_pos: jax.Array
+    polygon_theta: jax.Array
+    polygon_tail: jax.Array
+    aborted: jax.Array
+
+    def replace(self, **changes: jax.Array) -> Contacts:
+        return dataclasses.replace(self, **changes)
+
+    @staticmethod
+    def none(fish: FishState, num_balls: int) -> Contacts:
+        """No contact; polygons at the current pose (what an identity collision pass leaves)."""
+        n = fish.pos.shape[-2]
+        lead = fish.pos.shape[:-2]
+        zn = jnp.zeros(lead + (n,), bool)
+        return Contacts(fish_ball=zn, fish_fish=zn, fish_pool=zn, fish_obstacle=zn,
+                        ball_fish=jnp.zeros(lead + (num_balls,), bool), polygon_pos=fish.pos.astype(F32),
+                        polygon_theta=fish.theta.astype(F32), polygon_tail=fish.tail.astype(F32),
+                        aborted=jnp.zeros(lead, bool))

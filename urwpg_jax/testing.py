@@ -33,7 +33,8 @@ def _assert_finite(state: MatchState, what: str) -> None:
 
 
 def check_mission(mission: Mission, num_cycles: int = 6, batch: int = 2, seed: int = 0) -> None:
-    """Raise AssertionError unless ``mission`` behaves as a mission must.
+    """Raise AssertionError unless ``mission`` behaves as a mission must (any number of teams, balls and
+    obstacles).
 
     Checks: ``init`` and ``step`` jit; every leaf keeps its shape and dtype (float32/int32/bool only) and stays
     finite over random decisions (including out-of-range gears, which must be clamped); ``vmap(step)`` equals a
@@ -49,11 +50,13 @@ def check_mission(mission: Mission, num_cycles: int = 6, batch: int = 2, seed: i
     for shape, dtype in spec:
         if dtype not in (jnp.float32, jnp.int32, jnp.bool_):
             raise AssertionError(f"{mission.name}: state leaf of shape {shape} has dtype {dtype}; use float32/int32/bool")
-    n = 2 * f
+    n, t = mission.num_fish, mission.num_teams
+    if s0.scores.shape != (t,):
+        raise AssertionError(f"{mission.name}: init has scores of shape {s0.scores.shape}, expected ({t},)")
     if s0.fish.pos.shape != (n, 2) or s0.balls.pos.shape != (mission.num_balls, 2):
         raise AssertionError(f"{mission.name}: init has {s0.fish.pos.shape} fish / {s0.balls.pos.shape} balls")
     kd, ks = jax.random.split(jax.random.key(seed + 1))
-    decs = jax.random.randint(kd, (num_cycles, batch, 2, f, 2), -2, 18, jnp.int32)
+    decs = jax.random.randint(kd, (num_cycles, batch, t, f, 2), -2, 18, jnp.int32)
     skeys = jax.random.split(ks, num_cycles * batch).reshape(num_cycles, batch)
 
     # a Python loop over matches, every state checked

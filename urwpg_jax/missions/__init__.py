@@ -1,39 +1,82 @@
 """Mission registry: ``urwpg_jax.make(name, **overrides)`` and :func:`names`.
 
-Names: ``"match1v1"`` (水球1VS1, the original's default), ``"match3v3"`` (水球3VS3), ``"match5v5"``
-(水球5VS5), with versioned aliases ``"<name>-v0"``. A version is bumped only when behaviour changes.
+Every mission is known by its registry name (``"match3v3"``), the original's class name (``"Match3V3"``),
+its menu name (``"水球3VS3"``) and a versioned alias (``"match3v3-v0"``; a version is bumped only when
+behaviour changes). :func:`names` lists the registry names; :func:`info` the three names of each.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
 from typing import Any
 
-from ..params import FIELD_4500, Params
-from .base import MATCH_MINUTES, Mission, WaterPoloMission
+from ..params import Params
+from .base import MATCH_MINUTES, Mission, line_up
 from .match1v1 import Match1V1
 from .match3v3 import Match3V3
 from .match5v5 import Match5V5
+from .water_polo import WaterPoloMission
 
-__all__ = ["Match1V1", "Match3V3", "Match5V5", "Mission", "WaterPoloMission", "make", "names", "register"]
+__all__ = ["Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "WaterPoloMission", "info",
+           "line_up", "make", "names", "register", "resolve_name"]
 
-_REGISTRY: dict[str, Callable[..., Mission]] = {}
+
+@dataclasses.dataclass(frozen=True)
+class MissionInfo:
+    """A registered mission: its names and how to build it.
+
+    Attributes: name (registry), class_name (the original's class), menu_name (its menu entry), cls (the
+    plug-in class), fixed (constructor arguments fixed by the original: fish per team, balls, teams).
+    """
+
+    name: str
+    class_name: str
+    menu_name: str
+    cls: type[Mission]
+    fixed: dict[str, Any]
+
+
+_REGISTRY: dict[str, MissionInfo] = {}
 _ALIASES: dict[str, str] = {}
 
 
-def register(name: str, factory: Callable[..., Mission], aliases: tuple[str, ...] = ()) -> None:
-    """Add a mission factory ``factory(name=..., params=..., **overrides) -> Mission``; duplicates are refused."""
+def register(name: str, cls: type[Mission], **fixed: Any) -> None:
+    """Register mission class ``cls`` as ``name`` (aliases: its class name, menu name and ``name-v0``).
+
+    ``fixed`` are constructor arguments the original fixes (``fish_per_team``, ``num_balls``, ``num_teams``).
+    Duplicate names are refused.
+    """
+    entry = MissionInfo(name, cls.class_name or name, cls.menu_name or name, cls, dict(fixed))
+    aliases = {a for a in (f"{name}-v0", entry.class_name, entry.menu_name) if a != name}
     for n in (name, *aliases):
         if n in _REGISTRY or n in _ALIASES:
             raise ValueError(f"mission name {n!r} is already registered")
-    _REGISTRY[name] = factory
+    _REGISTRY[name] = entry
     for a in aliases:
         _ALIASES[a] = name
 
 
 def names() -> list[str]:
-    """The registered mission names (aliases not included)."""
-    return sorted(_REGISTRY)
+    """The registered mission names, in menu order of the original (aliases not included)."""
+    return list(_REGISTRY)
+
+
+def info(name: str) -> MissionInfo:
+    """The :class:`MissionInfo` of a mission name, class name, menu name or alias."""
+    return _REGISTRY[resolve_name(name)]
+
+
+def resolve_name(name: str) -> str:
+    """The registry name for any of a mission's names.
+
+    Raises: ValueError listing the known missions and their names.
+    """
+    if name in _REGISTRY:
+        return name
+    if name in _ALIASES:
+        return _ALIASES[name]
+    listing = "; ".join(f"{e.name} ({e.class_name}, {e.menu_name})" for e in _REGISTRY.values())
+    raise ValueError(f"unknown mission {name!r}; known missions (registry name, class, menu name): {listing}")
 
 
 def make(name: str, *, params: Params | None = None, noise: bool | None = None, pose_noise: bool | None = None,
@@ -42,17 +85,15 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
     """Build a frozen mission.
 
     Args:
-      name: a registered name (see :func:`names`) or alias.
+      name: a registry name (see :func:`names`), the original's class name, its menu name, or an alias.
       params: base :class:`~urwpg_jax.params.Params` (default: the mission's own field).
       noise: False turns off pose and observation noise (``pose_noise``/``obs_noise`` set them one by one).
       physics: "urwpg" (the original) or "clean".
-      total_seconds / minutes: match length (the original offers 10, 5, 3 or 1 minutes; default 10).
+      total_seconds / minutes: match length (the original offers 10, 5, 3 or 1 minutes; default: the
+        mission's own, 10 minutes for most).
       overrides: other mission fields, e.g. ``collide=`` or ``rule_config=``.
     """
-    key = _ALIASES.get(name, name)
-    if key not in _REGISTRY:
-        raise ValueError(f"unknown mission {name!r}; known missions: {', '.join(names())} "
-                         f"(aliases: {', '.join(sorted(_ALIASES))})")
+    entry = info(name)
     if minutes is not None and total_seconds is not None:
         raise ValueError("make: give total_seconds or minutes, not both")
     if minutes is not None:
@@ -60,8 +101,7 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
             raise ValueError(f"make: minutes={minutes!r} must be a positive int (the original offers "
                              f"{MATCH_MINUTES})")
         total_seconds = minutes * 60
-    p = params if params is not None else (Params.default(field=FIELD_4500) if key == "match5v5"
-                                           else Params.default())
+    p = params if params is not None else Params.default(field=entry.cls.default_field)
     changes: dict[str, Any] = {}
     if noise is not None:
         changes.update(pose_noise=bool(noise), obs_noise=bool(noise))
@@ -75,9 +115,14 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
         p = p.replace(**changes)
     if total_seconds is not None:
         overrides["total_seconds"] = total_seconds
-    return _REGISTRY[key](name=key, params=p, **overrides)
+    clash = set(overrides) & set(entry.fixed)
+    if clash:
+        raise ValueError(f"make: {sorted(clash)} of {entry.name} are fixed by the original "
+                         f"({', '.join(f'{k}={v}' for k, v in entry.fixed.items())})")
+    return entry.cls(name=entry.name, params=p, **entry.fixed, **overrides)
 
 
-register("match1v1", lambda **kw: Match1V1(fish_per_team=1, num_balls=1, **kw), aliases=("match1v1-v0",))
-register("match3v3", lambda **kw: Match3V3(fish_per_team=3, num_balls=1, **kw), aliases=("match3v3-v0",))
-register("match5v5", lambda **kw: Match5V5(fish_per_team=5, num_balls=1, **kw), aliases=("match5v5-v0",))
+# The original's menu (Sim2DSvr/MissionSvr.cs), water polo first.
+register("match1v1", Match1V1, fish_per_team=1, num_balls=1)
+register("match3v3", Match3V3, fish_per_team=3, num_balls=1)
+register("match5v5", Match5V5, fish_per_team=5, num_balls=1)

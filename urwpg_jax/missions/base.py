@@ -1,27 +1,39 @@
-"""The mission plug-in interface and the shared water-polo mission.
+"""The mission plug-in interface (``IMission`` / ``Mission`` of the original's ``Common`` and ``Match`` dlls).
 
-A mission owns its field (``params.field``), its objects, its initial placement and its rules. Missions are
-frozen and compared by identity, so a mission can be a static argument of ``jax.jit`` (changing anything means
-making a new mission with :func:`urwpg_jax.make`, which compiles anew).
+A mission owns its field (``params.field``), its teams (1 or 2) and fish per team, its balls (with their
+radii), its static obstacles, its initial placement and its rules. Missions are frozen and compared by
+identity, so a mission can be a static argument of ``jax.jit`` (changing anything means making a new mission
+with :func:`urwpg_jax.make`, which compiles anew).
+
+What a plug-in provides (see each method): :meth:`Mission.init` (``SetMission``), :meth:`Mission.apply_rules`
+(``ProcessControlRules``), and where the mission departs from the defaults :meth:`Mission.set_decisions`
+(``SetDecisionsToFishes``), :attr:`Mission.obstacles`, :attr:`Mission.ball_radii`,
+:meth:`Mission.mission_variables` (``HtMissionVariables``), :meth:`Mission.public_info` (the same for JAX
+policies), :meth:`Mission.measure` (its result), :meth:`Mission.scene` (what to draw) and
+:meth:`Mission.place` (start from a given placement).
 """
 
 from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import engine
+from ..fish import set_decisions as clamp_decisions
 from ..match_state import MatchState
-from ..params import Params
-from ..rules import PI_F, Layouts, RuleConfig, RulesState, apply_water_polo_rules
-from ..state import F32, I32, BallState, FishState
+from ..params import FIELD_3000, FieldGeometry, Params
+from ..state import F32, I32, BallState, Contacts, FishState
 
 MATCH_MINUTES: tuple[int, ...] = (10, 5, 3, 1)  # the original's UI choices (cmbCompetitionTime)
+
+# Team colours of the original (ResetColorFishAndId): TeamsRef[0] red, TeamsRef[1] yellow.
+TEAM_COLORS: tuple[str, str] = ("#ff0000", "#ffff00")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -31,8 +43,12 @@ class Mission(abc.ABC):
     Attributes:
       name: registry name. fish_per_team: F. num_balls: M. params: physics/field constants.
       total_seconds: match length [s] (``CommonPara.TotalSeconds``; the original offers 600/300/180/60).
-      collide: collision function ``(params, fish, balls, order, obstacles) -> (fish, balls, contacts)``;
-        None means :func:`urwpg_jax.collisions.resolve`.
+      collide: collision function ``(params, fish, balls, order, obstacles, ball_radii) -> (fish, balls,
+        Contacts)``; None means :func:`urwpg_jax.collisions.resolve` (and the batch kernel in rollouts).
+      num_teams: T, 1 or 2 (``CommonPara.TeamCount``).
+
+    Class attributes: ``class_name`` (the original's class), ``menu_name`` (its menu entry),
+    ``default_field`` (the pool its ``ResetField`` sets), ``measure_name`` (what :meth:`measure` counts).
     """
 
     name: str
@@ -41,6 +57,13 @@ class Mission(abc.ABC):
     params: Params
     total_seconds: int = 600
     collide: Any = None
+    num_teams: int = 2
+
+    class_name: ClassVar[str] = ""
+    menu_name: ClassVar[str] = ""
+    default_field: ClassVar[FieldGeometry] = FIELD_3000
+    measure_name: ClassVar[str] = "score"
+    can_abort: ClassVar[bool] = False  # the original's step can throw in this mission (engine docstring)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.total_seconds, int) and self.total_seconds > 0
@@ -49,82 +72,146 @@ class Mission(abc.ABC):
                 f"{self.name}: total_seconds={self.total_seconds!r} must be a positive int whose cycle count is "
                 f"even (the original offers {[m * 60 for m in MATCH_MINUTES]}); pass e.g. total_seconds=60"
             )
+        if self.num_teams not in (1, 2):
+            raise ValueError(f"{self.name}: num_teams={self.num_teams!r} must be 1 or 2")
 
+    # ------------------------------------------------------------------------------------------- geometry
     @property
-    def field(self) -> Any:
+    def field(self) -> FieldGeometry:
         """The pool geometry (:class:`~urwpg_jax.params.FieldGeometry`)."""
         return self.params.field
 
     @property
+    def num_fish(self) -> int:
+        """N = T * F."""
+        return self.num_teams * self.fish_per_team
+
+    @property
     def obstacles(self) -> Any:
-        """Static obstacles handed to the collision pass (None: the water-polo pools have none)."""
+        """Static obstacles (:class:`urwpg_jax.collisions.Obstacles`) handed to the collision pass, or None."""
         return None
+
+    @property
+    def ball_radii(self) -> tuple[int, ...]:
+        """(M,) ``RadiusMm`` of each ball (static ints; default ``params.ball_radius``)."""
+        return (int(self.params.ball_radius),) * self.num_balls
 
     @property
     def total_cycles(self) -> int:
         return self.total_seconds * 1000 // self.params.ms_per_cycle
 
+    # ------------------------------------------------------------------------------------------ the cycle
     @abc.abstractmethod
     def init(self, key: jax.Array) -> MatchState:
-        """The state after ``SetMission`` (cycle 0)."""
+        """The state after ``SetMission`` (cycle 0); ``key`` draws the random placements of the original."""
 
     @abc.abstractmethod
     def apply_rules(self, state: MatchState) -> MatchState:
         """``ProcessControlRules`` (called by the engine after collisions)."""
 
+    def set_decisions(self, state: MatchState, decisions: jax.Array, key: jax.Array) -> FishState:
+        """``SetDecisionsToFishes``: TargetTactic = decision clamped to 0..15 (the default).
+
+        Args: decisions (N, 2) int by fish index (slot * F + j); key: for server-side draws (花样游泳).
+        """
+        del key
+        return clamp_decisions(state.fish, decisions)
+
     def step(self, key: jax.Array, state: MatchState, decisions: jax.Array) -> MatchState:
-        """One cycle (:func:`urwpg_jax.engine.step`); decisions (2, F, 2) by strategy slot."""
+        """One cycle (:func:`urwpg_jax.engine.step`); decisions (T, F, 2) by strategy slot."""
         return engine.step(self, key, state, decisions)
 
+    # --------------------------------------------------------------------------------- what others read
     def mission_variables(self, state: MatchState) -> dict[str, str]:
-        """``HtMissionVariables`` for a concrete (unbatched) state."""
+        """``HtMissionVariables`` (keys and string values as the original's) of a concrete (unbatched) state."""
         return {}
+
+    def public_info(self, state: MatchState) -> Any:
+        """What ``HtMissionVariables`` tells a strategy, as a pytree of arrays for JAX policies (``obs.info``;
+        default: nothing). Must equal ``info_from_variables(mission_variables(state))``."""
+        return ()
+
+    def info_from_variables(self, variables: dict[str, str]) -> Any:
+        """:meth:`public_info` rebuilt from a Mission view's ``HtMissionVariables`` (the strings a strategy is
+        handed), so a JAX policy run as an IStrategy sees what it sees in a rollout."""
+        return ()
+
+    def measure(self, state: MatchState) -> jax.Array:
+        """(T,) float32 the mission's own result per strategy slot, higher is better (default: the scores)."""
+        return state.scores.astype(F32)
+
+    def scene(self) -> dict[str, Any]:
+        """Static drawing description (field, goal blocks, balls by radius and colour, obstacles, zones,
+        teams), the ``scene`` entry of replay files; JSON-ready."""
+        fd = self.field
+        blocks = [[[float(x), float(z)] for x, z in blk] for blk in fd.goal_blocks]
+        on_field = [b for b in blocks if all(abs(x) <= fd.length_x and abs(z) <= fd.length_z for x, z in b)]
+        obst = self.obstacles
+        rects, rounds = [], []
+        if obst is not None:
+            rects = [{"vertices": np.asarray(v).tolist(), "color": "#606060", "name": f"obs{i + 1}"}
+                     for i, v in enumerate(np.asarray(obst.rect))]
+            rounds = [{"center": np.asarray(c).tolist(), "radius": int(r), "color": "#606060"}
+                      for c, r in zip(np.asarray(obst.round_center), np.asarray(obst.round_radius), strict=True)]
+        return {
+            "field": {"length_x": fd.length_x, "length_z": fd.length_z, "goal_blocks": on_field},
+            "balls": [{"radius": r, "color": "#ff8c00"} for r in self.ball_radii],
+            "rect_obstacles": rects, "round_obstacles": rounds, "channels": [], "zones": [],
+            "teams": [{"color": TEAM_COLORS[t], "name": f"Team{t + 1}"} for t in range(self.num_teams)],
+        }
+
+    # ---------------------------------------------------------------------------------------- placement
+    def place(self, state: MatchState, fish: Sequence[Sequence[float]] | None = None,
+              balls: Sequence[Sequence[float]] | None = None) -> MatchState:
+        """Start from a given placement (a recorded run of a mission that places at random).
+
+        Args:
+          fish: (N, 3) [x, z, heading] [mm, rad] in TeamsRef order (slot order before the exchange), or None.
+          balls: (M, 2) [x, z] [mm], or None.
+        Raises: ValueError naming the field and the shape expected.
+        """
+        fs, bs = state.fish, state.balls
+        if fish is not None:
+            arr = np.asarray(fish, np.float32)
+            if arr.shape != (self.num_fish, 3) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"initial['fish'] must be {self.num_fish} finite [x, z, heading] rows "
+                                 f"({self.num_teams} team(s) x {self.fish_per_team}), got shape {arr.shape}")
+            pos, th = jnp.asarray(arr[:, :2]), jnp.asarray(arr[:, 2])
+            fs = fs.replace(pos=pos, prev_pos=pos, theta=th, prev_theta=th)
+        if balls is not None:
+            arr = np.asarray(balls, np.float32)
+            if arr.shape != (self.num_balls, 2) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"initial['balls'] must be {self.num_balls} finite [x, z] rows, got shape "
+                                 f"{arr.shape}")
+            bs = bs.replace(pos=jnp.asarray(arr))
+        return state.replace(fish=fs, balls=bs, contacts=Contacts.none(fs, self.num_balls))
 
     def replace(self, **changes: Any) -> Mission:
         return dataclasses.replace(self, **changes)
 
+    # ------------------------------------------------------------------------------- building the state
+    def initial_state(self, pos: Any, theta: Any, rules: Any, ball_pos: Any | None = None,
+                      init_phase: Any | None = None) -> MatchState:
+        """The state ``SetMission`` leaves: fish at rest (VDir 0, V0/T7), balls at rest, scores 0.
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class WaterPoloMission(Mission):
-    """A water-polo match (1v1, 3v3, 5v5): one ball, goals, fouls, dead ball, clutch time, half-court exchange.
-
-    Subclasses provide :meth:`layouts` and ``rule_config``.
-    """
-
-    rule_config: RuleConfig = RuleConfig()
-
-    @abc.abstractmethod
-    def layouts(self) -> Layouts:
-        """Kick-off placements (left team, right team), each (F, 2) [mm]."""
-
-    def init(self, key: jax.Array) -> MatchState:
-        """``SetMission``: kick-off layout, ball at the centre, all at rest (VDir 0), V0/T7, scores 0."""
-        del key  # the placement is deterministic
-        f = self.fish_per_team
-        n = 2 * f
-        left, right = self.layouts().kickoff
-        pos = np.concatenate([left, right]).astype(np.float32)
-        theta = np.concatenate([np.zeros(f, np.float32), np.full(f, PI_F, np.float32)])
-        slot = np.arange(n) // f
-        j = np.arange(n) % f
-        init_phase = (slot * 5 + j * 5).astype(np.float32)  # InitPhase = i*5 + j*5 (Teams index = slot)
-        fish = FishState.at_rest(jnp.asarray(pos), jnp.asarray(theta), jnp.asarray(init_phase))
+        Args: pos (N, 2) [mm]; theta (N,) [rad]; rules: the mission's counters; ball_pos (M, 2) [mm] (None:
+          all at the origin); init_phase (N,) (None: ``InitPhase = i*5 + j*5``, team i, fish j).
+        """
+        n, f = self.num_fish, self.fish_per_team
+        if init_phase is None:
+            idx = np.arange(n)
+            init_phase = ((idx // f) * 5 + (idx % f) * 5).astype(np.float32)
+        fish = FishState.at_rest(jnp.asarray(pos, F32), jnp.asarray(theta, F32), jnp.asarray(init_phase, F32))
         fish = fish.replace(vdir=jnp.zeros((n,), F32))  # ResetSomeLocomotionPara zeroes VDir
-        balls = BallState.at_rest(jnp.zeros((self.num_balls, 2), F32))
+        bp = jnp.zeros((self.num_balls, 2), F32) if ball_pos is None else jnp.asarray(ball_pos, F32)
         return MatchState(
-            fish=fish, balls=balls,
+            fish=fish, balls=BallState.at_rest(bp),
             remaining_cycles=jnp.asarray(self.total_cycles, I32),
             total_seconds=jnp.asarray(self.total_seconds, I32),
-            exchanged=jnp.zeros((), bool), period=jnp.zeros((), I32), scores=jnp.zeros((2,), I32),
+            exchanged=jnp.zeros((), bool), period=jnp.zeros((), I32), scores=jnp.zeros((self.num_teams,), I32),
             done=jnp.zeros((), bool), pause_needed=jnp.zeros((), bool),
-            fish_ball_contact=jnp.zeros((n,), bool), rules=RulesState.zeros(n),
+            contacts=Contacts.none(fish, self.num_balls), rules=rules,
         )
-
-    def apply_rules(self, state: MatchState) -> MatchState:
-        return apply_water_polo_rules(self.params, self.rule_config, self.layouts(), state)
-
-    def mission_variables(self, state: MatchState) -> dict[str, str]:
-        return {"CompetitionPeriod": str(int(state.period))}
 
 
 def line_up(x0: float, zs: list[float]) -> np.ndarray:

@@ -8,14 +8,19 @@ placement puts the fish at z = point.z - 3 BW.
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
-from ..rules import Layouts, RuleConfig
-from .base import WaterPoloMission, line_up
+from ..rules.water_polo import Layouts, RuleConfig
+from .base import line_up
+from .water_polo import WaterPoloMission
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Match1V1(WaterPoloMission):
     """水球1VS1. HtMissionVariables: ``{"CompetitionPeriod": "0" | "3"}``."""
+
+    class_name: ClassVar[str] = "Match1V1"
+    menu_name: ClassVar[str] = "水球1VS1"
 
     rule_config: RuleConfig = RuleConfig(foul1=False, foul3=False, fouled_ms=8000, style="3v3")
 

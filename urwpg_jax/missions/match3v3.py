@@ -9,14 +9,19 @@ facing 0, the right team mirrored facing pi.
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
-from ..rules import Layouts, RuleConfig
-from .base import WaterPoloMission, line_up
+from ..rules.water_polo import Layouts, RuleConfig
+from .base import line_up
+from .water_polo import WaterPoloMission
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Match3V3(WaterPoloMission):
     """水球3VS3. HtMissionVariables: ``{"CompetitionPeriod": "0" | "3"}``."""
+
+    class_name: ClassVar[str] = "Match3V3"
+    menu_name: ClassVar[str] = "水球3VS3"
 
     rule_config: RuleConfig = RuleConfig(foul1=True, foul3=False, fouled_ms=10000, style="3v3")
 

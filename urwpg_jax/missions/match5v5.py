@@ -15,12 +15,13 @@ Layouts (BL 160, BW 45; the left team facing 0, the right facing pi):
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import numpy as np
 
-from ..params import FIELD_4500, Params
-from ..rules import Layouts, RuleConfig
-from .base import WaterPoloMission
+from ..params import FIELD_4500, FieldGeometry, Params
+from ..rules.water_polo import Layouts, RuleConfig
+from .water_polo import WaterPoloMission
 
 
 def _pts(rows: list[tuple[float, float]]) -> np.ndarray:
@@ -30,6 +31,10 @@ def _pts(rows: list[tuple[float, float]]) -> np.ndarray:
 @dataclasses.dataclass(frozen=True, eq=False)
 class Match5V5(WaterPoloMission):
     """水球5VS5. HtMissionVariables: ``{"CompetitionPeriod": "0" | "3" | "4"}``."""
+
+    class_name: ClassVar[str] = "Match5V5"
+    menu_name: ClassVar[str] = "水球5VS5"
+    default_field: ClassVar[FieldGeometry] = FIELD_4500
 
     rule_config: RuleConfig = RuleConfig(foul1=True, foul3=True, fouled_ms=10000, style="5v5")
 

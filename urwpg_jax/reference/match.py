@@ -47,7 +47,9 @@ from .model import (
     IStrategy,
     Mission,
     MissionCommonPara,
+    RectangularObstacle,
     RoboFish,
+    RoundedObstacle,
     SimEnvironment,
     Team,
     TeamCommonPara,
@@ -95,18 +97,21 @@ class Foul:
 
 @dataclasses.dataclass
 class MatchResult:
-    """The record of a match (so far).
+    """The record of a match (so far). S = strategy slots (teams) of the mission, 1 or 2.
 
     Attributes:
-      mission: registry name. team_names: (2,) by strategy slot. scores: (2,) goals by slot.
-      winner: the winning slot, or None for a tie / an unfinished match. done: the match is over.
-      cycles: cycles played. period: ``CompetitionPeriod`` now. goals, fouls: in cycle order.
+      mission: registry name. team_names: (S,) by strategy slot. scores: (S,) ``Para.Score`` by slot.
+      winner: the winning slot, or None for a tie, an unfinished match or a one-team mission.
+      done: the match is over. cycles: cycles played. period: ``CompetitionPeriod`` now.
+      goals: scoring events (a slot's score rose) in cycle order. fouls: in cycle order.
       errors: strategy faults (raised GetDecision calls, a failing GetTeamName).
+      measure: (S,) the mission's own result per slot (``Mission.measure``), named ``measure_name``.
+      aborted_cycles: cycles in which the original's step threw (the rest of the cycle was skipped).
     """
 
     mission: str
-    team_names: tuple[str, str]
-    scores: tuple[int, int]
+    team_names: tuple[str, ...]
+    scores: tuple[int, ...]
     winner: int | None
     done: bool
     cycles: int
@@ -114,28 +119,46 @@ class MatchResult:
     goals: list[Goal]
     fouls: list[Foul]
     errors: list[StrategyFault]
+    measure: tuple[float, ...] = ()
+    measure_name: str = "score"
+    aborted_cycles: list[int] = dataclasses.field(default_factory=list)
 
-    def labels(self) -> tuple[str, str]:
+    def labels(self) -> tuple[str, ...]:
         """Team names, with the slot added when both teams have the same name."""
-        a, b = self.team_names
-        return (f"{a} [slot 0]", f"{b} [slot 1]") if a == b else (a, b)
+        if len(self.team_names) == 2 and self.team_names[0] == self.team_names[1]:
+            a, b = self.team_names
+            return (f"{a} [slot 0]", f"{b} [slot 1]")
+        return tuple(self.team_names)
 
     def summary(self) -> str:
-        """A few human-readable lines: score, winner, goals, fouls, strategy errors."""
-        a, b = names = self.labels()
+        """A few human-readable lines: score, winner, scoring events, fouls, strategy errors."""
+        names = self.labels()
         state = "" if self.done else " (not finished)"
-        score = f"{a} {self.scores[0]} : {self.scores[1]} {b}"
-        lines = [f"{self.mission}: {score} after {self.cycles} cycles{state}"]
-        if self.done:
-            lines.append("winner: " + ("none (tie)" if self.winner is None else names[self.winner]))
+        if len(names) == 2:
+            score = f"{names[0]} {self.scores[0]} : {self.scores[1]} {names[1]}"
         else:
-            lines.append("winner: (match not finished)")
-        lines.append("goals: " + (", ".join(f"{names[g.slot]} at cycle {g.cycle}" for g in self.goals)
-                                  if self.goals else "none"))
-        per = [sum(1 for f in self.fouls if f.slot == s) for s in (0, 1)]
-        detail = ", ".join(f"FOUL{f.kind} {names[f.slot]} fish {f.fish} at cycle {f.cycle}"
-                           for f in self.fouls)
-        lines.append(f"fouls: {a} {per[0]}, {b} {per[1]}" + (f" ({detail})" if detail else ""))
+            score = f"{names[0]} score {self.scores[0]}"
+        lines = [f"{self.mission}: {score} after {self.cycles} cycles{state}"]
+        if self.measure_name != "score" and self.measure:
+            lines.append(f"{self.measure_name}: " + ", ".join(f"{n} {m:g}" for n, m in zip(names, self.measure,
+                                                                                         strict=True)))
+        if len(names) == 2:
+            if self.done:
+                lines.append("winner: " + ("none (tie)" if self.winner is None else names[self.winner]))
+            else:
+                lines.append("winner: (match not finished)")
+        what = "goals" if len(names) == 2 else "scored"
+        lines.append(f"{what}: " + (", ".join(f"{names[g.slot]} at cycle {g.cycle}" for g in self.goals)
+                                    if self.goals else "none"))
+        if self.fouls or len(names) == 2:
+            per = [sum(1 for f in self.fouls if f.slot == s) for s in range(len(names))]
+            detail = ", ".join(f"FOUL{f.kind} {names[f.slot]} fish {f.fish} at cycle {f.cycle}"
+                               for f in self.fouls)
+            lines.append("fouls: " + ", ".join(f"{n} {k}" for n, k in zip(names, per, strict=True))
+                         + (f" ({detail})" if detail else ""))
+        if self.aborted_cycles:
+            lines.append(f"the original's step threw in {len(self.aborted_cycles)} cycle(s) (rest of the "
+                         f"cycle skipped, as its server does), first at cycle {self.aborted_cycles[0]}")
         lines.extend(f"strategy error: {e}" for e in self.errors)
         return "\n".join(lines)
 
@@ -146,9 +169,9 @@ class Trajectory:
 
     Attributes:
       states: MatchState pytree of numpy arrays with a leading (T + 1) axis (row c = after cycle c).
-      decisions: (T, 2, F, 2) int32 the decisions in force in cycle c + 1 (row c), by strategy slot.
-      issued: (T, 2, F, 2) int32 the decisions the strategies returned after cycle c + 1, by strategy slot,
-        after clamping (row = the previous decisions where a call failed).
+      decisions: (T, S, F, 2) int32 the decisions in force in cycle c + 1 (row c), by strategy slot.
+      issued: (T, S, F, 2) int32 the decisions the strategies returned after cycle c + 1, by strategy slot,
+        after clamping (row = the previous decisions where a call failed or was skipped).
     """
 
     states: Any
@@ -167,17 +190,18 @@ class StrategyError(InvalidInputError):
 
 
 def resolve_mission(mission: Any, noise: bool | None = None, physics: str | None = None,
-                    total_seconds: int | None = None) -> Any:
+                    total_seconds: int | None = None, **overrides: Any) -> Any:
     """A mission object from a name or a mission object, with the given settings applied.
 
     ``None`` keeps a mission object's own setting; for a name, None means noise on, physics "urwpg" and the
-    mission's default length.
+    mission's default length. ``overrides`` are other mission fields (e.g. ``server_drive=False``).
     """
     if isinstance(mission, str):
         from .. import missions as _missions
 
         return _missions.make(mission, noise=True if noise is None else bool(noise),
-                              physics="urwpg" if physics is None else physics, total_seconds=total_seconds)
+                              physics="urwpg" if physics is None else physics, total_seconds=total_seconds,
+                              **overrides)
     if not all(hasattr(mission, a) for a in ("step", "init", "params", "replace")):
         raise ValueError(f"mission: expected a mission name (e.g. 'match3v3') or a mission object "
                          f"(urwpg_jax.make(name)), got a {type(mission).__name__}")
@@ -190,6 +214,7 @@ def resolve_mission(mission: Any, noise: bool | None = None, physics: str | None
     changes: dict[str, Any] = {"params": params.replace(**p)} if p else {}
     if total_seconds is not None and total_seconds != mission.total_seconds:
         changes["total_seconds"] = total_seconds
+    changes.update({k: v for k, v in overrides.items() if getattr(mission, k) != v})
     return mission.replace(**changes) if changes else mission
 
 
@@ -278,19 +303,25 @@ _FISH_DEFAULTS = {f.name: f.default for f in dataclasses.fields(RoboFish)
 
 
 class Match:
-    """One match between two strategies, stepped cycle by cycle as the original server does.
+    """One match, stepped cycle by cycle as the original server does.
 
     Args:
-      mission: a mission name (``"match3v3"``) or a mission object (``urwpg_jax.make(...)``).
-      strategies: one per strategy slot (slot 0 starts on the LEFT half): an IStrategy object, a strategy
-        class, the path of a strategy file (holding a class ``Strategy``) or a built-in strategy name.
-      seed: PRNG seed of the match (pose noise and observation noise); the same seed gives the same match,
-        and the same noise as ``rollout(mission, ..., keys=jax.random.key(seed)[None],
+      mission: a mission name (``"match3v3"``, ``"Match3V3"`` or ``"水球3VS3"``) or a mission object
+        (``urwpg_jax.make(...)``).
+      strategies: one per strategy slot (slot 0 starts on the LEFT half; a one-team mission takes one, given
+        alone or in a list): an IStrategy object, a strategy class, the path of a strategy file (holding a
+        class ``Strategy``) or a built-in strategy name.
+      seed: PRNG seed of the match (pose noise, observation noise, the original's random draws); the same
+        seed gives the same match, and the same noise as ``rollout(mission, ..., keys=jax.random.key(seed)[None],
         initial_decisions="rest")``.
       noise: pose noise (``GlobalInterference``) and observation noise (``ImageProcessInterference``) on/off;
         None: on for a mission name, the mission object's own setting for an object.
       physics: "urwpg" (the original, quirks included) or "clean"; None: "urwpg" for a name, the object's own.
       total_seconds: match length [s]; None keeps the mission's (600 s for a name).
+      initial: start from a given placement instead of the mission's own (to replay a recorded run of a
+        mission that places at random): ``{"fish": [[x, z, heading], ...] (TeamsRef order), "balls": [[x, z],
+        ...]}``, either key optional.
+      overrides: other mission fields, e.g. ``server_drive=False`` for 花样游泳.
 
     Attributes:
       mission: the current :class:`~urwpg_jax.reference.model.Mission` view (exact, without noise).
@@ -299,14 +330,14 @@ class Match:
       errors: the strategy faults so far.
     """
 
-    def __init__(self, mission: Any, strategies: Sequence[Any], *, seed: int = 0, noise: bool | None = None,
-                 physics: str | None = None, total_seconds: int | None = None) -> None:
-        if isinstance(strategies, (str, os.PathLike)) or len(strategies) != 2:
-            raise ValueError("strategies: give exactly two strategies (one per team), e.g. "
-                             "['strategies/templates/strategy3v3.py', 'my_strategy.py']")
-        self.sim = resolve_mission(mission, noise, physics, total_seconds)
+    def __init__(self, mission: Any, strategies: Any, *, seed: int = 0, noise: bool | None = None,
+                 physics: str | None = None, total_seconds: int | None = None,
+                 initial: dict[str, Any] | None = None, **overrides: Any) -> None:
+        self.sim = resolve_mission(mission, noise, physics, total_seconds, **overrides)
         self.params = self.sim.params
+        self.num_teams = int(self.sim.num_teams)
         self.fish_per_team = int(self.sim.fish_per_team)
+        strategies = _as_list(strategies, self.num_teams, self.sim.name)
         self.seed = int(seed)
         self.strategies: list[IStrategy] = [load_strategy(s) for s in strategies]
         self.errors: list[StrategyFault] = []
@@ -316,13 +347,19 @@ class Match:
             names.append(name)
             if err:
                 self._fault(StrategyFault(s, name, s, 0, err))
-        self.team_names: tuple[str, str] = (names[0], names[1])
+        self.team_names: tuple[str, ...] = tuple(names)
         self._fns = _compiled(self.sim)
         init_key, self._run_key = split_root(jax.random.key(self.seed))
         self.state: MatchState = self.sim.init(init_key)
+        if initial is not None:
+            unknown = set(initial) - {"fish", "balls"}
+            if unknown:
+                raise ValueError(f"initial: unknown keys {sorted(unknown)}; give 'fish' ([[x, z, heading], ...]) "
+                                 "and/or 'balls' ([[x, z], ...])")
+            self.state = self.sim.place(self.state, initial.get("fish"), initial.get("balls"))
         f = self.fish_per_team
         # DecisionRef: indexed by TeamsRef index, as the original's (see the module docstring).
-        self._decision_ref = np.tile(np.array(_INIT_DECISION, np.int32), (2, f, 1))
+        self._decision_ref = np.tile(np.array(_INIT_DECISION, np.int32), (self.num_teams, f, 1))
         self.cycle = 0
         # The trajectory, packed (see _Packer): one int32 vector per row.
         self._rows: list[np.ndarray] = [np.asarray(self._fns.pack_state(self.state))]
@@ -333,6 +370,7 @@ class Match:
         self._issued: list[np.ndarray] = []
         self._goals: list[Goal] = []
         self._fouls: list[Foul] = []
+        self._aborted: list[int] = []
         self._geometry = _static_geometry(self.sim)
 
     # ---------------------------------------------------------------------------------------------- stepping
@@ -345,17 +383,21 @@ class Match:
         """``IsExchangedHalfCourt`` now."""
         return bool(self._info["exchanged"])
 
-    @staticmethod
-    def _slot_of(team_id: int, exchanged: bool) -> int:
+    def _slot_of(self, team_id: int, exchanged: bool) -> int:
+        if self.num_teams == 1:
+            return 0
         return 1 - team_id if exchanged else team_id  # strategyId = (teamId + 1) % 2 after the exchange
 
     def decisions_by_slot(self) -> np.ndarray:
-        """(2, F, 2) int32 the decisions that take effect in the next cycle, by strategy slot."""
+        """(S, F, 2) int32 the decisions that take effect in the next cycle, by strategy slot."""
         ex = self.exchanged
-        return np.stack([self._decision_ref[self._slot_of(s, ex)] for s in (0, 1)])
+        return np.stack([self._decision_ref[self._slot_of(s, ex)] for s in range(self.num_teams)])
 
     def step(self) -> None:
-        """Advance one cycle (a no-op once the match is over), then ask both strategies for their decisions.
+        """Advance one cycle (a no-op once the match is over), then ask the strategies for their decisions.
+
+        In a cycle where the original's step threw (its server catches the exception and skips the rest of
+        the cycle) no strategy is called and the decisions in force stay.
 
         Raises:
           StrategyError: a strategy returned decisions the original has no treatment for (see module doc).
@@ -373,9 +415,12 @@ class Match:
         self._applied.append(applied)
         self._record_events(prev, info)
         pending: StrategyError | None = None
-        if not bool(info["done"]):
+        aborted = bool(info["aborted"])
+        if aborted:
+            self._aborted.append(self.cycle)
+        if not bool(info["done"]) and not aborted:
             variables = self._variables()
-            for team_id in range(2):  # GetLocalDecision(i) for i in TeamsRef order
+            for team_id in range(self.num_teams):  # GetLocalDecision(i) for i in TeamsRef order
                 slot = self._slot_of(team_id, self.exchanged)
                 mission = self._mission_view(info, views, slot, variables, noisy=True)
                 err = self._call(slot, team_id, mission)
@@ -411,6 +456,8 @@ class Match:
         name = self.team_names[slot]
         try:
             out = self.strategies[slot].GetDecision(mission, team_id)
+        except StrategyError as exc:  # a fault the strategy host cannot recover from (e.g. a dead process)
+            return exc
         except Exception as exc:  # the original catches everything here and keeps DecisionRef
             self._fault(StrategyFault(slot, name, team_id, self.cycle,
                                       f"GetDecision raised {type(exc).__name__}: {exc}; its fish keep their "
@@ -455,7 +502,7 @@ class Match:
         parts, hull, centers = views["parts"], views["hull"], views["centers"]
         scores = info["scores"]
         teams = []
-        for t in range(2):
+        for t in range(self.num_teams):
             s = self._slot_of(t, exchanged)
             left = (s == 0) != exchanged
             para = TeamCommonPara(FishCount=f, MyHalfCourt=HalfCourt.LEFT if left else HalfCourt.RIGHT,
@@ -476,20 +523,23 @@ class Match:
             teams.append(Team(Para=para, Fishes=fishes))
         env = SimEnvironment(
             FieldInfo=Field(**g["field_ints"], **{name: _vlist(v) for name, v in g["field_blocks"].items()}),
-            Balls=[Ball(PositionMm=_v3(*bpos[m]), RadiusMm=g["ball_radius"], VelocityMmPs=ball_f[m, 0],
+            Balls=[Ball(PositionMm=_v3(*bpos[m]), RadiusMm=g["ball_radii"][m], VelocityMmPs=ball_f[m, 0],
                         VelocityDirectionRad=ball_f[m, 1]) for m in range(bpos.shape[0])],
+            ObstaclesRect=[RectangularObstacle(**o) for o in g["rects"]],
+            ObstaclesRound=[RoundedObstacle(**o) for o in g["rounds"]],
         )
         common = MissionCommonPara(
-            Name=str(self.sim.name), TeamCount=2, FishCntPerTeam=f, TotalSeconds=int(info["total_seconds"]),
-            MsPerCycle=int(self.params.ms_per_cycle), RemainingCycles=int(info["remaining_cycles"]),
-            IsRunning=not bool(info["done"]), IsExchangedHalfCourt=exchanged,
+            Name=g["menu_name"], TeamCount=self.num_teams, FishCntPerTeam=f,
+            TotalSeconds=int(info["total_seconds"]), MsPerCycle=int(self.params.ms_per_cycle),
+            RemainingCycles=int(info["remaining_cycles"]), IsRunning=not bool(info["done"]),
+            IsExchangedHalfCourt=exchanged,
         )
         return Mission(CommonPara=common, TeamsRef=teams, EnvRef=env, HtMissionVariables=dict(variables))
 
     # ---------------------------------------------------------------------------------------------- record
     def _record_events(self, prev: dict[str, Any], info: dict[str, Any]) -> None:
-        for s in (0, 1):
-            for _ in range(int(info["scores"][s]) - int(prev["scores"][s])):
+        for s in range(self.num_teams):
+            if int(info["scores"][s]) > int(prev["scores"][s]):
                 self._goals.append(Goal(self.cycle, s))
         before, now = prev.get("foul_flag"), info.get("foul_flag")
         if now is not None and before is not None:
@@ -500,19 +550,22 @@ class Match:
     def result(self) -> MatchResult:
         """The :class:`MatchResult` of the cycles played so far."""
         info = self._info
-        scores = (int(info["scores"][0]), int(info["scores"][1]))
+        scores = tuple(int(x) for x in info["scores"])
         done = bool(info["done"])
-        winner = None if not done or scores[0] == scores[1] else int(scores[1] > scores[0])
+        winner = None
+        if done and self.num_teams == 2 and scores[0] != scores[1]:
+            winner = int(scores[1] > scores[0])
         return MatchResult(
             mission=str(self.sim.name), team_names=self.team_names, scores=scores, winner=winner, done=done,
             cycles=self.cycle, period=int(info["period"]), goals=list(self._goals), fouls=list(self._fouls),
-            errors=list(self.errors),
+            errors=list(self.errors), measure=tuple(float(x) for x in info["measure"]),
+            measure_name=str(self.sim.measure_name), aborted_cycles=list(self._aborted),
         )
 
     def record(self) -> tuple[MatchResult, Trajectory]:
         """``(MatchResult, Trajectory)`` of the cycles played so far."""
         f = self.fish_per_team
-        empty = np.zeros((0, 2, f, 2), np.int32)
+        empty = np.zeros((0, self.num_teams, f, 2), np.int32)
         states = self._fns.state_packer.unpack(np.stack(self._rows))
         traj = Trajectory(states=states,
                           decisions=np.stack(self._applied).astype(np.int32) if self._applied else empty,
@@ -520,11 +573,24 @@ class Match:
         return self.result(), traj
 
 
-def _info(state: MatchState) -> dict[str, Any]:
+def _as_list(strategies: Any, num_teams: int, mission: str) -> list[Any]:
+    """The strategies as a list of one per slot (a one-team mission also takes a single spec)."""
+    if isinstance(strategies, (str, os.PathLike)) or not isinstance(strategies, (list, tuple)):
+        strategies = [strategies]
+    strategies = list(strategies)
+    if len(strategies) != num_teams:
+        example = "'strategies/templates/strategy3v3.py', 'my_strategy.py'" if num_teams == 2 else "'my_strategy.py'"
+        raise ValueError(f"strategies: {mission} has {num_teams} team(s); give exactly {num_teams} "
+                         f"strateg{'ies' if num_teams > 1 else 'y'} (one per team), e.g. [{example}], "
+                         f"got {len(strategies)}")
+    return strategies
+
+
+def _info(sim: Any, state: MatchState) -> dict[str, Any]:
     """The few scalars of a state the host needs every cycle."""
     out = {"scores": state.scores, "remaining_cycles": state.remaining_cycles,
            "total_seconds": state.total_seconds, "exchanged": state.exchanged, "period": state.period,
-           "done": state.done}
+           "done": state.done, "aborted": state.contacts.aborted, "measure": sim.measure(state)}
     flag = getattr(state.rules, "foul_flag", None)
     if flag is not None:
         out["foul_flag"] = flag
@@ -592,18 +658,25 @@ def _compiled(sim: Any) -> _Compiled:
     def view(state: MatchState, key: jax.Array | None) -> tuple[dict[str, Any], dict[str, Any]]:
         """(info, views): what the host needs to build the Mission views, in few arrays (one transfer)."""
         fs, bs = state.fish, state.balls
-        shape = fish_shape(params.fish, fs.pos, fs.theta, fs.tail)
+        if params.clone_point == "draw":
+            shape = fish_shape(params.fish, fs.pos, fs.theta, fs.tail)
+        else:  # the clone holds the polygons of the last pose computation (urwpg_jax.observe)
+            c = state.contacts
+            shape = fish_shape(params.fish, c.polygon_pos, c.polygon_theta, c.polygon_tail)
         if key is None:  # the exact view
             pos, theta, bpos = fs.pos[None], fs.theta[None], bs.pos[None]
         else:
-            k0, k1 = observation_keys(key)
-            obs = [observe(params, state, 0, k0), observe(params, state, 1, k1)]
+            keys = observation_keys(key)
+            obs = [observe(params, state, s, keys[s]) for s in range(sim.num_teams)]
             # observe(slot) gives (own, opp) team views; put them back in slot order (fish index slot*F + j).
-            pos = jnp.stack([jnp.concatenate([obs[0].own.pos, obs[0].opp.pos]),
-                             jnp.concatenate([obs[1].opp.pos, obs[1].own.pos])])
-            theta = jnp.stack([jnp.concatenate([obs[0].own.theta, obs[0].opp.theta]),
-                               jnp.concatenate([obs[1].opp.theta, obs[1].own.theta])])
-            bpos = jnp.stack([obs[0].ball_pos, obs[1].ball_pos])
+            if sim.num_teams == 2:
+                pos = jnp.stack([jnp.concatenate([obs[0].own.pos, obs[0].opp.pos]),
+                                 jnp.concatenate([obs[1].opp.pos, obs[1].own.pos])])
+                theta = jnp.stack([jnp.concatenate([obs[0].own.theta, obs[0].opp.theta]),
+                                   jnp.concatenate([obs[1].opp.theta, obs[1].own.theta])])
+            else:
+                pos, theta = obs[0].own.pos[None], obs[0].own.theta[None]
+            bpos = jnp.stack([o.ball_pos for o in obs])
         views = {
             "pos": pos, "theta": theta, "ball_pos": bpos,
             "fish_f": jnp.concatenate([jnp.stack([fs.v, fs.vdir, fs.omega], -1), fs.tail], -1),
@@ -611,7 +684,7 @@ def _compiled(sim: Any) -> _Compiled:
             "parts": shape.parts, "hull": shape.hull,
             "centers": jnp.stack([shape.root_center, shape.body_center, shape.tail_center], 1),
         }
-        return _info(state), views
+        return _info(sim, state), views
 
     def cycle(state: MatchState, run_key: jax.Array, cycle_no: jax.Array, decisions: jax.Array
               ) -> tuple[MatchState, Any]:
@@ -637,6 +710,7 @@ def _compiled(sim: Any) -> _Compiled:
 
 
 def _static_geometry(sim: Any) -> dict[str, Any]:
+    """What the Mission views take from the mission, not the state: sizes, field, ball radii, obstacles."""
     p = sim.params
     fg, fd = p.fish, p.field
     t1, t2, t3 = fg.tail_joint_lengths
@@ -653,11 +727,30 @@ def _static_geometry(sim: Any) -> dict[str, Any]:
     blocks = fd.goal_blocks_array()
     field_blocks = {"BorderLeftTopVertices": blocks[0], "BorderLeftBottomVertices": blocks[1],
                     "BorderRightTopVertices": blocks[2], "BorderRightBottomVertices": blocks[3]}
-    if sim.obstacles is not None:
-        warnings.warn(f"mission {sim.name!r} has obstacles, which the reference Mission view does not list "
-                      "yet: EnvRef.ObstaclesRect and EnvRef.ObstaclesRound are empty", RuntimeWarning,
-                      stacklevel=3)
-    return dict(fish=fish, field_ints=field_ints, field_blocks=field_blocks, ball_radius=int(p.ball_radius))
+    return dict(fish=fish, field_ints=field_ints, field_blocks=field_blocks,
+                ball_radii=[int(r) for r in sim.ball_radii], menu_name=str(getattr(sim, "menu_name", "") or sim.name),
+                rects=obstacle_views(sim.obstacles)[0], rounds=obstacle_views(sim.obstacles)[1])
+
+
+def obstacle_views(obstacles: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Keyword arguments of the clone's ``RectangularObstacle`` and ``RoundedObstacle`` views.
+
+    The original clones an obstacle through ``new RectangularObstacle()`` + ``CopyTo``, which copies the name,
+    centre, length, width and directions but not the collision data: the clone's ``PolygonVertices`` are four
+    zero vectors and its ``CircumcircleRadiusMm`` is 0 (a strategy that needs the corners computes them).
+    """
+    if obstacles is None:
+        return [], []
+    rects = []
+    for i in range(int(obstacles.rect.shape[0])):
+        c = np.asarray(obstacles.rect_center[i], np.float32)
+        rects.append(dict(PositionMm=_v3(c[0], c[1]), LengthMm=int(obstacles.rect_length[i]),
+                          WidthMm=int(obstacles.rect_width[i]),
+                          DirectionRad=F32(obstacles.rect_direction[i]), Name=obstacles.rect_names[i]))
+    rounds = [dict(PositionMm=_v3(*np.asarray(obstacles.round_center[i], np.float32)),
+                   RadiusMm=int(obstacles.round_radius[i]), Name=obstacles.round_names[i])
+              for i in range(int(obstacles.round_center.shape[0]))]
+    return rects, rounds
 
 
 __all__ = ["Decision", "Foul", "Goal", "Match", "MatchResult", "StrategyError", "StrategyFault", "Trajectory",

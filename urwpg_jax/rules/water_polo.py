@@ -57,15 +57,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .match_state import MatchState
-from .ops import where
-from .params import Params
-from .state import F32, I32
+from ..match_state import MatchState
+from ..ops import where
+from ..params import Params
+from ..state import F32, I32
+from .common import (CLUTCH_SHOT_TIME, EXTRA_TIME, HALF_PI_F, NORMAL_TIME, PENALTY_KICK_TIME, PI_F,
+                     SHOOTOUT_TIME, fish_is_left, fish_j, left_slot, reset_locomotion, select, set_clock,
+                     set_fish, team_of)
 
-PI_F = np.float32(np.pi)  # MathHelper.Pi / (float)Math.PI
-HALF_PI_F = np.float32(PI_F / np.float32(2))  # (float)Math.PI / 2 in float32
+__all__ = ["CLUTCH_SHOT_TIME", "EXTRA_TIME", "FOUL1", "FOUL2", "FOUL3", "FOUL_NONE", "HALF_PI_F", "NORMAL_TIME",
+           "PENALTY_KICK_TIME", "PI_F", "SHOOTOUT_TIME", "Layouts", "RuleConfig", "RulesState",
+           "apply_water_polo_rules", "ball_in_forbidden_zone", "ball_in_goal", "dead_ball", "fish_in_forbidden_zone",
+           "fish_in_goal", "foul1_detect", "foul2_detect", "foul3_detect", "game_over", "goal",
+           "half_court_exchange", "reset_kickoff", "serve_penalties"]
 
-NORMAL_TIME, EXTRA_TIME, PENALTY_KICK_TIME, CLUTCH_SHOT_TIME, SHOOTOUT_TIME = 0, 1, 2, 3, 4
 FOUL_NONE, FOUL1, FOUL2, FOUL3 = 0, 1, 2, 3
 
 
@@ -133,25 +138,7 @@ class RuleConfig:
 
 
 # ----------------------------------------------------------------------------------------------------------
-# small helpers
-
-
-def _team_of(n: int, f: int) -> jax.Array:
-    return jnp.arange(n, dtype=I32) // f
-
-
-def _fish_j(n: int, f: int) -> jax.Array:
-    return jnp.arange(n, dtype=I32) % f
-
-
-def left_slot(state: MatchState) -> jax.Array:
-    """() int32 the strategy slot on the LEFT half (``TeamsRef[0]``)."""
-    return where(state.exchanged, 1, 0).astype(I32)
-
-
-def fish_is_left(state: MatchState, f: int) -> jax.Array:
-    """(N,) bool: the fish's team plays on the LEFT half."""
-    return _team_of(2 * f, f) == left_slot(state)
+# zones
 
 
 def _ball_in_box(params: Params, ball: jax.Array, depth_minus: int, half_width: int, left: bool) -> jax.Array:
@@ -192,25 +179,6 @@ def fish_in_goal(params: Params, pos: jax.Array, left: bool) -> jax.Array:
     return inx & (z >= F32(-hw)) & (z <= F32(hw))
 
 
-def _set_fish(state: MatchState, mask: jax.Array, pos: jax.Array | None = None, x: jax.Array | None = None,
-              z: jax.Array | None = None, theta: jax.Array | None = None) -> MatchState:
-    """Overwrite PositionMm components / BodyDirectionRad of the fish in ``mask`` (N,)."""
-    fish = state.fish
-    p = fish.pos
-    if pos is not None:
-        p = where(mask[:, None], pos.astype(F32), p)
-    if x is not None:
-        p = p.at[:, 0].set(where(mask, jnp.asarray(x, F32), p[:, 0]))
-    if z is not None:
-        p = p.at[:, 1].set(where(mask, jnp.asarray(z, F32), p[:, 1]))
-    th = fish.theta if theta is None else where(mask, jnp.asarray(theta, F32), fish.theta)
-    return state.replace(fish=fish.replace(pos=p, theta=th))
-
-
-def _select(cond: jax.Array, a: MatchState, b: MatchState) -> MatchState:
-    return jax.tree_util.tree_map(lambda x, y: where(cond, x, y), a, b)
-
-
 def reset_kickoff(state: MatchState, left_layout: np.ndarray, right_layout: np.ndarray,
                   clear_rules: bool = True) -> MatchState:
     """``ResetTeamsAndFishes`` + ``ResetBalls`` + ``ResetSomeLocomotionPara``.
@@ -223,22 +191,16 @@ def reset_kickoff(state: MatchState, left_layout: np.ndarray, right_layout: np.n
     n = fish.pos.shape[0]
     f = n // 2
     is_left = fish_is_left(state, f)
-    j = _fish_j(n, f)
+    j = fish_j(n, f)
     pos = where(is_left[:, None], jnp.asarray(left_layout, F32)[j], jnp.asarray(right_layout, F32)[j])
     theta = where(is_left, F32(0), PI_F)
-    zeros_f = jnp.zeros((n,), F32)
-    v0 = jnp.zeros((n,), I32)
-    t7 = jnp.full((n,), 7, I32)
-    fish = fish.replace(pos=pos, theta=theta, v=zeros_f, vdir=zeros_f, omega=zeros_f, vcode=v0, pre_vcode=v0,
-                        target_vcode=v0, tcode=t7, pre_tcode=t7, target_tcode=t7,
-                        tail=jnp.zeros_like(fish.tail))
-    balls = state.balls
-    balls = balls.replace(pos=jnp.zeros_like(balls.pos), v=jnp.zeros_like(balls.v), vdir=jnp.zeros_like(balls.vdir))
+    state = reset_locomotion(state.replace(fish=fish.replace(pos=pos, theta=theta)))
+    balls = state.balls.replace(pos=jnp.zeros_like(state.balls.pos))
     rules = state.rules
     if clear_rules:
         z = jnp.zeros((n,), I32)
         rules = rules.replace(foul_flag=z, forbidden_count=z, goal_area_count=z, fouled_cycles=z)
-    return state.replace(fish=fish, balls=balls, rules=rules)
+    return state.replace(balls=balls, rules=rules)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -263,7 +225,7 @@ def dead_ball(params: Params, cfg: RuleConfig, state: MatchState) -> MatchState:
     d = state.fish.pos - b[None, :]
     dist = jnp.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     touch = (dist <= F32(cfg.dead_ball_touch_mm)) | state.fish_ball_contact
-    team = _team_of(n, f)
+    team = team_of(n, f)
     cum_a = rules.dead_ball_touch[0] + jnp.cumsum((touch & (team == 0)).astype(I32))
     cum_b = rules.dead_ball_touch[1] + jnp.cumsum((touch & (team == 1)).astype(I32))
     both = (cum_a >= 1) & (cum_b >= 1)
@@ -296,7 +258,7 @@ def dead_ball(params: Params, cfg: RuleConfig, state: MatchState) -> MatchState:
     placed_balls = balls.replace(pos=balls.pos.at[0].set(p), v=balls.v.at[0].set(0), vdir=balls.vdir.at[0].set(0))
 
     bl, bw = params.fish.body_length, params.fish.body_width
-    j = _fish_j(n, f).astype(F32)
+    j = fish_j(n, f).astype(F32)
     is_left = fish_is_left(state, f)
     x_left = p[0] - F32(bl + r)
     x_right = p[0] + F32(bl + r)
@@ -312,14 +274,14 @@ def dead_ball(params: Params, cfg: RuleConfig, state: MatchState) -> MatchState:
         move = where(ball_left, x < -cc, x > cc)
         own_row = where(ball_left, is_left, ~is_left)  # the team whose half it is uses rows j - 1
         z_new = where(own_row, z_line, z_alt)
-        placed = _set_fish(placed, move, x=where(is_left, x_left, x_right), z=z_new,
+        placed = set_fish(placed, move, x=where(is_left, x_left, x_right), z=z_new,
                            theta=where(is_left, F32(0), PI_F))
     else:
         every = jnp.ones((n,), bool)
-        placed = _set_fish(placed, every, x=where(is_left, x_left, x_right), z=z_line,
+        placed = set_fish(placed, every, x=where(is_left, x_left, x_right), z=z_line,
                            theta=where(is_left, F32(0), PI_F))
     placed = placed.replace(pause_needed=jnp.asarray(True))
-    return _select(is_dead, placed, state)
+    return select(is_dead, placed, state)
 
 
 def _penalty_spot(params: Params, cfg: RuleConfig, state: MatchState, k: jax.Array
@@ -363,7 +325,7 @@ def serve_penalties(params: Params, cfg: RuleConfig, state: MatchState, foul_typ
     place = serving & (served < cycles_fouled)
     release = serving & ~place
     x, z, th = _penalty_spot(params, cfg, state, rank)
-    state = _set_fish(state, place, x=x, z=z, theta=th)
+    state = set_fish(state, place, x=x, z=z, theta=th)
     zero = jnp.zeros((n,), I32)
     rules = rules.replace(
         fouled_cycles=where(release, 0, served).astype(I32),
@@ -449,7 +411,7 @@ def foul3_detect(params: Params, cfg: RuleConfig, state: MatchState) -> MatchSta
     """``FoulType3Handler`` detection (5v5): defenders 1-2 past +500, forwards 3-4 past -500 (own view)."""
     n = state.fish.pos.shape[0]
     f = n // 2
-    j = _fish_j(n, f)
+    j = fish_j(n, f)
     is_left = fish_is_left(state, f)
     cc = F32(params.field.center_circle_radius)
     x = state.fish.pos[:, 0]
@@ -488,11 +450,6 @@ def _clear_team_fouls(state: MatchState, team_mask: jax.Array) -> MatchState:
         forbidden_count=where(team_mask, z, r.forbidden_count)))
 
 
-def _clock(state: MatchState, seconds: int, ms_per_cycle: int) -> MatchState:
-    return state.replace(total_seconds=jnp.asarray(seconds, I32),
-                         remaining_cycles=jnp.asarray(seconds * 1000 // ms_per_cycle, I32))
-
-
 def goal(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -> MatchState:
     """``GoalHandler``: score for the team on the other half, then end (clutch time) or reset."""
     n = state.fish.pos.shape[0]
@@ -503,7 +460,7 @@ def goal(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -
     scored = in_l | in_r
     ls = left_slot(state)
     scorer = where(in_l, 1 - ls, ls)  # a left-goal counts for the team on the right half
-    team = _team_of(n, f)
+    team = team_of(n, f)
     after = _clear_team_fouls(state, team == scorer)
     after = after.replace(scores=after.scores.at[scorer].add(1), pause_needed=jnp.asarray(True))
     ends = (state.period == CLUTCH_SHOT_TIME) | (state.period == PENALTY_KICK_TIME)
@@ -512,12 +469,12 @@ def goal(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -
     if cfg.style == "5v5":
         # a goal always resets; which layout depends on the goal and the period
         right = reset_kickoff(after, *layouts.after_right_goal)
-        shoot = _clock(reset_kickoff(after, *layouts.shootout), cfg.shootout_seconds, params.ms_per_cycle)
-        right = _select(state.period == SHOOTOUT_TIME, shoot, right)
-        after = _select(in_l, kick, right)
+        shoot = set_clock(reset_kickoff(after, *layouts.shootout), cfg.shootout_seconds, params.ms_per_cycle)
+        right = select(state.period == SHOOTOUT_TIME, shoot, right)
+        after = select(in_l, kick, right)
     else:
-        after = _select(ends, after, kick)
-    return _select(scored, after, state)
+        after = select(ends, after, kick)
+    return select(scored, after, state)
 
 
 def game_over(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -> MatchState:
@@ -528,18 +485,18 @@ def game_over(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchSta
     r = state.rules
     z = jnp.zeros_like(r.foul_flag)
     cleared = state.replace(rules=r.replace(foul_flag=z, fouled_cycles=z, goal_area_count=z))
-    clutch = _clock(reset_kickoff(cleared, *layouts.kickoff), cfg.clutch_seconds, params.ms_per_cycle)
+    clutch = set_clock(reset_kickoff(cleared, *layouts.kickoff), cfg.clutch_seconds, params.ms_per_cycle)
     clutch = clutch.replace(period=jnp.asarray(CLUTCH_SHOT_TIME, I32))
     in_normal = state.period == NORMAL_TIME
     if cfg.style == "5v5":
-        shoot = _clock(reset_kickoff(cleared, *layouts.shootout), cfg.shootout_seconds, params.ms_per_cycle)
+        shoot = set_clock(reset_kickoff(cleared, *layouts.shootout), cfg.shootout_seconds, params.ms_per_cycle)
         shoot = shoot.replace(period=jnp.asarray(SHOOTOUT_TIME, I32))
-        tied = _select(in_normal, clutch, shoot)
+        tied = select(in_normal, clutch, shoot)
     else:
-        tied = _select(in_normal, clutch, state.replace(done=jnp.asarray(True)))
-    after = _select(decided, state.replace(done=jnp.asarray(True)), tied)
+        tied = select(in_normal, clutch, state.replace(done=jnp.asarray(True)))
+    after = select(decided, state.replace(done=jnp.asarray(True)), tied)
     after = after.replace(pause_needed=jnp.asarray(True))
-    return _select(over, after, state)
+    return select(over, after, state)
 
 
 def half_court_exchange(params: Params, layouts: Layouts, state: MatchState) -> MatchState:
@@ -548,7 +505,7 @@ def half_court_exchange(params: Params, layouts: Layouts, state: MatchState) -> 
     fire = state.remaining_cycles == half
     after = state.replace(exchanged=~state.exchanged, pause_needed=jnp.asarray(True))
     after = reset_kickoff(after, *layouts.kickoff)
-    return _select(fire, after, state)
+    return select(fire, after, state)
 
 
 def apply_water_polo_rules(params: Params, cfg: RuleConfig, layouts: Layouts, state: MatchState) -> MatchState:

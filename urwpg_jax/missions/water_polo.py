@@ -1,0 +1,58 @@
+"""The water-polo missions' shared plug-in (水球1VS1, 水球3VS3, 水球5VS5): one ball, goals, fouls, dead ball,
+clutch time, half-court exchange (rules in :mod:`urwpg_jax.rules.water_polo`)."""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from typing import Any
+
+import jax
+import numpy as np
+
+from ..match_state import MatchState
+from ..rules.common import PI_F
+from ..rules.water_polo import Layouts, RuleConfig, RulesState, apply_water_polo_rules
+from .base import Mission
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class WaterPoloMission(Mission):
+    """A water-polo match. Subclasses provide :meth:`layouts` and ``rule_config``.
+
+    HtMissionVariables: ``{"CompetitionPeriod": "0" | "3" | "4"}``.
+    """
+
+    rule_config: RuleConfig = RuleConfig()
+
+    @abc.abstractmethod
+    def layouts(self) -> Layouts:
+        """Kick-off placements (left team, right team), each (F, 2) [mm]."""
+
+    def init(self, key: jax.Array) -> MatchState:
+        """``SetMission``: kick-off layout, ball at the centre, all at rest (VDir 0), V0/T7, scores 0."""
+        del key  # the placement is deterministic
+        f = self.fish_per_team
+        left, right = self.layouts().kickoff
+        pos = np.concatenate([left, right]).astype(np.float32)
+        theta = np.concatenate([np.zeros(f, np.float32), np.full(f, PI_F, np.float32)])
+        return self.initial_state(pos, theta, RulesState.zeros(2 * f))
+
+    def apply_rules(self, state: MatchState) -> MatchState:
+        return apply_water_polo_rules(self.params, self.rule_config, self.layouts(), state)
+
+    def mission_variables(self, state: MatchState) -> dict[str, str]:
+        return {"CompetitionPeriod": str(int(state.period))}
+
+    def scene(self) -> dict[str, Any]:
+        s = super().scene()
+        fd = self.field
+        left, depth = fd.left, fd.goal_depth
+        s["zones"] = [
+            {"kind": "polygon", "label": label, "color": "#9fc5e8",
+             "vertices": [[sgn * x0, -hw], [sgn * x1, -hw], [sgn * x1, hw], [sgn * x0, hw]]}
+            for sgn in (1, -1)
+            for label, x0, x1, hw in (("forbidden zone", left, left + depth + fd.forbidden_zone_x,
+                                       fd.forbidden_zone_z / 2),)
+        ]
+        return s
