@@ -4,7 +4,8 @@ Specs:
   ``demo``                      a registered strategy with its default parameters (``strategies.names()``);
   ``runs/x/mean.json``          tuned gains written by ``urwpg tune`` (the file names its base strategy);
   ``striker@runs/x/best.json``  the same with the base strategy given explicitly;
-  aliases: ``demo`` is the mission's official demo (``demo_3v3`` for match3v3), ``parametric`` is ``striker``;
+  aliases: ``demo`` is the mission's official sample strategy (``demo_3v3`` for match3v3), ``parametric`` its
+  tunable baseline (``striker`` in water polo);
   ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables).
 """
 
@@ -59,15 +60,23 @@ PARAMETRIC = "striker"
 ALIASES: tuple[str, ...] = ("demo", "parametric")  # resolved by resolve_name
 
 
-def resolve_name(name: str, fish_per_team: int | None = None) -> str:
-    """Registered name for ``name``: ``demo`` -> ``demo_<F>v<F>`` of the mission, ``parametric`` -> striker.
+def resolve_name(name: str, fish_per_team: int | None = None, mission: Any = None) -> str:
+    """Registered name for ``name``: ``demo`` -> the mission's official sample strategy, ``parametric`` -> its
+    parametric baseline (without a mission: ``demo_<F>v<F>`` and ``striker``, the water-polo ones).
 
     Raises:
       ValueError: unknown name (the message lists the known ones and the tuned-file syntax).
     """
-    known = list(_strategies_module().names())
+    mod = _strategies_module()
+    known = list(mod.names())
     if name in known:
         return name
+    if mission is not None and name in ALIASES:
+        got = mod.demo_for(mission.name) if name == "demo" else mod.parametric_for(mission.name)
+        if got is None:
+            raise ValueError(f"mission {mission.name} has no built-in {name!r} strategy; its strategies: "
+                             f"{', '.join(mod.names(mission.name)) or 'none'}")
+        return got
     if name == "demo" and fish_per_team is not None and f"demo_{fish_per_team}v{fish_per_team}" in known:
         return f"demo_{fish_per_team}v{fish_per_team}"
     if name == "parametric" and PARAMETRIC in known:
@@ -79,11 +88,11 @@ def resolve_name(name: str, fish_per_team: int | None = None) -> str:
     )
 
 
-def get_policy(name: str, field: Any = None, fish_per_team: int | None = None) -> Any:
-    """The registered :class:`Policy` called ``name`` (aliases resolved), closed over the pool ``field``."""
-    name = resolve_name(name, fish_per_team)
-    mod = _strategies_module()
-    return mod.get(name) if field is None else mod.get(name, field=field)
+def get_policy(name: str, field: Any = None, fish_per_team: int | None = None, mission: Any = None) -> Any:
+    """The registered :class:`Policy` called ``name`` (aliases resolved), closed over the mission (or only
+    its pool ``field``)."""
+    name = resolve_name(name, fish_per_team, mission)
+    return _strategies_module().get(name, field=field, mission=mission)
 
 
 def gain_bounds(name: str, policy: Any) -> tuple[Any, Any]:
@@ -117,19 +126,21 @@ def gain_bounds(name: str, policy: Any) -> tuple[Any, Any]:
     )
 
 
-def gain_space(name: str, field: Any = None) -> GainSpace:
+def gain_space(name: str, field: Any = None, mission: Any = None) -> GainSpace:
     """The :class:`GainSpace` of registered strategy ``name`` (defaults and bounds from the strategy)."""
-    policy = get_policy(name, field)
-    lower, upper = gain_bounds(resolve_name(name), policy)
+    policy = get_policy(name, field, mission=mission)
+    lower, upper = gain_bounds(resolve_name(name, mission=mission), policy)
     return GainSpace.from_pytrees(policy.default_params, lower, upper)
 
 
-def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None) -> Contestant:
+def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None, mission: Any = None
+                  ) -> Contestant:
     """Resolve a strategy spec (see the module docstring) into a :class:`Contestant`.
 
     Args:
-      spec: the spec. field: the mission's pool geometry (``mission.params.field``; strategies close over
-        it). fish_per_team: the mission's F (resolves the ``demo`` alias to ``demo_<F>v<F>``).
+      spec: the spec. mission: the mission it plays (strategies close over its constants; resolves the
+        ``demo`` and ``parametric`` aliases). Without a mission: field, the pool geometry
+        (``mission.params.field``), and fish_per_team, the F that resolves ``demo`` to ``demo_<F>v<F>``.
 
     Raises:
       ValueError: unknown strategy, a malformed or mismatched tuned file. FileNotFoundError: missing file.
@@ -143,6 +154,8 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
         label, rest = m.group(1), m.group(2)
     else:
         rest = spec
+    if mission is not None:
+        field, fish_per_team = mission.params.field, mission.fish_per_team
     if rest.endswith(".py"):
         policy = policy_from_file(rest, field)
         return Contestant(label=label or os.path.basename(rest)[:-3], base=rest, policy=policy,
@@ -155,8 +168,8 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     else:
         base = rest
     if path is None:
-        base = resolve_name(base, fish_per_team)
-        policy = get_policy(base, field)
+        base = resolve_name(base, fish_per_team, mission)
+        policy = get_policy(base, field, mission=mission)
         return Contestant(
             label=label or base, base=base, policy=policy, params=policy.default_params, spec=spec
         )
@@ -166,9 +179,9 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     base = base or doc.get("strategy")
     if not base:
         raise ValueError(f"tuned gains file {path}: names no base strategy; use STRATEGY@{path}")
-    base = resolve_name(base, fish_per_team)
-    policy = get_policy(base, field)
-    params = load_params(base, doc["gains"], what=f"tuned gains file {path}", field=field)
+    base = resolve_name(base, fish_per_team, mission)
+    policy = get_policy(base, field, mission=mission)
+    params = load_params(base, doc["gains"], what=f"tuned gains file {path}", field=field, mission=mission)
     return Contestant(label=label or f"{base}@{path}", base=base, policy=policy, params=params, spec=spec)
 
 
@@ -196,12 +209,13 @@ def policy_from_file(path: str, field: Any = None) -> Any:
     return pol
 
 
-def load_params(base: str, gains: dict[str, float], what: str = "tuned gains", field: Any = None) -> Any:
+def load_params(base: str, gains: dict[str, float], what: str = "tuned gains", field: Any = None,
+                mission: Any = None) -> Any:
     """Named gains -> a parameter pytree for strategy ``base`` (every gain must be named; bounds not enforced
     here, so hand-edited files can go outside the tuning box)."""
-    policy = get_policy(base, field)
+    policy = get_policy(base, field, mission=mission)
     try:
-        space = gain_space(base, field)
+        space = gain_space(base, field, mission=mission)
     except ValueError:
         # A strategy without bounds can still load named params: build an unbounded view of its defaults.
         space = GainSpace.from_pytrees(policy.default_params, policy.default_params, policy.default_params)

@@ -102,45 +102,22 @@ def instantiate(cls: type, where: str = "") -> IStrategy:
     return obj
 
 
-def _registry() -> Any:
-    try:
-        import strategies  # the built-in strategies package (absent when installed without it)
-    except ImportError:
-        return None
-    return strategies if callable(getattr(strategies, "istrategy", None)) else None
-
-
-def _builtin(name: str) -> IStrategy | None:
-    """A new instance of built-in strategy ``name``'s IStrategy twin; None if there is no such name."""
-    reg = _registry()
-    if reg is None:
-        return None
-    try:
-        cls = reg.istrategy(name)
-    except KeyError:
-        return None
-    if cls is None:  # a batch JAX policy without a hand-written twin: run the policy itself
-        from .policy_strategy import PolicyStrategy  # noqa: PLC0415
-
-        return PolicyStrategy.from_spec(name)
-    return instantiate(cls, where=name) if isinstance(cls, type) else cls
-
-
-def _search_aliases() -> tuple[str, ...]:
-    """The strategy-name aliases of :mod:`search.loading` (``demo``, ``parametric``), if it is installed."""
-    try:
-        from search.loading import ALIASES  # noqa: PLC0415
-    except ImportError:
-        return ()
-    return ALIASES
-
-
 def builtin_names() -> list[str]:
-    """Names of the built-in strategies (empty if the package is absent)."""
-    reg = _registry()
-    if reg is None:
-        return []
-    return sorted(reg.names())
+    """Names of the strategies the installed providers know (:mod:`urwpg_jax.plugins`; empty if none)."""
+    from ..plugins import provided_names  # noqa: PLC0415
+
+    return provided_names()
+
+
+def _provided(spec: str) -> IStrategy | None:
+    """The first provider's IStrategy for ``spec`` (:mod:`urwpg_jax.plugins`), or None."""
+    from ..plugins import providers  # noqa: PLC0415
+
+    for p in providers():
+        obj = p.istrategy(spec)
+        if obj is not None:
+            return obj
+    return None
 
 
 def load_strategy(spec: Any) -> IStrategy:
@@ -156,19 +133,17 @@ def load_strategy(spec: Any) -> IStrategy:
         return instantiate(spec)
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
-        if s.endswith(".json") or "@" in s or s in _search_aliases():
-            from .policy_strategy import PolicyStrategy  # noqa: PLC0415  (tuned gains or a search alias)
-
-            return PolicyStrategy.from_spec(s)
-        if s.endswith(".py") or os.sep in s or Path(s).is_file():
+        if s.endswith(".py") or (not s.endswith(".json") and "@" not in s
+                                 and (os.sep in s or Path(s).is_file())):
             return load_file(s)
-        obj = _builtin(s)
+        obj = _provided(s)
         if obj is not None:
             return obj
         names = builtin_names()
         raise StrategyLoadError(
-            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy) nor a built-in "
-            f"strategy; built-in names: {', '.join(names) if names else 'none available'}"
+            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy) nor a strategy the "
+            f"installed packages know (built-in names: {', '.join(names) if names else 'none available'}; tuned "
+            "gains: runs/NAME/mean.json or striker@runs/NAME/best.json)"
         )
     raise StrategyLoadError(f"cannot use a {type(spec).__name__} as a strategy; give an IStrategy object, a "
                             "strategy class, a .py path or a built-in name")

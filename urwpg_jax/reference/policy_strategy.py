@@ -10,6 +10,8 @@ policies (all built-ins) decide exactly as in a batch rollout.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from typing import Any
 
 import jax
@@ -35,13 +37,34 @@ def _team_view(team: Team) -> TeamView:
     )
 
 
-def observation_from_mission(mission: Mission, team_id: int) -> Observation:
-    """The :class:`Observation` of team ``TeamsRef[team_id]`` from a ``Mission`` view (no noise is added)."""
-    own, opp = mission.TeamsRef[team_id], mission.TeamsRef[1 - team_id]
+def _empty_view() -> TeamView:
+    z = jnp.zeros((0,), jnp.float32)
+    return TeamView(pos=jnp.zeros((0, 2), jnp.float32), theta=z, v=z, vdir=z, omega=z,
+                    hull=jnp.zeros((0, 7, 2), jnp.float32))
+
+
+@functools.cache
+def _simulator_mission(menu_name: str) -> Any:
+    """The simulator's mission for a Mission view's ``CommonPara.Name`` (any of the mission's names)."""
+    from .. import missions  # noqa: PLC0415
+
+    return missions.make(menu_name)
+
+
+def observation_from_mission(mission: Mission, team_id: int, sim: Any = None) -> Observation:
+    """The :class:`Observation` of team ``TeamsRef[team_id]`` from a ``Mission`` view (no noise is added).
+
+    ``sim`` (the simulator's mission; default: the one named by ``CommonPara.Name``) turns the view's
+    ``HtMissionVariables`` into the policy's ``obs.info``.
+    """
+    own = mission.TeamsRef[team_id]
+    opp_view = _team_view(mission.TeamsRef[1 - team_id]) if len(mission.TeamsRef) == 2 else _empty_view()
+    opp_score = mission.TeamsRef[1 - team_id].Para.Score if len(mission.TeamsRef) == 2 else 0
     balls = mission.EnvRef.Balls
     cp = mission.CommonPara
+    sim = _simulator_mission(cp.Name) if sim is None else sim
     return Observation(
-        own=_team_view(own), opp=_team_view(opp),
+        own=_team_view(own), opp=opp_view,
         ball_pos=jnp.asarray(np.array([[b.PositionMm.X, b.PositionMm.Z] for b in balls], F32).reshape(-1, 2)),
         ball_v=jnp.asarray(np.array([b.VelocityMmPs for b in balls], F32)),
         ball_vdir=jnp.asarray(np.array([b.VelocityDirectionRad for b in balls], F32)),
@@ -51,7 +74,8 @@ def observation_from_mission(mission: Mission, team_id: int) -> Observation:
         remaining_cycles=jnp.asarray(cp.RemainingCycles, jnp.int32),
         total_seconds=jnp.asarray(cp.TotalSeconds, jnp.int32),
         period=jnp.asarray(int(mission.HtMissionVariables.get("CompetitionPeriod", "0")), jnp.int32),
-        own_score=jnp.asarray(own.Para.Score, jnp.int32), opp_score=jnp.asarray(opp.Para.Score, jnp.int32),
+        own_score=jnp.asarray(own.Para.Score, jnp.int32), opp_score=jnp.asarray(opp_score, jnp.int32),
+        info=sim.info_from_variables(dict(mission.HtMissionVariables)),
     )
 
 
@@ -59,18 +83,24 @@ class PolicyStrategy:
     """An ``IStrategy`` driven by a batch :class:`Policy`.
 
     Args:
-      policy: the policy. params: its parameter pytree (default: ``policy.default_params``).
-      name: the team name ``GetTeamName`` returns (default: the policy's name). seed: policy key seed.
+      policy: the policy, or None to bind one at the first call with ``binder``.
+      params: its parameter pytree (default: ``policy.default_params``).
+      name: the team name ``GetTeamName`` returns (default: the policy's name, or the spec). seed: policy key
+        seed. spec: the strategy spec it came from (for messages).
+      binder: ``binder(sim_mission) -> (policy, params, label)``, called at the first ``GetDecision`` with the
+        simulator's mission the view names (strategies close over the mission's constants).
     """
 
     def __init__(self, policy: Policy | None, params: Any = None, name: str | None = None, seed: int = 0,
-                 spec: str | None = None) -> None:
-        if policy is None and spec is None:
-            raise ValueError("PolicyStrategy needs a policy or a strategy spec")
+                 spec: str | None = None, binder: Callable[[Any], tuple[Policy, Any, str]] | None = None) -> None:
+        if policy is None and binder is None:
+            raise ValueError("PolicyStrategy needs a policy or a binder")
         self.spec = spec
+        self._binder = binder
         self._seed = int(seed)
         self._calls = 0
         self._state: Any = None
+        self._sim: Any = None
         self.name = name or (policy.name if policy is not None else str(spec))
         self.policy: Policy | None = None
         if policy is not None:
@@ -81,29 +111,18 @@ class PolicyStrategy:
         self.params = policy.default_params if params is None else params
         self._decide = jax.jit(lambda p, o, k, s: policy.decide(p, o, k, s))
 
-    @classmethod
-    def from_spec(cls, spec: str, seed: int = 0) -> PolicyStrategy:
-        """A strategy from a spec (``striker``, ``runs/x/mean.json``, ``striker@best.json``, see
-        :mod:`search.loading`), built at the first call when the field and team size are known."""
-        return cls(None, spec=spec, seed=seed)
-
-    def _bind_spec(self, mission: Mission) -> None:
-        from search.loading import load_strategy  # noqa: PLC0415 (search depends on the simulator)
-
-        from ..params import FIELD_4500  # noqa: PLC0415
-
-        field = FIELD_4500 if mission.EnvRef.FieldInfo.FieldLengthXMm == FIELD_4500.length_x else None
-        c = load_strategy(str(self.spec), field=field, fish_per_team=mission.CommonPara.FishCntPerTeam)
-        self._bind(c.policy, c.params)
-
     def GetTeamName(self) -> str:  # noqa: N802 (the original's name)
         return self.name
 
     def GetDecision(self, mission: Mission, teamId: int) -> list[Decision]:  # noqa: N802, N803
+        if self._sim is None:
+            self._sim = _simulator_mission(mission.CommonPara.Name)
         if self.policy is None:
-            self._bind_spec(mission)
+            assert self._binder is not None
+            policy, params, _ = self._binder(self._sim)
+            self._bind(policy, params)
         assert self.policy is not None
-        obs = observation_from_mission(mission, teamId)
+        obs = observation_from_mission(mission, teamId, self._sim)
         if self._state is None:
             self._state = self.policy.init_state(mission.CommonPara.FishCntPerTeam)
         key = jax.random.fold_in(jax.random.key(self._seed), self._calls)

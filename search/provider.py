@@ -1,0 +1,43 @@
+"""The search's strategy specs as a :class:`urwpg_jax.plugins.StrategyProvider`: any spec
+:func:`search.loading.load_strategy` resolves (built-in names, the aliases ``demo``/``parametric``, tuned
+gains files ``runs/x/mean.json`` or ``striker@runs/x/best.json``) plays in the reference adapter as its
+JAX policy (:class:`urwpg_jax.reference.policy_strategy.PolicyStrategy`), bound to the mission it is handed."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from .loading import ALIASES, load_strategy, strategy_names
+
+
+def _is_search_spec(spec: str) -> bool:
+    s = spec.strip()
+    if "=" in s and not os.path.exists(s):  # label=spec
+        s = s.split("=", 1)[1]
+    return s.endswith(".json") or "@" in s or s in ALIASES or s in strategy_names()
+
+
+class SearchProvider:
+    """Names: the aliases (the built-in names come from the strategies package)."""
+
+    priority = 20
+
+    def names(self) -> list[str]:
+        return list(ALIASES)
+
+    def istrategy(self, spec: str) -> Any | None:
+        if not _is_search_spec(spec):
+            return None
+        from urwpg_jax.reference.policy_strategy import PolicyStrategy
+
+        def bind(mission: Any) -> tuple[Any, Any, str]:
+            c = load_strategy(spec, mission=mission)
+            return c.policy, c.params, c.label
+
+        return PolicyStrategy(None, spec=spec, binder=bind)
+
+
+def provider() -> SearchProvider:
+    """The entry point of the search in the ``urwpg_jax.strategies`` group."""
+    return SearchProvider()
