@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -111,34 +110,31 @@ def match_keys(seed: int, stream: int, n: int) -> Any:
 
 def rollout_scores(
     mission: Any,
-    policies: tuple[Any, Any],
-    params: tuple[Any, Any],
+    policies: tuple[Any, ...],
+    params: tuple[Any, ...],
     keys: Any,
     num_cycles: int,
     ball_advance: bool = False,
 ) -> np.ndarray:
-    """Run ``len(keys)`` matches with per-match params in one batched rollout.
+    """Run ``len(keys)`` matches with per-match params (one policy per slot) in one batched rollout.
 
     Returns:
-      (B, 2) int goals by slot; with ``ball_advance`` a (B, 4) float array: goals, then each slot's mean ball
-      advance over the match (ball x towards the goal that slot attacks, divided by half the pool length, so
-      in [-1, 1]; the LEFT team attacks +x and the sides swap at the half-court exchange).
+      (B, S) results by slot: goals (int) in two-team missions, the mission's measure (float) in one-team
+      missions; with ``ball_advance`` a (B, 2 S) float array: the results, then each slot's mean progress
+      over the match (``Mission.progress``, in [-1, 1]; in water polo the ball's advance towards the goal the
+      slot attacks, the sides swapping at the half-court exchange).
     """
     from urwpg_jax import rollout as ro
 
-    kwargs: dict[str, Any] = {}
-    sig = inspect.signature(ro.rollout).parameters
-    if "policy_params_batched" in sig:
-        kwargs["policy_params_batched"] = (True, True)
-    res = ro.rollout(mission, policies, params, keys, num_cycles, record=ball_advance, **kwargs)
-    scores = np.asarray(res.scores).astype(np.int64)
+    res = ro.rollout(mission, tuple(policies), tuple(params), keys, num_cycles,
+                     policy_params_batched=(True,) * len(policies), progress=ball_advance)
+    if mission.num_teams == 1:
+        out = np.asarray(res.measure, np.float64)
+    else:
+        out = np.asarray(res.scores).astype(np.int64)
     if not ball_advance:
-        return scores
-    traj = res.trajectory
-    x = traj.balls.pos[:, 1:, 0, 0]  # (B, T) ball 0 x [mm] after each cycle
-    slot0_left = ~traj.exchanged[:, 1:]  # slot 0 plays LEFT iff not exchanged
-    adv0 = np.asarray(((x * (2 * slot0_left - 1)).mean(axis=1)) / (mission.field.length_x / 2), np.float64)
-    return np.concatenate([scores.astype(np.float64), adv0[:, None], -adv0[:, None]], axis=1)
+        return out
+    return np.concatenate([out.astype(np.float64), np.asarray(res.progress, np.float64)], axis=1)
 
 
 def play(
@@ -196,7 +192,9 @@ class EvalStats:
       win_rate, draw_rate, loss_rate: fractions of matches. goals_for, goals_against: means per match.
       n_matches: () int matches per candidate.
       ball_advance: mean ball advance towards the goal the candidate attacks, in [-1, 1] (zeros when not
-        measured; see :func:`rollout_scores`).
+        measured; see :func:`rollout_scores`); in other missions the mission's progress signal.
+      measure_name: None in two-team matches (goal difference); in one-team missions the measure the
+        "goal difference" holds (the opponent scores 0; :mod:`search.solo`).
     """
 
     goal_diff: np.ndarray
@@ -208,9 +206,11 @@ class EvalStats:
     goals_against: np.ndarray
     n_matches: int
     ball_advance: np.ndarray | None = None
+    measure_name: str | None = None
 
     @classmethod
-    def from_goals(cls, own: np.ndarray, opp: np.ndarray, advance: np.ndarray | None = None) -> EvalStats:
+    def from_goals(cls, own: np.ndarray, opp: np.ndarray, advance: np.ndarray | None = None,
+                   measure_name: str | None = None) -> EvalStats:
         """Statistics from (P, n) goals scored and conceded by each candidate in each of its n matches (and,
         optionally, (P, n) ball advance)."""
         own, opp = np.asarray(own, np.float64), np.asarray(opp, np.float64)
@@ -229,6 +229,7 @@ class EvalStats:
             ball_advance=np.zeros(d.shape[0])
             if advance is None
             else np.asarray(advance, np.float64).mean(axis=1),
+            measure_name=measure_name,
         )
 
     def row(self, i: int) -> dict[str, float]:
@@ -243,6 +244,7 @@ class EvalStats:
             "goals_against": float(self.goals_against[i]),
             "n_matches": self.n_matches,
             "ball_advance": float(self.ball_advance[i]) if self.ball_advance is not None else 0.0,
+            **({"measure_name": self.measure_name} if self.measure_name else {}),
         }
 
 

@@ -19,7 +19,10 @@ def _pyplot() -> Any:
     return plt
 
 
-def _fmt_stats(s: dict[str, float]) -> str:
+def _fmt_stats(s: dict[str, Any]) -> str:
+    if s.get("measure_name"):  # a one-team mission: the "goal difference" is the mean measure
+        return (f"{s['measure_name']} {s['goal_diff']:.3f} +- {1.96 * s['goal_diff_se']:.3f} (95%) over "
+                f"{s['n_matches']} runs")
     return (
         f"goal diff {s['goal_diff']:+.3f} +- {1.96 * s['goal_diff_se']:.3f} (95%), win {s['win_rate']:.1%} "
         f"draw {s['draw_rate']:.1%} loss {s['loss_rate']:.1%}, goals {s['goals_for']:.2f}:"
@@ -34,9 +37,10 @@ def tune_report(result: Any, space: GainSpace, config: dict[str, Any]) -> str:
         f"urwpg tune: strategy {config['strategy']}",
         f"  run: {run}",
         f"  settings: {st}",
-        f"  loss = {config['loss']} (minimised): minus mean goal difference per match "
-        "(candidate minus opponent)"
-        + (f" and minus {st['shaping']:g} x mean ball advance (in [-1, 1])" if st.get("shaping") else ""),
+        f"  loss = {config['loss']} (minimised): "
+        + (f"minus mean {run['measure']} per run" if run.get("measure") else
+           "minus mean goal difference per match (candidate minus opponent)")
+        + (f" and minus {st['shaping']:g} x mean progress (in [-1, 1])" if st.get("shaping") else ""),
         f"  generations done: {result.generations_done}",
         "",
     ]
@@ -101,6 +105,19 @@ def tune_plots(result: Any, space: GainSpace, out_dir: str) -> None:
     ax.set_title("tuned gains against the defaults")
     fig.tight_layout()
     fig.savefig(os.path.join(out_dir, "gains.png"), dpi=110)
+    plt.close(fig)
+
+
+def ranking_plot(labels: list[str], mean: np.ndarray, half_ci: np.ndarray, measure_name: str, path: str) -> None:
+    """Horizontal bars of the mean measure with 95 % intervals, best on top (one-team rankings)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 0.45 * len(labels) + 1.2))
+    y = np.arange(len(labels))[::-1]
+    ax.barh(y, mean, xerr=np.nan_to_num(half_ci), color="#4c78a8", capsize=3)
+    ax.set_yticks(y, labels)
+    ax.set_xlabel(f"mean {measure_name} (95% CI)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 

@@ -129,7 +129,7 @@ def test_play__prints_the_result_and_writes_a_replay(sim: Any, tmp_path: Path,
     from urwpg_jax.replay import load_replay
 
     out = tmp_path / "m.npz"
-    code = play.run(_play_args(mission=sim, left=str(TEMPLATES / "strategy3v3.py"), right="demo_3v3",
+    code = play.run(_play_args(mission=sim, strategies=[str(TEMPLATES / "strategy3v3.py"), "demo_3v3"],
                                replay=str(out)))
     text = capsys.readouterr().out
     assert code == 0
@@ -144,7 +144,7 @@ def test_play__renders_a_gif(sim: Any, tmp_path: Path, capsys: pytest.CaptureFix
     from PIL import Image
 
     gif = tmp_path / "m.gif"
-    assert play.run(_play_args(mission=sim, left="demo_3v3", right="demo_3v3", render=str(gif),
+    assert play.run(_play_args(mission=sim, strategies=["demo_3v3", "demo_3v3"], render=str(gif),
                                render_every=100)) == 0
     assert f"animation written to {gif}" in capsys.readouterr().out
     with Image.open(gif) as im:
@@ -163,7 +163,7 @@ def test_play__strategy_error_keeps_the_record(sim: Any, tmp_path: Path,
             def GetDecision(self, mission, teamId):
                 return [Decision(1, 7)]
     """))
-    code = play.run(_play_args(mission=sim, left="demo_3v3", right=str(bad)))
+    code = play.run(_play_args(mission=sim, strategies=["demo_3v3", str(bad)]))
     captured = capsys.readouterr()
     assert code == 1
     assert "after 1 cycles (not finished)" in captured.out

@@ -209,23 +209,41 @@ def test_eval_stats__from_goals() -> None:
     assert (st.win_rate[0], st.draw_rate[0], st.loss_rate[0]) == (0.5, 0.25, 0.25)
 
 
-def test_rollout_scores__ball_advance_follows_the_side_each_slot_attacks(monkeypatch) -> None:
-    """Ball advance: +x for the LEFT slot, flipped after the half-court exchange, scaled by half the pool."""
-    import types
+def test_water_polo_progress__ball_advance_follows_the_side_each_slot_attacks() -> None:
+    """Ball advance: +x over half the pool for the LEFT slot, flipped after the half-court exchange."""
+    import jax
+    import jax.numpy as jnp
 
-    import urwpg_jax.rollout as ro
+    import urwpg_jax
 
-    x = np.array([[750.0, 750.0, -1500.0, -1500.0]])  # (B=1, T+1=4): initial state, then 3 cycles
-    exchanged = np.array([[False, False, True, True]])  # sides swap before cycle 2
-    traj = types.SimpleNamespace(
-        balls=types.SimpleNamespace(pos=np.stack([x, np.zeros_like(x)], -1)[:, :, None]), exchanged=exchanged
-    )
-    fake = types.SimpleNamespace(scores=np.array([[2, 1]]), trajectory=traj)
-    monkeypatch.setattr(ro, "rollout", lambda *a, **k: fake)
-    mission = types.SimpleNamespace(field=types.SimpleNamespace(length_x=3000))
-    out = ev.rollout_scores(mission, (None, None), ((), ()), np.zeros((1, 2)), 3, ball_advance=True)
-    # slot 0: left at cycle 1 (+0.5), right at cycles 2-3 (ball at -1500 = its attacking goal line: +1, +1)
-    np.testing.assert_allclose(out, [[2.0, 1.0, (0.5 + 1 + 1) / 3, -(0.5 + 1 + 1) / 3]])
+    m = urwpg_jax.make("match3v3")
+    s = m.init(jax.random.key(0))
+
+    def at(x: float, exchanged: bool):  # noqa: ANN202
+        return s.replace(balls=s.balls.replace(pos=s.balls.pos.at[0, 0].set(x)), exchanged=jnp.asarray(exchanged))
+
+    assert np.asarray(m.progress(at(750.0, False))).tolist() == [0.5, -0.5]
+    assert np.asarray(m.progress(at(-1500.0, True))).tolist() == [1.0, -1.0]  # slot 0 now attacks -x
+
+
+def test_rollout_scores__progress_is_the_mean_over_the_cycles() -> None:
+    """rollout(progress=True) averages Mission.progress over the T states after each cycle, per slot."""
+    import jax
+
+    import urwpg_jax
+    from urwpg_jax import engine
+    from urwpg_jax.policy import constant_policy
+    from urwpg_jax.rollout import rollout
+
+    m = urwpg_jax.make("match1v1", noise=False, total_seconds=2, collide=engine.no_collisions)
+    pol = constant_policy(14, 7)
+    keys = jax.random.split(jax.random.key(0), 2)
+    res = rollout(m, (pol, pol), keys=keys, num_cycles=24, record=True, progress=True)
+    rows = jax.tree_util.tree_map(lambda a: a[:, 1:], res.trajectory)  # the states after cycles 1..T
+    per = jax.vmap(jax.vmap(m.progress))(rows)  # (B, T, 2)
+    np.testing.assert_allclose(np.asarray(res.progress), np.asarray(per).mean(axis=1), rtol=1e-6)
+    out = ev.rollout_scores(m, (pol, pol), ((), ()), keys, 24, ball_advance=True)
+    assert out.shape == (2, 4)
 
 
 def test_loss_from_stats__shaping_breaks_goal_ties_only() -> None:

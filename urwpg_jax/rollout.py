@@ -53,6 +53,7 @@ class RolloutResult:
       done: (B,) bool the match finished within T cycles.
       final: MatchState with leading axis B, the last state.
       trajectory: MatchState with leading axes (B, T+1) (initial state, then each cycle), or None.
+      progress: (B, S) float32 the mean over the T cycles of ``Mission.progress`` (with ``progress=True``).
     """
 
     scores: jax.Array
@@ -64,6 +65,7 @@ class RolloutResult:
     final: MatchState
     trajectory: MatchState | None = None
     measure: jax.Array | None = None
+    progress: jax.Array | None = None
 
 
 def _goal_table(scores_t: jax.Array, capacity: int, initial: jax.Array | None = None
@@ -117,7 +119,8 @@ def _decide(mission: Mission, policies: tuple[Policy, ...], pparams: tuple[Any, 
 
 def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles: int, record: bool,
                initial_decisions: str, goal_capacity: int, batched: tuple[bool, ...], keys: jax.Array,
-               pparams: tuple[Any, ...], dec_seq: jax.Array | None) -> tuple[Any, ...]:
+               pparams: tuple[Any, ...], dec_seq: jax.Array | None, progress: bool = False
+               ) -> tuple[Any, ...]:
     """B matches in lockstep: a scan over cycles of :func:`engine.step_batch` (the collision pass is batched
     as a whole), with the per-match parts vmapped. Keys derive per match exactly as for one match alone."""
     f, nt = mission.fish_per_team, mission.num_teams
@@ -140,7 +143,7 @@ def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles
         pstate, d0 = tuple(() for _ in range(nt)), rest
 
     def body(carry: tuple[Any, ...], xs: tuple[jax.Array, Any]) -> tuple[tuple[Any, ...], Any]:
-        state, d, ps = carry
+        state, d, ps, acc = carry
         k, d_given = xs
         kk = jax.vmap(jax.random.split)(k)
         k_step, k_dec = kk[:, 0], kk[:, 1]
@@ -156,11 +159,14 @@ def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles
                     lambda o, n_: jnp.where(ab.reshape((b,) + (1,) * (o.ndim - 1)), o, n_), ps, ps_new)
             d, ps = d_new, ps_new
         out = (new.scores, new) if record else (new.scores,)
-        return (new, d, ps), out
+        if progress:
+            acc = acc + jax.vmap(mission.progress)(new)
+        return (new, d, ps, acc), out
 
     step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, num_cycles))(k_run), 0, 1)  # (T, B)
     dec_t = jnp.swapaxes(dec_seq, 0, 1) if dec_seq is not None else jnp.zeros((num_cycles, b), I32)
-    (final, _, _), outs = jax.lax.scan(body, (state0, d0, pstate), (step_keys, dec_t))
+    acc0 = jnp.zeros((b, nt), jnp.float32)
+    (final, _, _, acc), outs = jax.lax.scan(body, (state0, d0, pstate, acc0), (step_keys, dec_t))
     scores_bt = jnp.swapaxes(outs[0], 0, 1)  # (B, T, S)
     goal_cycles, goal_slots = jax.vmap(lambda sc, s0: _goal_table(sc, goal_capacity, s0))(scores_bt,
                                                                                            state0.scores)
@@ -176,7 +182,8 @@ def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles
     fouls = getattr(final.rules, "fouls", None)
     fouls = jnp.zeros((b, nt), I32) if fouls is None else fouls
     measure = jax.vmap(mission.measure)(final)
-    return s, winner, goal_cycles, goal_slots, fouls, final.done, final, traj, measure
+    prog = acc / jnp.float32(num_cycles) if progress else None
+    return s, winner, goal_cycles, goal_slots, fouls, final.done, final, traj, measure, prog
 
 
 _CACHE: dict[Any, Any] = {}
@@ -249,11 +256,12 @@ def split_devices(batch: int, devices: int | None = None) -> int:
 
 def _compiled(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles: int, record: bool,
               initial_decisions: str, goal_capacity: int, batched: tuple[bool, ...], open_loop: bool,
-              devices: int) -> Any:
+              devices: int, progress: bool = False) -> Any:
     """The jitted rollout, a function of (keys, policy params per slot) plus the decisions when open-loop; with
     devices > 1 each device plays its share of the matches (``shard_map``). Returns (function, the input
     shardings to place its arguments with, or None on one device)."""
-    key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop, devices)
+    key = (mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched, open_loop, devices,
+           progress)
     hit = _CACHE.get(key)
     if hit is None:
         nt = mission.num_teams
@@ -261,7 +269,7 @@ def _compiled(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles:
         def run(keys: jax.Array, *rest: Any) -> Any:
             pp, dec = rest[:nt], (rest[nt] if open_loop else None)
             return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
-                              keys, pp, dec)
+                              keys, pp, dec, progress)
         if devices == 1:
             hit = (_Rollout(jax.jit(run), False), None)
         else:
@@ -284,7 +292,7 @@ def compiled_rollout(mission: Mission, policies: tuple[Policy, ...], num_cycles:
     """The closed-loop rollout that :func:`rollout` runs (default options, unbatched policy params), for
     callers that time its compile apart (``urwpg bench``: ``fn.compile(*args)``): ``fn(keys, *params)``
     (one params pytree per slot) returns (scores, winner, goal_cycles, goal_slots, fouls, done, final,
-    trajectory, measure); the shardings (None on one device) place its arguments on the devices."""
+    trajectory, measure, progress); the shardings (None on one device) place its arguments on the devices."""
     pols = tuple(policies)
     return _compiled(mission, pols, int(num_cycles), False, "rest", DEFAULT_GOAL_CAPACITY,
                      (False,) * len(pols), False, int(devices))
@@ -294,7 +302,8 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
             policy_params: tuple[Any, ...] | None = None, keys: jax.Array | None = None,
             num_cycles: int | None = None, record: bool = False, decisions: jax.Array | None = None,
             policy_params_batched: tuple[bool, ...] | None = None, initial_decisions: str = "rest",
-            goal_capacity: int = DEFAULT_GOAL_CAPACITY, devices: int | None = None) -> RolloutResult:
+            goal_capacity: int = DEFAULT_GOAL_CAPACITY, devices: int | None = None,
+            progress: bool = False) -> RolloutResult:
     """Play B matches for a fixed number of cycles.
 
     Args:
@@ -313,6 +322,7 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
       goal_capacity: G, the number of scoring events kept in ``goal_cycles``/``goal_slots``.
       devices: split the batch across up to this many local devices (None: all; see :func:`split_devices`).
         The ``urwpg`` command gives XLA one host CPU device per core; a plain Python process has one.
+      progress: also return the mean of ``Mission.progress`` over the cycles (a shaping signal for search).
     """
     if keys is None:
         raise ValueError("rollout: keys is required, a (B,) array of PRNG keys (e.g. jax.random.split(key, B))")
@@ -352,10 +362,10 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
             raise ValueError(f"rollout: policy_params_batched has {len(batched)} entries; give one per slot ({nt})")
     n_dev = split_devices(b, devices)
     fn, shardings = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched,
-                              open_loop, n_dev)
+                              open_loop, n_dev, bool(progress))
     args = (keys, *pp) + ((decisions,) if open_loop else ())
     if shardings is not None:  # place each input on the mesh (batched ones split, the rest replicated)
         args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings, strict=True))
-    s, w, gc, gs, fouls, done, final, traj, measure = fn(*args)
+    s, w, gc, gs, fouls, done, final, traj, measure, prog = fn(*args)
     return RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done, final=final,
-                         trajectory=traj, measure=measure)
+                         trajectory=traj, measure=measure, progress=prog)

@@ -7,7 +7,9 @@ import argparse
 
 def add_mission(p: argparse.ArgumentParser) -> None:
     """``--mission NAME`` (default match3v3)."""
-    p.add_argument("--mission", default="match3v3", help="mission name (see urwpg_jax.missions.names())")
+    p.add_argument("--mission", default="match3v3",
+                   help="mission: its registry name (match3v3, rainbow_ball_race, ...), the original's class name "
+                        "(Match3V3) or menu name (水球3VS3); see urwpg_jax.missions.names()")
 
 
 def add_physics(p: argparse.ArgumentParser) -> None:

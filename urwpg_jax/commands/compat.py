@@ -124,8 +124,9 @@ def _as_policy(obj: Any, where: str) -> Any:
                      "returning one")
 
 
-def resolve_twin(strategy: Any, policy: Any, field: Any) -> Any:
-    """The JAX policy twin of ``strategy`` (see the module docstring for the rules)."""
+def resolve_twin(strategy: Any, policy: Any, field: Any, mission: Any = None) -> Any:
+    """The JAX policy twin of ``strategy`` (see the module docstring for the rules); ``mission``: the mission
+    object built-in policies close over (or only its pool ``field``)."""
     if policy is not None:
         return _load_policy_spec(policy) if isinstance(policy, str) else _as_policy(policy, "policy")
     if isinstance(strategy, (str, os.PathLike)):
@@ -142,7 +143,7 @@ def resolve_twin(strategy: Any, policy: Any, field: Any) -> Any:
         except ImportError as exc:  # pragma: no cover - the package ships with the project
             raise ValueError(f"{s!r}: the strategies package is not importable; give --policy") from exc
         try:
-            return strategies.get(s, field=field)
+            return strategies.get(s, field=field, mission=mission)
         except KeyError as exc:
             raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from exc
     raise ValueError("give the twin's policy (policy=...) for a strategy object")
@@ -151,8 +152,8 @@ def resolve_twin(strategy: Any, policy: Any, field: Any) -> Any:
 def _describe(path: str, idx: tuple[int, ...], shape: tuple[int, ...], f: int) -> str:
     if not idx:
         return ""
-    fish_leaf = path.startswith(("fish.", "rules.")) or path == "fish_ball_contact"
-    if fish_leaf and shape and shape[0] == 2 * f:  # fish-indexed leaf: fish = slot * F + j
+    fish_leaf = path.startswith(("fish.", "rules.", "contacts."))
+    if fish_leaf and shape and shape[0] % f == 0 and shape[0] // f in (1, 2):  # fish-indexed: slot * F + j
         rest = "".join(f", {k}" for k in idx[1:])
         return f"[slot {idx[0] // f}, fish {idx[0] % f}{rest}]"
     return "[" + ", ".join(str(k) for k in idx) + "]"
@@ -217,16 +218,22 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
     if not seeds:
         raise ValueError("seeds: give at least one seed")
     sim = resolve_mission(mission, noise, physics)
-    twin = resolve_twin(strategy, policy, sim.params.field)
-    opp, opp_twin = (strategy, twin) if opponent is None and opponent_policy is None else (
-        opponent if opponent is not None else strategy,
-        resolve_twin(opponent if opponent is not None else strategy, opponent_policy, sim.params.field))
+    twin = resolve_twin(strategy, policy, sim.params.field, sim)
+    if sim.num_teams == 1:
+        if opponent is not None or opponent_policy is not None:
+            raise ValueError(f"{sim.name} is a one-team mission: there is no opponent")
+        strats, twins = [strategy], (twin,)
+    else:
+        opp, opp_twin = (strategy, twin) if opponent is None and opponent_policy is None else (
+            opponent if opponent is not None else strategy,
+            resolve_twin(opponent if opponent is not None else strategy, opponent_policy, sim.params.field, sim))
+        strats, twins = [strategy, opp], (twin, opp_twin)
     keys = jnp.stack([jax.random.key(int(s)) for s in seeds])
-    res = rollout(sim, (twin, opp_twin), keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
+    res = rollout(sim, twins, keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
     traj = jax.device_get(res.trajectory)
     played = []
     for b, seed in enumerate(seeds):
-        match = Match(sim, [strategy, opp], seed=int(seed))  # a file or name loads a new object per match
+        match = Match(sim, strats, seed=int(seed))  # a file or name loads a new object per match
         error: StrategyError | None = None
         try:
             match.run(cycles)

@@ -1,9 +1,9 @@
-"""``urwpg play``: one match between two strategies in the reference adapter, as the original server plays it.
+"""``urwpg play``: one match in the reference adapter, as the original server plays it.
 
-LEFT and RIGHT are strategy files (``path/to/strategy.py`` holding a class ``Strategy``, e.g. the ported
-templates in ``strategies/templates/``) or built-in strategy names with an IStrategy form. LEFT is strategy
-slot 0 and starts on the left half. Prints the score, the winner, the goals, the fouls and any strategy
-errors.
+The strategies are strategy files (``path/to/strategy.py`` holding a class ``Strategy``, e.g. the ported
+templates in ``strategies/templates/``), built-in strategy names or tuned gains files: two for a two-team
+mission (the first is strategy slot 0 and starts on the left half), one for a one-team mission. Prints the
+score, the winner, the scoring events, the fouls, the mission's own measure and any strategy errors.
 """
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ import sys
 from ._options import add_mission, add_no_noise, add_physics
 
 NAME = "play"
-HELP = "Play one match between two strategies (files or built-in names) and print the result."
+HELP = "Play one match (two strategies, or one in a one-team mission) and print the result."
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("left", metavar="LEFT",
-                   help="strategy of slot 0 (starts on the left half): a .py file or a built-in name")
-    p.add_argument("right", metavar="RIGHT", help="strategy of slot 1: a .py file or a built-in name")
+    p.add_argument("strategies", metavar="STRATEGY", nargs="+",
+                   help="one strategy per team: a .py file, a built-in name or a tuned gains file; in a two-team "
+                        "mission the first is slot 0 (it starts on the left half)")
     add_mission(p)
     p.add_argument("--seconds", type=int, default=None,
                    help="match length in seconds (the original offers 600, 300, 180, 60; default: 600)")
@@ -36,10 +36,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..reference.match import Match, StrategyError
 
-    match = Match(args.mission, [args.left, args.right], seed=args.seed, noise=not args.no_noise,
+    match = Match(args.mission, list(args.strategies), seed=args.seed, noise=not args.no_noise,
                   physics=args.physics, total_seconds=args.seconds)
-    print(f"{args.mission}: {match.team_names[0]} (LEFT, slot 0) vs {match.team_names[1]} (RIGHT, slot 1), "
-          f"{match.sim.total_seconds} s, seed {args.seed}", file=sys.stderr)
+    if match.num_teams == 2:
+        who = f"{match.team_names[0]} (LEFT, slot 0) vs {match.team_names[1]} (RIGHT, slot 1)"
+    else:
+        who = match.team_names[0]
+    print(f"{match.sim.name}: {who}, {match.sim.total_seconds} s, seed {args.seed}", file=sys.stderr)
     failure: StrategyError | None = None
     try:
         result, traj = match.run()
@@ -47,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         failure = exc
         result, traj = exc.record if exc.record is not None else match.record()
     print(result.summary())
-    meta = {"strategies": [args.left, args.right], "seed": args.seed,
+    meta = {"strategies": list(args.strategies), "seed": args.seed,
             "extra": {"team_names": list(result.team_names), "adapter": "urwpg_jax.reference.Match"}}
     if args.replay:
         from ..replay import save_replay

@@ -1,4 +1,5 @@
-"""``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched."""
+"""``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched; in a one-team
+mission a ranking on the mission's measure, every entrant on the same seeds (:mod:`search.solo`)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ NAME = "tournament"
 HELP = (
     "Play a round robin (or a league against --anchor opponents) between strategies over many seeds with "
     "sides swapped; write the W/D/L and goal-difference cross table, Bradley-Terry ratings with confidence "
-    "intervals, and a heatmap to --out."
+    "intervals, and a heatmap to --out. In a one-team mission: a ranking on the mission's own measure, every "
+    "strategy on the same seeds."
 )
 
 
@@ -73,9 +75,10 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 < args.level < 1.0:
         raise ValueError(f"tournament: --level {args.level} must be in (0, 1)")
     mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
-    f, field = mission.fish_per_team, mission.params.field
-    field_ = [load_strategy(s, field, f) for s in specs]
+    field_ = [load_strategy(s, mission=mission) for s in specs]
     labels = unique_labels([c.label for c in field_])
+    if mission.num_teams == 1:
+        return _ranking(args, mission, field_, labels, specs)
     schedule(labels, getattr(args, "anchor", None))  # validate the field and anchors before any compile
     play_fn = simulator_play_fn(
         mission,
@@ -108,4 +111,23 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {args.out}/tournament.json, matches.csv, crosstable.csv, report.txt"
         + ("" if args.no_plots else ", heatmap.png")
     )
+    return 0
+
+
+def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: list[str], specs: list[str]) -> int:
+    """A one-team mission: rank the strategies on the mission's measure over the same seeds."""
+    from search.solo import run_ranking, simulator_solo_play_fn
+
+    if getattr(args, "anchor", None):
+        raise ValueError(f"tournament: --anchor does not apply to {mission.name}, a one-team mission (every "
+                         "strategy plays alone on the same seeds)")
+    play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.total_cycles, seed=args.seed,
+                                     chunk=args.chunk or None, progress=not args.no_progress)
+    result = run_ranking(labels, play_fn, args.seeds, specs=specs, measure_name=mission.measure_name,
+                         bootstrap=args.bootstrap, level=args.level,
+                         settings={"mission": args.mission, "seconds": args.seconds, "seed": args.seed,
+                                   "num_cycles": mission.total_cycles, "noise": not args.no_noise})
+    result.save(args.out, plots=not args.no_plots)
+    print(result.report(), end="")
+    print(f"wrote {args.out}/ranking.json, runs.csv, report.txt" + ("" if args.no_plots else ", ranking.png"))
     return 0

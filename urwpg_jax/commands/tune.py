@@ -9,7 +9,8 @@ from ._options import add_mission, add_no_noise, add_search_outputs
 NAME = "tune"
 HELP = (
     "Tune a strategy's gains with CMA-ES against fixed opponents (loss = minus mean goal difference per "
-    "match; every candidate plays the same seeds on both sides). Rerun with the same --out to resume."
+    "match; every candidate plays the same seeds on both sides), or, in a one-team mission, alone (loss = "
+    "minus the mission's mean measure). Rerun with the same --out to resume."
 )
 
 
@@ -18,8 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--strategy",
         default="parametric",
-        help="strategy to tune: a name with gain bounds (parametric = striker) or a tuned gains "
-        "file to start from (runs/NAME/mean.json)",
+        help="strategy to tune: a name with gain bounds (parametric = the mission's parametric baseline, "
+        "striker in water polo) or a tuned gains file to start from (runs/NAME/mean.json)",
     )
     p.add_argument(
         "--opponent",
@@ -27,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=argparse.SUPPRESS,
         metavar="SPEC",
         help="fixed opponent; repeat for several (default: demo, the mission's official demo); "
-        "names or tuned gains files",
+        "names or tuned gains files; none in one-team missions",
     )
     p.add_argument(
         "--generations", type=int, default=20, help="CMA-ES generations (rerun with more to extend)"
@@ -59,9 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--shaping",
         type=float,
         default=0.0,
-        help="weight W of the mean ball advance (ball x towards the goal attacked, in [-1, 1]) in the loss "
-        "-(goal_diff + W * ball_advance); W in [0, 0.5) so a goal outweighs it. Helps short 0-0 matches "
-        "(records the trajectory)",
+        help="weight W of the mean progress (Mission.progress in [-1, 1]: in water polo the ball's advance "
+        "towards the goal attacked) in the loss -(goal_diff + W * progress); W in [0, 0.5) so a goal "
+        "outweighs it. Helps short 0-0 matches",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the CMA-ES sampler and of the match keys")
     p.add_argument(
@@ -90,15 +91,19 @@ def run(args: argparse.Namespace) -> int:
     import urwpg_jax
     from search.evaluate import MatchEvaluator
     from search.loading import gain_space, load_strategy
+    from search.solo import SoloEvaluator
     from search.tune import SearchSettings, run_search
 
     if args.seconds < 1:
         raise ValueError(f"tune: --seconds {args.seconds} must be >= 1")
     mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
-    f, field = mission.fish_per_team, mission.params.field
-    strat = load_strategy(args.strategy, field, f)
-    opponents = [load_strategy(o, field, f) for o in (getattr(args, "opponent", None) or ["demo"])]
-    space = gain_space(strat.base, field)
+    solo = mission.num_teams == 1
+    strat = load_strategy(args.strategy, mission=mission)
+    given = getattr(args, "opponent", None)
+    if solo and given:
+        raise ValueError(f"tune: {mission.name} is a one-team mission; it has no opponents (drop --opponent)")
+    opponents = [] if solo else [load_strategy(o, mission=mission) for o in (given or ["demo"])]
+    space = gain_space(strat.base, mission=mission)
     start = space.from_params(strat.params)
     space.check_inside(start, what=f"tune: the start ({args.strategy})")
     space = dataclasses.replace(space, default=start)
@@ -116,27 +121,20 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_progress:
         from tqdm.auto import tqdm
 
-        o = len(opponents)
+        per = 1 if solo else len(opponents) * 2
         bar = tqdm(
-            total=(args.generations * (args.popsize + 1) * args.seeds + 3 * args.final_seeds) * o * 2,
+            total=(args.generations * (args.popsize + 1) * args.seeds + 3 * args.final_seeds) * per,
             desc="matches",
             unit="match",
             position=1,
             leave=False,
         )
     # One batch shape for every call (generations and the final re-evaluation): one compile.
-    chunk = args.chunk or (args.popsize + 1) * len(opponents) * args.seeds * 2
-    evaluator = MatchEvaluator(
-        mission,
-        strat,
-        space,
-        opponents,
-        mission.total_cycles,
-        seed=args.seed,
-        chunk=chunk,
-        progress=bar.update if bar is not None else None,
-        ball_advance=args.shaping > 0,
-    )
+    chunk = args.chunk or (args.popsize + 1) * args.seeds * (1 if solo else len(opponents) * 2)
+    common = dict(seed=args.seed, chunk=chunk, progress=bar.update if bar is not None else None,
+                  ball_advance=args.shaping > 0)
+    evaluator = (SoloEvaluator(mission, strat, space, mission.total_cycles, **common) if solo else
+                 MatchEvaluator(mission, strat, space, opponents, mission.total_cycles, **common))
     run_info = {
         "mission": args.mission,
         "seconds": args.seconds,
@@ -144,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         "opponents": [c.spec for c in opponents],
         "num_cycles": mission.total_cycles,
         "noise": not args.no_noise,
+        **({"measure": mission.measure_name} if solo else {}),
     }
     try:
         result = run_search(
@@ -162,7 +161,12 @@ def run(args: argparse.Namespace) -> int:
     with open(os.path.join(args.out, "report.txt"), encoding="utf-8") as fh:
         print(fh.read(), end="")
     fin = result.final
-    if fin:
+    if fin and solo:
+        print(
+            f"tuned mean vs default on {fin['mean']['n_matches']} held-out runs: {mission.measure_name} "
+            f"{fin['mean']['goal_diff']:.3f} vs {fin['default']['goal_diff']:.3f}"
+        )
+    elif fin:
         print(
             f"tuned mean vs default on {fin['mean']['n_matches']} held-out matches: goal diff "
             f"{fin['mean']['goal_diff']:+.3f} vs {fin['default']['goal_diff']:+.3f}, win rate "

@@ -140,6 +140,11 @@ class Mission(abc.ABC):
         """(T,) float32 the mission's own result per strategy slot, higher is better (default: the scores)."""
         return state.scores.astype(F32)
 
+    def progress(self, state: MatchState) -> jax.Array:
+        """(T,) float32 in [-1, 1]: a dense sign of progress per slot in this state, for shaped search losses
+        (averaged over a match; e.g. the ball's advance towards the goal a team attacks). Default: 0."""
+        return jnp.zeros((self.num_teams,), F32)
+
     def scene(self) -> dict[str, Any]:
         """Static drawing description (field, goal blocks, balls by radius and colour, obstacles, zones,
         teams), the ``scene`` entry of replay files; JSON-ready."""

@@ -8,6 +8,7 @@ import dataclasses
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from ..match_state import MatchState
@@ -43,6 +44,14 @@ class WaterPoloMission(Mission):
 
     def mission_variables(self, state: MatchState) -> dict[str, str]:
         return {"CompetitionPeriod": str(int(state.period))}
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """Ball advance per slot: ball 0's x towards the goal the slot attacks over half the pool length, in
+        [-1, 1] (the LEFT team attacks +x; the sides swap at the half-court exchange)."""
+        x = state.balls.pos[0, 0] / jnp.float32(self.field.length_x / 2)
+        slot0_left = ~state.exchanged
+        adv0 = jnp.where(slot0_left, x, -x)
+        return jnp.stack([adv0, -adv0]).astype(jnp.float32)
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()
