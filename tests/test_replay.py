@@ -259,3 +259,155 @@ def test_from_trajectory__mission_length_and_obstacles_recorded():
     assert rp.header["mission"] == "obstacle_course" and rp.header["overrides"] == {"total_seconds": 60}
     obs = rp.header["geometry"]["obstacles"]
     assert obs["round_center"] == [[100.0, 200.0]] and obs["round_radius"] == [80.0] and len(obs["rect"]) == 1
+
+
+# ------------------------------------------------------------------------------------------------ version 2
+def _full_trajectory(rows: int = 5):
+    """_trajectory with speeds, gears, contacts and rule counters set (values that can be told apart)."""
+    from urwpg_jax.rules import RulesState
+
+    traj = _trajectory(rows)
+    n = traj.fish.pos.shape[1]
+    c = np.arange(rows)[:, None]
+    fish = traj.fish.replace(
+        v=(c * 10.0 + np.arange(n)).astype(np.float32), vdir=np.full((rows, n), 0.5, np.float32),
+        omega=np.full((rows, n), -0.1, np.float32),
+        vcode=np.full((rows, n), 3, np.int32), tcode=np.full((rows, n), 9, np.int32),
+        target_vcode=np.full((rows, n), 14, np.int32), target_tcode=np.full((rows, n), 2, np.int32))
+    balls = traj.balls.replace(v=np.full((rows, 1), 123.0, np.float32),
+                               vdir=np.full((rows, 1), -1.0, np.float32))
+    contact = np.zeros((rows, n), bool)
+    contact[3, 1] = True
+    rules = jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (rows, *np.shape(x))).copy(),
+                                   RulesState.zeros(n))
+    flag = np.zeros((rows, n), np.int32)
+    flag[4, 2] = 2
+    rules = rules.replace(foul_flag=flag)
+    return traj.replace(fish=fish, balls=balls, fish_ball_contact=contact, rules=rules)
+
+
+def test_replay_v2__optional_arrays_recorded_and_round_trip(tmp_path):
+    """Speeds, gears in force and decided, contacts, foul flags and ball speeds are recorded from the state,
+    survive the file exactly, and the header holds the scene and the derived events."""
+    rp = load_replay(save_replay(tmp_path / "m.npz", Params.default(), _full_trajectory(), META))
+    assert rp.header["version"] == VERSION == 2
+    assert rp.fish_v[2, 4] == np.float32(24.0) and rp.fish_v.dtype == np.float32
+    assert rp.fish_gear.dtype == np.int8 and rp.fish_gear[1, 0].tolist() == [3, 9]
+    assert rp.fish_target[1, 0].tolist() == [14, 2]
+    assert rp.fish_contact[3].tolist() == [0, 1, 0, 0, 0, 0] and rp.header["contacts_known"] == ["FISH_BALL"]
+    assert rp.ball_v[0, 0] == 123.0 and rp.ball_vdir[0, 0] == np.float32(-1.0)
+    assert rp.foul_flag[4, 2] == 2 and rp.fouls.shape == (5, 2) and rp.dead_balls.shape == (5,)
+    assert not rp.has("fish_decision")
+    assert [t["name"] for t in rp.scene["teams"]] == ["Dribble", "PoseToPose"]
+    assert rp.scene["field"]["length_x"] == 3000 and len(rp.scene["zones"]) == 4
+    kinds = [(e["cycle"], e["kind"]) for e in rp.events]
+    assert kinds == [(2, "goal"), (3, "exchange"), (4, "foul"), (4, "full_time")]
+    assert "recorded  fish_v" in rp.summary() and "events    goal 1" in rp.summary()
+
+
+def test_replay_v2__decisions_issued_stored_from_row_one():
+    """Decisions issued after cycles 1..T go to rows 1..T of fish_decision (clamped); row 0 holds -1."""
+    dec = np.arange(4 * 2 * 3 * 2).reshape(4, 2, 3, 2) % 20
+    rp = from_trajectory(_trajectory(), Params.default(), META, decisions=dec)
+    assert (rp.fish_decision[0] == -1).all()
+    np.testing.assert_array_equal(rp.fish_decision[1:], np.clip(dec, 0, 15).reshape(4, 6, 2))
+    with pytest.raises(ValueError, match=r"expected \(T, S, F, 2\)"):
+        from_trajectory(_trajectory(), Params.default(), META, decisions=dec[:3])
+
+
+def test_replay_v2__mission_scene_used_with_team_names():
+    """A mission's own scene() is stored (checked), with the team names of the match replacing its own."""
+
+    class Scened:
+        name = "match_with_scene"
+        params = Params.default()
+
+        def scene(self):
+            return {"field": {"length_x": 3000, "length_z": 2000, "goal_blocks": []},
+                    "balls": [{"radius": 40, "color": "#00ff00"}],
+                    "rect_obstacles": [{"vertices": [[0, 0], [100, 0], [100, 50], [0, 50]],
+                                        "color": "#123456", "name": "box"}],
+                    "round_obstacles": [{"center": [500, 500], "radius": 80}],
+                    "channels": [{"vertices": [[-300, -100], [300, -100], [300, 100], [-300, 100]],
+                                  "color": "#aabbcc"}],
+                    "zones": [{"kind": "circle", "center": [900, 0], "radius": 150, "label": "hole 1",
+                               "color": "#000000"}],
+                    "teams": [{"color": "#ff0000", "name": "red"}, {"color": "#0000ff", "name": "blue"}]}
+
+    meta = {**META, "extra": {"team_names": ["水中蛟龙", "Blue Fins"]}}
+    rp = from_trajectory(_trajectory(2), Scened(), meta)
+    sc = rp.scene
+    assert [t["name"] for t in sc["teams"]] == ["水中蛟龙", "Blue Fins"]
+    assert sc["teams"][1]["color"] == "#0000ff"
+    assert sc["balls"] == [{"radius": 40.0, "color": "#00ff00"}] and sc["field"]["goal_blocks"] == []
+    assert sc["round_obstacles"][0]["color"] == "#8a6f4e" and sc["zones"][0]["label"] == "hole 1"
+
+
+def test_replay_v2__one_team_and_ten_balls():
+    """A one-team mission with ten balls of different radii records and reads back (num_slots 1)."""
+    f, m, rows = 2, 10, 3
+    fish = FishState.at_rest(np.zeros((f, 2), np.float32), np.zeros(f, np.float32))
+    balls = BallState.at_rest(np.stack([np.linspace(-900, 900, m), np.zeros(m)], -1).astype(np.float32))
+    one = MatchState(fish=fish, balls=balls, remaining_cycles=np.int32(100), total_seconds=np.int32(10),
+                     exchanged=np.bool_(False), period=np.int32(0), scores=np.zeros(1, np.int32),
+                     done=np.bool_(False), pause_needed=np.bool_(False), fish_ball_contact=np.zeros(f, bool),
+                     rules=())
+    traj = jax.tree_util.tree_map(lambda x: np.stack([np.asarray(x)] * rows), one)
+    rp = from_trajectory(traj, Params.default(), {"strategies": ["solo"]})
+    assert rp.header["num_slots"] == 1 and rp.header["num_balls"] == 10 and rp.scores.shape == (3, 1)
+    assert len(rp.scene["teams"]) == 1 and len(rp.scene["balls"]) == 10 and rp.ball_v.shape == (3, 10)
+
+
+def test_replay_v1__still_read_scene_and_events_derived(saved, tmp_path):
+    """A version-1 file (no scene, no optional arrays) reads; its scene comes from the geometry and its
+    events from the state arrays."""
+    old = _rewrite(saved[0], tmp_path, header={"version": 1}, fish_v=None, fish_vdir=None, fish_omega=None,
+                   fish_gear=None, fish_target=None, fish_contact=None, ball_v=None, ball_vdir=None)
+    with np.load(old) as z:
+        header = json.loads(z["header"].tobytes())
+    for k in ("scene", "events", "contacts_known"):
+        header.pop(k, None)
+    with np.load(old) as z:
+        files = {k: z[k] for k in z.files}
+    files["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    np.savez(tmp_path / "v1.npz", **files)
+    rp = load_replay(tmp_path / "v1.npz")
+    assert rp.header["version"] == 1 and "scene" not in rp.header and not rp.has("fish_v")
+    assert rp.scene["field"]["goal_blocks"][0][0] == [-1348.0, -1000.0]
+    assert [t["name"] for t in rp.scene["teams"]] == ["Dribble", "PoseToPose"]
+    assert [e["kind"] for e in rp.events] == ["goal", "exchange", "full_time"]
+
+
+@pytest.mark.parametrize(
+    ("scene_change", "message"),
+    [
+        ({"balls": []}, r"scene\.balls: 0 entries for 1 balls"),
+        ({"teams": [{"name": "x"}]}, r"scene\.teams: 1 entries for 2 strategy slots"),
+        ({"zones": [{"kind": "square"}]}, r"scene\.zones\[0\]\.kind: 'square' must be 'circle' or 'polygon'"),
+        ({"field": {"length_x": -1, "length_z": 2000}}, r"scene\.field\.length_x: -1 must be a length"),
+        ({"rect_obstacles": [{"vertices": [[0, 0], [1, 1]]}]},
+         r"rect_obstacles\[0\]\.vertices: expected a list of 4"),
+        ({"balls": [{"radius": 58, "color": "pink"}]}, r"scene\.balls\[0\]\.color: 'pink' is not a colour"),
+    ],
+)
+def test_replay_v2__bad_scene_named(saved, tmp_path, scene_change, message):
+    """A version-2 header whose scene a viewer cannot draw is refused, naming the entry."""
+    with np.load(saved[0]) as z:
+        scene = json.loads(z["header"].tobytes())["scene"]
+    bad = _rewrite(saved[0], tmp_path, header={"scene": {**scene, **scene_change}})
+    with pytest.raises(ReplayError, match="malformed urwpg replay") as exc:
+        load_replay(bad)
+    assert exc.match(message)
+
+
+def test_replay_v2__bad_optional_array_named(tmp_path):
+    """An optional array of the wrong shape or dtype is refused, naming it; unknown arrays are ignored."""
+    path = save_replay(tmp_path / "m.npz", Params.default(), _full_trajectory(), META)
+    bad = _rewrite(path, tmp_path, fish_gear=np.zeros((5, 6, 2), np.int32))
+    with pytest.raises(ReplayError, match="'fish_gear' has dtype int32, expected int8"):
+        load_replay(bad)
+    bad = _rewrite(path, tmp_path, ball_v=np.zeros((5, 2), np.float32))
+    with pytest.raises(ReplayError, match=r"'ball_v' has shape \(5, 2\), expected \(5, 1\)"):
+        load_replay(bad)
+    extra = _rewrite(path, tmp_path, future_thing=np.zeros(3))
+    assert "future_thing" not in load_replay(extra).arrays

@@ -25,18 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from .fonts import matplotlib_text
 from .replay import Replay, from_trajectory, load_replay
+from .scene import SLOT_COLOURS, has_goals
 
-SLOT_COLOURS: tuple[str, ...] = (
-    "#e0262b",
-    "#f5d000",
-    "#2a7de1",
-    "#2eb84b",
-    "#a04cc9",
-    "#ff8c1a",
-    "#888888",
-    "#00b3b3",
-)
 SLOT_COLOUR_NAMES: tuple[str, ...] = ("red", "yellow", "blue", "green", "purple", "orange", "grey", "teal")
 WATER = "#bfe3f2"
 LINES = "#ffffff"
@@ -68,7 +60,7 @@ def as_replay(source: Any, mission_or_params: Any = None, names: Sequence[str] |
     meta: dict[str, Any] = {}
     if names is not None:
         meta["strategies"] = list(names)
-    return from_trajectory(source, mission_or_params, meta)
+    return from_trajectory(source, mission_or_params, meta, events=False)
 
 
 _CHUNK = 256  # frames per polygon computation (a fixed size, so the jitted shape function compiles once)
@@ -106,10 +98,10 @@ def _clock(remaining: int, ms_per_cycle: int) -> str:
 
 
 def score_line(replay: Replay, row: int, with_cycle: bool = True) -> str:
-    """The text above the pool at ``row``: slots in order with side and score, then clock, cycle, period."""
+    """The text above the pool at ``row``: teams (slot order), sides and scores, then clock, cycle, period."""
     from .match_state import slot_is_left
 
-    names = replay.strategies
+    names = replay.team_names
     sc = replay.scores[row]
     ex = bool(replay.exchanged[row])
     parts = []
@@ -222,7 +214,9 @@ class _Scene:
             label.set_offsets(centres[j::f])
         for b, c in enumerate(self.balls):
             c.center = (float(rp.ball_pos[row, b, 0]), float(rp.ball_pos[row, b, 1]))
-        self.title.set_text(score_line(rp, row, with_cycle=not self.blit))
+        text, family = matplotlib_text(score_line(rp, row, with_cycle=not self.blit), "monospace")
+        self.title.set_text(text)  # CJK team names: a fallback font that has them, else '?' (one warning)
+        self.title.set_fontfamily(family)
 
     def rgb(self) -> np.ndarray:
         """(H, W, 3) uint8 of the current frame."""
@@ -246,14 +240,7 @@ def _shade(colour: str, k: float) -> tuple[float, float, float]:
     return (r * k, g * k, b * k)
 
 
-def _has_goals(params: Any) -> bool:
-    """Missions without goals put the blocks off the field (pixel 5000, spec 4): draw no goals then."""
-    blocks = params.field.goal_blocks_array()
-    fld = params.field
-    return bool(
-        np.all(np.abs(blocks[..., 0]) <= fld.length_x / 2 + 1)
-        and np.all(np.abs(blocks[..., 1]) <= fld.length_z / 2 + 1)
-    )
+_has_goals = has_goals
 
 
 def draw_field(ax: Any, params: Any, obstacles: Any = None) -> None:

@@ -1,16 +1,24 @@
-"""Replay files: a compact, versioned per-cycle record of one match, enough to render it again.
+"""Replay files: a compact, versioned per-cycle record of one match, enough to render and inspect it again.
 
-Format ``urwpg-replay`` version 1 is a NumPy ``.npz`` archive (``allow_pickle`` never needed) holding
+Format ``urwpg-replay`` version 2 (this writer; version 1 files are still read) is a NumPy ``.npz`` archive
+(``allow_pickle`` never needed) holding
 
-* ``header``: a UTF-8 JSON document as a uint8 array, with ``format`` = "urwpg-replay", ``version`` = 1,
+* ``header``: a UTF-8 JSON document as a uint8 array, with ``format`` = "urwpg-replay", ``version``,
   ``mission`` (registry name), ``overrides`` (the mission overrides, JSON values), ``strategies`` (one name
-  per
-  strategy slot), ``seed``, ``physics`` ("urwpg" or "clean"), ``pose_noise``, ``obs_noise``, ``ms_per_cycle``,
-  ``cycles`` (cycles recorded, T; there are T + 1 rows, row 0 being the kick-off state), ``fish_per_team``,
-  ``num_slots``, ``num_balls``, ``geometry`` (field, fish and ball sizes, so a replay renders without the
-  mission registry; with ``obstacles`` when the mission has any), ``urwpg_jax`` (the writer's version) and
-  ``extra`` (free-form JSON, e.g. tournament round);
-* per-row arrays, rows = T + 1 (row c = the state after cycle c):
+  per strategy slot), ``seed``, ``physics`` ("urwpg" or "clean"), ``pose_noise``, ``obs_noise``,
+  ``ms_per_cycle``, ``cycles`` (cycles recorded, T; there are T + 1 rows, row 0 being the kick-off state),
+  ``fish_per_team``, ``num_slots`` (strategy slots = teams, 1 or 2 in the original's missions),
+  ``num_balls``, ``geometry`` (field, fish and ball sizes, so a replay renders without the mission registry;
+  with ``obstacles`` when the mission has any), ``urwpg_jax`` (the writer's version) and ``extra``
+  (free-form JSON, e.g. tournament round). Version 2 adds
+
+  - ``scene`` (required): what a viewer draws besides the fish, see :mod:`urwpg_jax.scene` (from
+    ``mission.scene()`` when the mission has one, else derived from ``geometry``);
+  - ``events`` (optional): markers derived from the arrays when the file was written, see
+    :mod:`urwpg_jax.events` (goals, fouls, dead balls, the exchange, period changes, the original's quirks);
+  - ``contacts_known`` (optional): which bits of ``fish_contact`` were recorded (names of ``CONTACT_BITS``);
+
+* per-row arrays, rows = T + 1 (row c = the state after cycle c); always present:
 
   ========================  ====================  =======  ================================================
   name                      shape                 dtype    meaning
@@ -27,8 +35,27 @@ Format ``urwpg-replay`` version 1 is a NumPy ``.npz`` archive (``allow_pickle`` 
   ``done``                  (T+1,)                bool     the match was over at this row
   ========================  ====================  =======  ================================================
 
+* optional per-row arrays (version 2; readers must cope with any of them missing):
+
+  ========================  ====================  =======  ================================================
+  ``fish_v``                (T+1, N)              float32  ``VelocityMmPs`` [mm/s]
+  ``fish_vdir``             (T+1, N)              float32  ``VelocityDirectionRad`` [rad]
+  ``fish_omega``            (T+1, N)              float32  ``AngularVelocityRadPs`` [rad/s]
+  ``fish_gear``             (T+1, N, 2)           int8     [VCode, TCode] in force (internal ``Tactic``)
+  ``fish_target``           (T+1, N, 2)           int8     [VCode, TCode] decided (``TargetTactic``)
+  ``fish_decision``         (T+1, N, 2)           int8     decision the strategy returned after this cycle
+                                                           (clamped; -1 where none was issued, e.g. row 0)
+  ``fish_contact``          (T+1, N)              uint8    contact bits of this cycle (``CONTACT_BITS``)
+  ``foul_flag``             (T+1, N)              int8     ``FoulFlag`` (0 none, 1..3 the foul served)
+  ``ball_v``                (T+1, M)              float32  ball ``VelocityMmPs`` [mm/s]
+  ``ball_vdir``             (T+1, M)              float32  ball ``VelocityDirectionRad`` [rad]
+  ``fouls``                 (T+1, S)              int32    fouls called against each slot so far
+  ``dead_balls``            (T+1,)                int32    dead balls called so far
+  ========================  ====================  =======  ================================================
+
 Fish index = slot * F + j, as in :class:`urwpg_jax.state.FishState`. A reader refuses foreign files, malformed
-files and files of a newer format version with a :class:`ReplayError` that says which and what to do.
+files and files of a newer format version with a :class:`ReplayError` that says which and what to do;
+arrays it does not know are ignored.
 """
 
 from __future__ import annotations
@@ -46,7 +73,8 @@ import numpy as np
 from .validate import InvalidInputError
 
 FORMAT = "urwpg-replay"
-VERSION = 1
+VERSION = 2
+CONTACT_BITS: dict[str, int] = {"FISH_BALL": 1, "FISH_FISH": 2, "FISH_POOL": 4, "FISH_OBSTACLE": 8}
 
 # name -> (dtype, trailing shape builder from header sizes (N, M, S)), in file order.
 _ARRAYS: dict[str, tuple[type, Any]] = {
@@ -60,6 +88,20 @@ _ARRAYS: dict[str, tuple[type, Any]] = {
     "exchanged": (np.bool_, lambda n, m, s: ()),
     "period": (np.int32, lambda n, m, s: ()),
     "done": (np.bool_, lambda n, m, s: ()),
+}
+OPTIONAL_ARRAYS: dict[str, tuple[type, Any]] = {
+    "fish_v": (np.float32, lambda n, m, s: (n,)),
+    "fish_vdir": (np.float32, lambda n, m, s: (n,)),
+    "fish_omega": (np.float32, lambda n, m, s: (n,)),
+    "fish_gear": (np.int8, lambda n, m, s: (n, 2)),
+    "fish_target": (np.int8, lambda n, m, s: (n, 2)),
+    "fish_decision": (np.int8, lambda n, m, s: (n, 2)),
+    "fish_contact": (np.uint8, lambda n, m, s: (n,)),
+    "foul_flag": (np.int8, lambda n, m, s: (n,)),
+    "ball_v": (np.float32, lambda n, m, s: (m,)),
+    "ball_vdir": (np.float32, lambda n, m, s: (m,)),
+    "fouls": (np.int32, lambda n, m, s: (s,)),
+    "dead_balls": (np.int32, lambda n, m, s: ()),
 }
 _HEADER_TYPES: dict[str, tuple[type, ...]] = {
     "format": (str,),
@@ -115,6 +157,41 @@ class Replay:
     def ms_per_cycle(self) -> int:
         return int(self.header["ms_per_cycle"])
 
+    @property
+    def num_slots(self) -> int:
+        return int(self.header["num_slots"])
+
+    def has(self, name: str) -> bool:
+        """Whether the optional per-row array ``name`` was recorded."""
+        return name in self.arrays
+
+    @property
+    def team_names(self) -> list[str]:
+        """One name per slot: the scene's team names (GetTeamName when recorded), else the strategies."""
+        return [t["name"] for t in self.scene["teams"]]
+
+    @property
+    def scene(self) -> dict[str, Any]:
+        """The header's ``scene`` (version 2), or one derived from ``geometry`` (version 1 files)."""
+        if "scene" in self.header:
+            return self.header["scene"]
+        from .scene import fallback_scene
+
+        names = self.header.get("extra", {}).get("team_names")
+        if not (isinstance(names, list) and len(names) == self.num_slots):
+            names = self.strategies
+        return fallback_scene(self.params(), self.num_slots, int(self.header["num_balls"]),
+                              self.header["geometry"].get("obstacles"), names)
+
+    @property
+    def events(self) -> list[dict[str, Any]]:
+        """The header's ``events``, or those :func:`urwpg_jax.events.derive` finds in the arrays."""
+        if isinstance(self.header.get("events"), list):
+            return list(self.header["events"])
+        from .events import derive
+
+        return derive(self)
+
     def __getattr__(self, name: str) -> np.ndarray:  # replay.fish_pos etc.
         arrays = self.__dict__.get("arrays", {})
         if name in arrays:
@@ -160,7 +237,14 @@ class Replay:
             f"noise pose={h['pose_noise']} obs={h['obs_noise']}",
         ]
         if h["extra"]:
-            lines.append(f"extra     {json.dumps(h['extra'])}")
+            lines.append(f"extra     {json.dumps(h['extra'], ensure_ascii=False)}")
+        optional = [k for k in OPTIONAL_ARRAYS if k in self.arrays]
+        if optional:
+            lines.append(f"recorded  {', '.join(optional)}")
+        if isinstance(h.get("events"), list) and h["events"]:
+            from .events import counts
+
+            lines.append("events    " + ", ".join(f"{k} {n}" for k, n in counts(h["events"]).items()))
         return "\n".join(lines)
 
 
@@ -220,16 +304,24 @@ def match_of(trajectory: Any, b: int) -> Any:
     return jax.tree_util.tree_map(lambda x: x[b], trajectory)
 
 
-def from_trajectory(trajectory: Any, mission: Any, meta: Mapping[str, Any] | None = None) -> Replay:
+def from_trajectory(trajectory: Any, mission: Any, meta: Mapping[str, Any] | None = None, *,
+                    decisions: Any = None, contacts: Mapping[str, Any] | None = None,
+                    events: bool = True) -> Replay:
     """Build a :class:`Replay` from the recorded trajectory of one match.
 
     Args:
       trajectory: a :class:`~urwpg_jax.match_state.MatchState` whose leaves have a leading T+1 axis (one match
         of ``rollout(..., record=True).trajectory``; use :func:`match_of` to pick one), or a single state.
-      mission: the mission object (its ``params``, ``name`` and ``overrides`` are used), a ``Params``, or a
-        registry name.
+        Speeds, gears, ball speeds, ``fish_ball_contact`` and the rules' ``foul_flag``, ``fouls`` and
+        ``dead_balls`` are recorded as the optional arrays when the state has them.
+      mission: the mission object (its ``params``, ``name``, ``overrides`` and ``scene()`` are used), a
+        ``Params``, or a registry name.
       meta: ``strategies`` (names per slot), ``seed``, ``overrides``, ``mission`` (name), ``extra`` (JSON
-        dict).
+        dict; ``extra["team_names"]``, one per slot, names the teams in the scene).
+      decisions: optional (T, S, F, 2) integer decisions the strategies returned after cycles 1..T (e.g.
+        ``reference.Match``'s ``Trajectory.issued``), stored as ``fish_decision`` rows 1..T (row 0: -1).
+      contacts: optional more contact flags, name in ``CONTACT_BITS`` -> (T+1, N) bool.
+      events: derive the event markers (:mod:`urwpg_jax.events`) into the header.
     """
     meta = dict(meta or {})
     params, name, overrides = _params_and_name(mission, meta)
@@ -265,6 +357,24 @@ def from_trajectory(trajectory: Any, mission: Any, meta: Mapping[str, Any] | Non
         "period": np.asarray(trajectory.period, np.int32),
         "done": np.asarray(trajectory.done, np.bool_),
     }
+    known = _optional_from_state(trajectory, arrays, rows, n, num_slots)
+    if decisions is not None:
+        dec = np.asarray(decisions)
+        if dec.shape != (rows - 1, num_slots, n // num_slots, 2):
+            raise ValueError(f"decisions has shape {dec.shape}; expected (T, S, F, 2) = "
+                             f"{(rows - 1, num_slots, n // num_slots, 2)} (issued after cycles 1..T)")
+        out = np.full((rows, n, 2), -1, np.int8)
+        out[1:] = np.clip(dec, 0, 15).reshape(rows - 1, n, 2).astype(np.int8)
+        arrays["fish_decision"] = out
+    for cname, flags in (contacts or {}).items():
+        if cname not in CONTACT_BITS:
+            raise ValueError(f"contacts: {cname!r} is not one of {sorted(CONTACT_BITS)}")
+        f_arr = np.asarray(flags, bool)
+        if f_arr.shape != (rows, n):
+            raise ValueError(f"contacts[{cname!r}] has shape {f_arr.shape}; expected (T+1, N) = {(rows, n)}")
+        arrays["fish_contact"] = (arrays.get("fish_contact", np.zeros((rows, n), np.uint8))
+                                  | (f_arr.astype(np.uint8) * np.uint8(CONTACT_BITS[cname])))
+        known.append(cname)
     from . import __version__
 
     seed = meta.get("seed")
@@ -287,7 +397,59 @@ def from_trajectory(trajectory: Any, mission: Any, meta: Mapping[str, Any] | Non
         "urwpg_jax": __version__,
         "extra": _jsonable(dict(meta.get("extra", {})), "extra"),
     }
-    return _validated(header, arrays, where="trajectory")
+    if known:
+        header["contacts_known"] = sorted(set(known), key=list(CONTACT_BITS).index)
+    from .scene import scene_of
+
+    team_names = header["extra"].get("team_names")
+    if not (isinstance(team_names, list) and len(team_names) == num_slots):
+        team_names = strategies
+    header["scene"] = scene_of(mission, params, num_slots, header["num_balls"], team_names)
+    replay = _validated(header, arrays, where="trajectory")
+    if events:
+        from .events import derive
+
+        replay.header["events"] = derive(replay)
+    return replay
+
+
+def _optional_from_state(trajectory: Any, arrays: dict[str, np.ndarray], rows: int, n: int,
+                         num_slots: int) -> list[str]:
+    """Fill the optional arrays a state has (speeds, gears, contacts, rule counters) into ``arrays``;
+    return the contact names recorded."""
+    fish, balls = trajectory.fish, trajectory.balls
+
+    def field(obj: Any, name: str, shape: tuple[int, ...]) -> np.ndarray | None:
+        val = getattr(obj, name, None)
+        if val is None:
+            return None
+        arr = np.asarray(val)
+        return arr if arr.shape == shape else None
+
+    m = arrays["ball_pos"].shape[1]
+    for key, obj, attr, shape in (("fish_v", fish, "v", (rows, n)), ("fish_vdir", fish, "vdir", (rows, n)),
+                                  ("fish_omega", fish, "omega", (rows, n)),
+                                  ("ball_v", balls, "v", (rows, m)), ("ball_vdir", balls, "vdir", (rows, m))):
+        val = field(obj, attr, shape)
+        if val is not None:
+            arrays[key] = val.astype(np.float32)
+    for key, a, b in (("fish_gear", "vcode", "tcode"), ("fish_target", "target_vcode", "target_tcode")):
+        va, vb = field(fish, a, (rows, n)), field(fish, b, (rows, n))
+        if va is not None and vb is not None:
+            arrays[key] = np.stack([va, vb], -1).astype(np.int8)
+    known = []
+    contact = field(trajectory, "fish_ball_contact", (rows, n))
+    if contact is not None:
+        arrays["fish_contact"] = contact.astype(bool).astype(np.uint8) * np.uint8(CONTACT_BITS["FISH_BALL"])
+        known.append("FISH_BALL")
+    rules = getattr(trajectory, "rules", None)
+    for key, attr, shape, dtype in (("foul_flag", "foul_flag", (rows, n), np.int8),
+                                    ("fouls", "fouls", (rows, num_slots), np.int32),
+                                    ("dead_balls", "dead_balls", (rows,), np.int32)):
+        val = field(rules, attr, shape)
+        if val is not None:
+            arrays[key] = val.astype(dtype)
+    return known
 
 
 def _jsonable(obj: Any, where: str) -> Any:
@@ -306,13 +468,16 @@ def _jsonable(obj: Any, where: str) -> Any:
 
 
 def save_replay(
-    path: str | os.PathLike[str], mission: Any, trajectory: Any, meta: Mapping[str, Any] | None = None
+    path: str | os.PathLike[str], mission: Any, trajectory: Any, meta: Mapping[str, Any] | None = None,
+    **kwargs: Any,
 ) -> Path:
     """Write one match to ``path`` (an ``.npz`` archive, compressed) and return the path.
 
-    Args: as :func:`from_trajectory`; ``trajectory`` may also already be a :class:`Replay`.
+    Args: as :func:`from_trajectory` (``decisions``, ``contacts`` and ``events`` too); ``trajectory`` may also
+      already be a :class:`Replay`.
     """
-    replay = trajectory if isinstance(trajectory, Replay) else from_trajectory(trajectory, mission, meta)
+    replay = (trajectory if isinstance(trajectory, Replay)
+              else from_trajectory(trajectory, mission, meta, **kwargs))
     return write_replay(path, replay)
 
 
@@ -405,8 +570,11 @@ def _validated(header: dict[str, Any], arrays: dict[str, np.ndarray], where: str
     if rows < 1:
         raise ReplayError(f"{where}: malformed urwpg replay, cycles={header['cycles']} must be >= 0")
     out: dict[str, np.ndarray] = {}
-    for name, (dtype, trailing) in _ARRAYS.items():
+    optional = OPTIONAL_ARRAYS if header["version"] >= 2 else {}
+    for name, (dtype, trailing) in {**_ARRAYS, **optional}.items():
         if name not in arrays:
+            if name in optional:
+                continue
             raise ReplayError(f"{where}: malformed urwpg replay, array {name!r} is missing")
         arr = np.asarray(arrays[name])
         want = (rows, *trailing(n_slots * f, m, n_slots))
@@ -424,4 +592,23 @@ def _validated(header: dict[str, Any], arrays: dict[str, np.ndarray], where: str
             idx = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
             raise ReplayError(f"{where}: malformed urwpg replay, array {name!r}{list(idx)} is {arr[idx]}")
         out[name] = arr
-    return Replay(header=dict(header), arrays=out)
+    header = dict(header)
+    if header["version"] >= 2:
+        from .scene import SceneError, check_scene
+
+        if "scene" not in header:
+            raise ReplayError(f"{where}: malformed urwpg replay, a version-2 header needs a 'scene' entry")
+        try:
+            header["scene"] = check_scene(header["scene"], n_slots, m, where=f"{where}: header scene")
+        except SceneError as exc:
+            raise ReplayError(f"malformed urwpg replay: {exc}") from exc
+        if "events" in header and not (isinstance(header["events"], list)
+                                       and all(isinstance(e, dict) and isinstance(e.get("cycle"), int)
+                                               and isinstance(e.get("kind"), str) for e in header["events"])):
+            raise ReplayError(f"{where}: malformed urwpg replay, header 'events' must be a list of "
+                              "{'cycle': int, 'kind': str, ...} objects")
+        known = header.get("contacts_known", [])
+        if not (isinstance(known, list) and all(k in CONTACT_BITS for k in known)):
+            raise ReplayError(f"{where}: malformed urwpg replay, header 'contacts_known' = {known!r} must "
+                              f"list names of {sorted(CONTACT_BITS)}")
+    return Replay(header=header, arrays=out)
