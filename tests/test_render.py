@@ -287,3 +287,43 @@ def test_frames__cached_background_matches_a_full_draw(crowd):
         full, _ = _image_and_mapper(fig)
         band = int(0.45 * 50) + 1
         np.testing.assert_array_equal(rows[row][band:], full[band:])
+
+
+def test_render__cjk_team_names_without_missing_glyph_warnings(tmp_path):
+    """Chinese team names are drawn with a CJK font when one is installed: no "Glyph missing" warnings; the
+    score line keeps the names."""
+    import warnings
+
+    from _replays import golden_v2
+
+    from urwpg_jax import fonts
+
+    rp = golden_v2("match3v3_rules_goals", team_names=("红队", "黄色潜艇"), events=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fig = render.figure(rp, None, 5, dpi=50)
+        fig.canvas.draw()
+    messages = [str(w.message) for w in caught]
+    assert not [m for m in messages if "missing from" in m], messages[:3]
+    text = fig.texts[0].get_text()
+    if fonts.find_font("红队黄色潜艇") is not None:
+        assert text.startswith("红队 (red, L) 0  :  黄色潜艇 (yellow, R) 0") and not messages
+    else:  # no CJK font here: '?' and one warning that says what to install
+        assert text.startswith("?? (red, L)") and sum("fonts-noto-cjk" in m for m in messages) == 1
+
+
+def test_matplotlib_text__no_font_means_question_marks_and_one_warning(monkeypatch):
+    """Without any font for some characters they become '?' and the warning comes once, not per frame."""
+    import warnings
+
+    from urwpg_jax import fonts
+
+    monkeypatch.setattr(fonts, "find_font", lambda text, dirs=fonts.FONT_DIRS: None)
+    monkeypatch.setattr(fonts, "_warned", set())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(5):
+            text, family = fonts.matplotlib_text("队A 1 : 0 B", "monospace")
+    assert text == "?A 1 : 0 B" and family == "monospace"
+    assert len(caught) == 1 and "apt-get install fonts-noto-cjk" in str(caught[0].message)
+    assert fonts.matplotlib_text("plain ascii")[0] == "plain ascii"

@@ -31,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also write an animated GIF of the match")
     p.add_argument("--render-every", type=int, default=5, metavar="K", help="GIF: keep every K-th cycle")
     p.add_argument("--replay", default=None, metavar="OUT.npz", help="also write a replay file")
+    p.add_argument("--html", default=None, metavar="OUT.html",
+                   help="also write the browser viewer of the match (one self-contained HTML file)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,11 +51,16 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     meta = {"strategies": [args.left, args.right], "seed": args.seed,
             "extra": {"team_names": list(result.team_names), "adapter": "urwpg_jax.reference.Match"}}
-    if args.replay:
-        from ..replay import save_replay
+    if args.replay or args.html:
+        from ..replay import from_trajectory, write_replay
 
-        path = save_replay(args.replay, match.sim, traj.states, meta)
-        print(f"replay written to {path}")
+        replay = from_trajectory(traj.states, match.sim, meta, decisions=traj.issued)
+        if args.replay:
+            print(f"replay written to {write_replay(args.replay, replay)}")
+        if args.html:
+            from ..viewer import write_html
+
+            print(f"viewer written to {write_html(replay, args.html)}")
     if args.render:
         from ..render import render_gif
 

@@ -1,4 +1,5 @@
-"""``urwpg replay FILE``: describe a recorded match, and render it to a GIF or one cycle to a PNG."""
+"""``urwpg replay FILE``: describe a recorded match; render it to a GIF, one cycle to a PNG, or write the
+browser viewer (one self-contained HTML file: play, pause, scrub, step, inspect)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,15 @@ import argparse
 
 NAME = "replay"
 HELP = (
-    "Show a replay file's summary; render it with --render out.gif or one cycle with --frame C --png out.png."
+    "Show a replay file's summary; write the browser viewer with --html out.html, render a GIF with --render "
+    "out.gif or one cycle with --frame C --png out.png."
 )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="replay file written by `urwpg play --replay` or a tournament (.npz)")
+    p.add_argument("--html", metavar="HTML",
+                   help="write the match as one self-contained HTML viewer page (open it in any browser)")
     p.add_argument("--render", metavar="GIF", help="write the match as an animated GIF")
     p.add_argument(
         "--fps", type=float, default=10.0, help="GIF frames per second (10 = real time at every=1)"
@@ -39,6 +43,10 @@ def run(args: argparse.Namespace) -> int:
 
     replay = load_replay(args.file)
     print(replay.summary())
+    if args.html:
+        from ..viewer import write_html
+
+        print(f"wrote {write_html(replay, args.html)} (open it in a browser)")
     if args.frame is not None:
         from ..render import render_frame
 
