@@ -302,3 +302,58 @@ def simulator_play_fn(
                 bar.close()
 
     return play_fn
+
+
+def record_matches(
+    mission: Any,
+    contestants: Sequence[Any],
+    result: TournamentResult,
+    matches: Sequence[int],
+    seed: int = 0,
+    num_cycles: int | None = None,
+) -> list[Any]:
+    """Play chosen matches of a tournament again, recorded, as :class:`urwpg_jax.replay.Replay` objects.
+
+    Match k is row k of ``matches.csv`` (``result.a[k]`` in slot 0 against ``result.b[k]``, seed
+    ``result.seed_index[k]``), played with the same key as in the tournament, so the replay's score is the
+    tournament's (checked: a mismatch raises).
+
+    Args:
+      mission, contestants: as given to :func:`simulator_play_fn`. seed: the tournament's ``--seed``.
+      num_cycles: cycles per match (default: the mission's normal time).
+    Raises:
+      ValueError: a match index outside 0..n-1, or a replay whose score differs from the tournament's.
+    """
+    import jax
+
+    from urwpg_jax import rollout as ro
+    from urwpg_jax.replay import from_trajectory, match_of
+
+    from .evaluate import match_keys, slot_inputs
+
+    n = int(result.a.size)
+    idx = np.asarray(list(matches), np.int64)
+    bad = [int(k) for k in idx if not 0 <= k < n]
+    if bad:
+        raise ValueError(
+            f"tournament: match {bad[0]} does not exist; matches are 0..{n - 1} (rows of matches.csv)"
+        )
+    all_keys = np.asarray(match_keys(seed, TOURNAMENT_STREAM, int(result.settings["seeds"])))
+    keys = all_keys[result.seed_index[idx]]
+    p0, x0 = slot_inputs(contestants, result.a[idx])
+    p1, x1 = slot_inputs(contestants, result.b[idx])
+    res = ro.rollout(mission, (p0, p1), (x0, x1), keys, num_cycles, record=True,
+                     policy_params_batched=(True, True))
+    traj = jax.device_get(res.trajectory)
+    out = []
+    for j, k in enumerate(idx.tolist()):
+        a, b = result.labels[result.a[k]], result.labels[result.b[k]]
+        meta = {"strategies": [a, b], "seed": int(result.seed_index[k]),
+                "extra": {"tournament_match": k, "seed_index": int(result.seed_index[k]), "key_seed": seed,
+                          "team_names": [a, b]}}
+        rp = from_trajectory(match_of(traj, j), mission, meta)
+        if rp.final_scores() != tuple(int(x) for x in result.scores[k]):
+            raise ValueError(f"tournament: the recorded replay of match {k} ended {rp.final_scores()}, the "
+                             f"tournament's {tuple(result.scores[k])}; the matches are not reproducible")
+        out.append(rp)
+    return out

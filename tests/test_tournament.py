@@ -265,3 +265,32 @@ def test_load_strategy__istrategy_only_file_says_where_it_runs(tmp_path):
                  "    def GetDecision(self, mission, teamId):\n        return []\n")
     with _pytest.raises(ValueError, match="urwpg play / compat"):
         load_strategy(str(f))
+
+
+def test_record_matches__chosen_matches_replayed_with_their_keys_and_sides() -> None:
+    """record_matches plays rows k of matches.csv again, recorded: slot 0 is result.a[k] (its gear shows in
+    the recording), the tournament's score is reproduced, and an index outside the table is refused."""
+    from search.tournament import record_matches, simulator_play_fn
+    from urwpg_jax.engine import no_collisions
+
+    mission = urwpg_jax.make("match1v1", total_seconds=2, collide=no_collisions)  # no collision pass: cheap
+    field = [_gear("slow", 3), _gear("fast", 9)]
+    play_fn = simulator_play_fn(mission, field, 2, mission.total_cycles, seed=5, progress=False)
+    result = run_tournament(["slow", "fast"], play_fn, 2, bootstrap=0, settings={"seed": 5})
+    reps = record_matches(mission, field, result, [1, 2], seed=5, num_cycles=mission.total_cycles)
+    assert [r.header["extra"]["tournament_match"] for r in reps] == [1, 2]
+    assert reps[0].strategies == ["slow", "fast"] and reps[1].strategies == ["fast", "slow"]
+    assert reps[0].fish_target[5, 0, 0] == 3 and reps[1].fish_target[5, 0, 0] == 9  # who plays slot 0
+    assert [r.header["extra"]["seed_index"] for r in reps] == [1, 0] and reps[0].cycles == 20
+    with pytest.raises(ValueError, match=r"match 8 does not exist; matches are 0\.\.3"):
+        record_matches(mission, field, result, [8], seed=5)
+
+
+def test_tournament_cli__html_match_out_of_range_refused_before_playing(tmp_path, capsys) -> None:
+    """`urwpg tournament ... --html-match K` with K past the schedule is refused at once, naming the range."""
+    from urwpg_jax.cli import main
+
+    rc = main(["tournament", "demo", "parametric", "--seeds", "2", "--html-match", "12",
+               "--out", str(tmp_path)])
+    assert rc != 0 and not os.listdir(tmp_path)
+    assert "--html-match 12 does not exist; this tournament plays matches 0..3" in capsys.readouterr().err

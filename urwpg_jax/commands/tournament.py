@@ -53,6 +53,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
     )
+    p.add_argument(
+        "--html-match",
+        type=int,
+        action="append",
+        default=[],
+        metavar="K",
+        help="afterwards play match K (row K of matches.csv, from 0) again recorded and write "
+        "OUT/replays/match_K.npz and match_K.html (the browser viewer); repeatable",
+    )
     add_no_noise(p, seeded_pairings=True)
     add_search_outputs(p, plots="heatmap.png")
 
@@ -76,7 +85,15 @@ def run(args: argparse.Namespace) -> int:
     f, field = mission.fish_per_team, mission.params.field
     field_ = [load_strategy(s, field, f) for s in specs]
     labels = unique_labels([c.label for c in field_])
-    schedule(labels, getattr(args, "anchor", None))  # validate the field and anchors before any compile
+    # validate the field, the anchors and the matches to record before any compile
+    pairs = schedule(labels, getattr(args, "anchor", None))
+    n_matches = 2 * len(pairs) * args.seeds
+    bad = [k for k in args.html_match if not 0 <= k < n_matches]
+    if bad:
+        raise ValueError(
+            f"tournament: --html-match {bad[0]} does not exist; this tournament plays matches "
+            f"0..{n_matches - 1} (rows of matches.csv)"
+        )
     play_fn = simulator_play_fn(
         mission,
         field_,
@@ -104,6 +121,20 @@ def run(args: argparse.Namespace) -> int:
     )
     result.save(args.out, plots=not args.no_plots)
     print(result.report(), end="")
+    if args.html_match:
+        import os
+
+        from search.tournament import record_matches
+
+        from ..replay import write_replay
+        from ..viewer import write_html
+
+        replays = record_matches(mission, field_, result, args.html_match, seed=args.seed,
+                                 num_cycles=mission.total_cycles)
+        for k, rp in zip(args.html_match, replays, strict=True):
+            base = os.path.join(args.out, "replays", f"match_{k}")
+            write_replay(base + ".npz", rp)
+            print(f"wrote {write_html(rp, base + '.html')} and {base}.npz")
     print(
         f"wrote {args.out}/tournament.json, matches.csv, crosstable.csv, report.txt"
         + ("" if args.no_plots else ", heatmap.png")
