@@ -82,6 +82,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list")
     p.add_argument(
+        "--viewer",
+        action="store_true",
+        help="measure the HTML replay viewer instead: write a synthetic --viewer-cycles 5v5 page, open it in "
+        "headless Chromium, report its load time and playback frame rate at 16x",
+    )
+    p.add_argument("--viewer-cycles", type=int, default=6000,
+                   help="cycles of the --viewer match (6000 = 10 min)")
+    p.add_argument(
         "--breakdown",
         action="store_true",
         help="also time, at the largest batch, the same rollout without the collision pass and with "
@@ -403,7 +411,37 @@ def table(records: list[dict[str, Any]], info: dict[str, Any]) -> str:
     return head + "\n\n" + "\n".join(lines)
 
 
+def run_viewer(args: argparse.Namespace) -> int:
+    """``--viewer``: the replay viewer's load time and frame rate in headless Chromium."""
+    from ..viewer.bench import measure
+    from ..viewer.browser import unavailable
+
+    reason = unavailable()
+    if reason:
+        raise ValueError(f"bench --viewer needs a headless browser: {reason}")
+    if args.viewer_cycles < 1:
+        raise ValueError(f"--viewer-cycles={args.viewer_cycles} must be >= 1")
+    rec = {**machine(), **measure(args.viewer_cycles, play_seconds=1.0 if args.quick else 3.0)}
+    print(
+        f"viewer, {rec['cycles']}-cycle 5v5 ({rec['html_bytes'] / 1e6:.1f} MB page, written in "
+        f"{rec['write_seconds']:.2f} s) on {rec['cpu']}, {rec['browser']}:\n"
+        f"  load {rec['load_ms']:.0f} ms (navigation start to first frame; viewer script "
+        f"{rec['script_ms']:.0f} ms)\n"
+        f"  playback at 16x: {rec['fps']:.0f} frames/s, draw {rec['mean_draw_ms']:.2f} ms mean, "
+        f"{rec['max_draw_ms']:.1f} ms max"
+        + (f"\n  console: {rec['console_errors']}" if rec["console_errors"] else "")
+    )
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps([rec], indent=2) + "\n")
+        print(f"wrote {path}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.viewer:
+        return run_viewer(args)
     n_dev = args.devices if args.devices is not None else (os.cpu_count() or 1)
     if n_dev < 1:
         raise ValueError(f"--devices={n_dev} must be >= 1")
