@@ -51,16 +51,17 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     meta = {"strategies": [args.left, args.right], "seed": args.seed,
             "extra": {"team_names": list(result.team_names), "adapter": "urwpg_jax.reference.Match"}}
-    if args.replay or args.html:
+    html = getattr(args, "html", None)  # callers building the Namespace themselves may leave it out
+    if args.replay or html:
         from ..replay import from_trajectory, write_replay
 
         replay = from_trajectory(traj.states, match.sim, meta, decisions=traj.issued)
         if args.replay:
             print(f"replay written to {write_replay(args.replay, replay)}")
-        if args.html:
+        if html:
             from ..viewer import write_html
 
-            print(f"viewer written to {write_html(replay, args.html)}")
+            print(f"viewer written to {write_html(replay, html)}")
     if args.render:
         from ..render import render_gif
 
