@@ -264,7 +264,7 @@ def test_from_trajectory__mission_length_and_obstacles_recorded():
 # ------------------------------------------------------------------------------------------------ version 2
 def _full_trajectory(rows: int = 5):
     """_trajectory with speeds, gears, contacts and rule counters set (values that can be told apart)."""
-    from urwpg_jax.rules import RulesState
+    from urwpg_jax.rules.water_polo import RulesState
 
     traj = _trajectory(rows)
     n = traj.fish.pos.shape[1]
@@ -283,7 +283,10 @@ def _full_trajectory(rows: int = 5):
     flag = np.zeros((rows, n), np.int32)
     flag[4, 2] = 2
     rules = rules.replace(foul_flag=flag)
-    return traj.replace(fish=fish, balls=balls, fish_ball_contact=contact, rules=rules)
+    ff = np.zeros((rows, n), bool)
+    ff[3, 1] = ff[3, 2] = True
+    return traj.replace(fish=fish, balls=balls, contacts=traj.contacts.replace(fish_ball=contact, fish_fish=ff),
+                        rules=rules)
 
 
 def test_replay_v2__optional_arrays_recorded_and_round_trip(tmp_path):
@@ -294,7 +297,8 @@ def test_replay_v2__optional_arrays_recorded_and_round_trip(tmp_path):
     assert rp.fish_v[2, 4] == np.float32(24.0) and rp.fish_v.dtype == np.float32
     assert rp.fish_gear.dtype == np.int8 and rp.fish_gear[1, 0].tolist() == [3, 9]
     assert rp.fish_target[1, 0].tolist() == [14, 2]
-    assert rp.fish_contact[3].tolist() == [0, 1, 0, 0, 0, 0] and rp.header["contacts_known"] == ["FISH_BALL"]
+    assert rp.fish_contact[3].tolist() == [0, 3, 2, 0, 0, 0]  # FISH_BALL = 1, FISH_FISH = 2
+    assert rp.header["contacts_known"] == ["FISH_BALL", "FISH_FISH", "FISH_POOL", "FISH_OBSTACLE"]
     assert rp.ball_v[0, 0] == 123.0 and rp.ball_vdir[0, 0] == np.float32(-1.0)
     assert rp.foul_flag[4, 2] == 2 and rp.fouls.shape == (5, 2) and rp.dead_balls.shape == (5,)
     assert not rp.has("fish_decision")
@@ -350,7 +354,7 @@ def test_replay_v2__one_team_and_ten_balls():
     balls = BallState.at_rest(np.stack([np.linspace(-900, 900, m), np.zeros(m)], -1).astype(np.float32))
     one = MatchState(fish=fish, balls=balls, remaining_cycles=np.int32(100), total_seconds=np.int32(10),
                      exchanged=np.bool_(False), period=np.int32(0), scores=np.zeros(1, np.int32),
-                     done=np.bool_(False), pause_needed=np.bool_(False), fish_ball_contact=np.zeros(f, bool),
+                     done=np.bool_(False), pause_needed=np.bool_(False), contacts=Contacts.none(fish, m),
                      rules=())
     traj = jax.tree_util.tree_map(lambda x: np.stack([np.asarray(x)] * rows), one)
     rp = from_trajectory(traj, Params.default(), {"strategies": ["solo"]})

@@ -431,7 +431,7 @@ def test_browser__any_mission_one_team_ten_balls_obstacles_zones(chromium, tmp_p
     obstacle, a channel and a circular zone: each is drawn in its colour where the scene puts it."""
     from urwpg_jax.match_state import MatchState
     from urwpg_jax.params import FIELD_4500, Params
-    from urwpg_jax.state import BallState, FishState
+    from urwpg_jax.state import BallState, Contacts, FishState
 
     colours = [f"#{r:02x}{g:02x}{b:02x}" for r, g, b in
                [(200, 30, 30), (30, 200, 30), (30, 30, 200), (200, 200, 30), (200, 30, 200), (30, 200, 200),
@@ -461,7 +461,7 @@ def test_browser__any_mission_one_team_ten_balls_obstacles_zones(chromium, tmp_p
     state = MatchState(fish=fish, balls=BallState.at_rest(ball_xz), remaining_cycles=np.int32(10),
                        total_seconds=np.int32(1), exchanged=np.bool_(False), period=np.int32(0),
                        scores=np.zeros(1, np.int32), done=np.bool_(False), pause_needed=np.bool_(False),
-                       fish_ball_contact=np.zeros(2, bool), rules=())
+                       contacts=Contacts.none(fish, 10), rules=())
     traj = jax.tree_util.tree_map(lambda x: np.stack([np.asarray(x)] * 3), state)
     rp = from_trajectory(traj, Course(), {"strategies": ["solo"]})
     pg = vb.open_viewer(chromium, write_html(rp, tmp_path / "course.html"))

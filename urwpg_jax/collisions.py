@@ -70,7 +70,7 @@ class RectSpec:
     length: int
     width: int
     direction_deg: float = 0.0
-    color: str = "#606060"
+    color: str = ""  # '#rrggbb' for drawing ('' = the viewer's default)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +81,7 @@ class RoundSpec:
     x: float
     z: float
     radius: int
-    color: str = "#606060"
+    color: str = ""  # '#rrggbb' for drawing ('' = the viewer's default)
 
 
 def rect_vertices(spec: RectSpec) -> tuple[np.ndarray, np.float32, int]:
@@ -150,8 +150,7 @@ class Obstacles:
                          rect_width=jnp.asarray(np.rint(side2).astype(np.int32)),
                          rect_direction=jnp.asarray(direction),
                          rect_names=tuple(f"obs{i + 1}" for i in range(k)),
-                         round_names=tuple(f"round{i + 1}" for i in range(rr.shape[0])),
-                         rect_colors=("#606060",) * k, round_colors=("#606060",) * rr.shape[0])
+                         round_names=tuple(f"round{i + 1}" for i in range(rr.shape[0])))
 
     @staticmethod
     def from_specs(rects: tuple[RectSpec, ...] = (), rounds: tuple[RoundSpec, ...] = ()) -> Obstacles:

@@ -438,10 +438,16 @@ def _optional_from_state(trajectory: Any, arrays: dict[str, np.ndarray], rows: i
         if va is not None and vb is not None:
             arrays[key] = np.stack([va, vb], -1).astype(np.int8)
     known = []
-    contact = field(trajectory, "fish_ball_contact", (rows, n))
-    if contact is not None:
-        arrays["fish_contact"] = contact.astype(bool).astype(np.uint8) * np.uint8(CONTACT_BITS["FISH_BALL"])
-        known.append("FISH_BALL")
+    contacts = getattr(trajectory, "contacts", None)
+    bits = np.zeros((rows, n), np.uint8)
+    for name, attr in (("FISH_BALL", "fish_ball"), ("FISH_FISH", "fish_fish"), ("FISH_POOL", "fish_pool"),
+                       ("FISH_OBSTACLE", "fish_obstacle")):
+        flag = field(contacts, attr, (rows, n))
+        if flag is not None:
+            bits |= flag.astype(bool).astype(np.uint8) * np.uint8(CONTACT_BITS[name])
+            known.append(name)
+    if known:
+        arrays["fish_contact"] = bits
     rules = getattr(trajectory, "rules", None)
     for key, attr, shape, dtype in (("foul_flag", "foul_flag", (rows, n), np.int8),
                                     ("fouls", "fouls", (rows, num_slots), np.int32),

@@ -32,10 +32,6 @@ from ..state import F32, I32, BallState, Contacts, FishState
 
 MATCH_MINUTES: tuple[int, ...] = (10, 5, 3, 1)  # the original's UI choices (cmbCompetitionTime)
 
-# Team colours of the original (ResetColorFishAndId): TeamsRef[0] red, TeamsRef[1] yellow.
-TEAM_COLORS: tuple[str, str] = ("#ff0000", "#ffff00")
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class Mission(abc.ABC):
     """A mission (``IMission``): static description plus pure ``init``/``step``/``apply_rules``.
@@ -146,24 +142,25 @@ class Mission(abc.ABC):
         return jnp.zeros((self.num_teams,), F32)
 
     def scene(self) -> dict[str, Any]:
-        """Static drawing description (field, goal blocks, balls by radius and colour, obstacles, zones,
-        teams), the ``scene`` entry of replay files; JSON-ready."""
-        fd = self.field
-        blocks = [[[float(x), float(z)] for x, z in blk] for blk in fd.goal_blocks]
-        on_field = [b for b in blocks if all(abs(x) <= fd.length_x and abs(z) <= fd.length_z for x, z in b)]
+        """Static drawing description (``urwpg_jax.scene``: field, goal blocks, balls by radius and colour,
+        obstacles, zones, teams), the ``scene`` entry of replay files; JSON-ready. The default derives it from
+        the pool, the ball radii and the obstacles; missions add their colours, holes and target zones."""
+        from ..scene import fallback_scene  # noqa: PLC0415
+
+        s = fallback_scene(self.params, self.num_teams, self.num_balls, self.obstacles,
+                           [f"Team{t + 1}" for t in range(self.num_teams)])
+        for b, r in zip(s["balls"], self.ball_radii, strict=True):
+            b["radius"] = float(r)
         obst = self.obstacles
-        rects, rounds = [], []
         if obst is not None:
-            rects = [{"vertices": np.asarray(v).tolist(), "color": "#606060", "name": f"obs{i + 1}"}
-                     for i, v in enumerate(np.asarray(obst.rect))]
-            rounds = [{"center": np.asarray(c).tolist(), "radius": int(r), "color": "#606060"}
-                      for c, r in zip(np.asarray(obst.round_center), np.asarray(obst.round_radius), strict=True)]
-        return {
-            "field": {"length_x": fd.length_x, "length_z": fd.length_z, "goal_blocks": on_field},
-            "balls": [{"radius": r, "color": "#ff8c00"} for r in self.ball_radii],
-            "rect_obstacles": rects, "round_obstacles": rounds, "channels": [], "zones": [],
-            "teams": [{"color": TEAM_COLORS[t], "name": f"Team{t + 1}"} for t in range(self.num_teams)],
-        }
+            for kind, names, colours in (("rect_obstacles", obst.rect_names, obst.rect_colors),
+                                         ("round_obstacles", obst.round_names, obst.round_colors)):
+                for i, o in enumerate(s[kind]):
+                    if i < len(names):
+                        o["name"] = names[i]
+                    if i < len(colours) and colours[i]:
+                        o["color"] = colours[i]
+        return s
 
     # ---------------------------------------------------------------------------------------- placement
     def place(self, state: MatchState, fish: Sequence[Sequence[float]] | None = None,

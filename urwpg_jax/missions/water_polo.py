@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -52,16 +51,3 @@ class WaterPoloMission(Mission):
         slot0_left = ~state.exchanged
         adv0 = jnp.where(slot0_left, x, -x)
         return jnp.stack([adv0, -adv0]).astype(jnp.float32)
-
-    def scene(self) -> dict[str, Any]:
-        s = super().scene()
-        fd = self.field
-        left, depth = fd.left, fd.goal_depth
-        s["zones"] = [
-            {"kind": "polygon", "label": label, "color": "#9fc5e8",
-             "vertices": [[sgn * x0, -hw], [sgn * x1, -hw], [sgn * x1, hw], [sgn * x0, hw]]}
-            for sgn in (1, -1)
-            for label, x0, x1, hw in (("forbidden zone", left, left + depth + fd.forbidden_zone_x,
-                                       fd.forbidden_zone_z / 2),)
-        ]
-        return s
