@@ -1,15 +1,15 @@
 """Headless matplotlib rendering of a match: PNG frames and GIF animations (Pillow; no ffmpeg, no display).
 
-What is drawn, in pool millimetres (+X right, +Z down, as the original's screen):
-the pool walls, the centre line and circle, each goal mouth, the four goal blocks, the forbidden zones, any
-obstacles, every fish as its real part polygons (body, pectoral fins, the three tail segments and the caudal
-fins of :func:`urwpg_jax.shapes.fish_shape`, with the tail angles of that cycle), the balls, the score and the
-clock.
+What is drawn, in pool millimetres (+X right, +Z down, as the original's screen): the pool walls, the centre
+line and circle, and the replay's scene (:mod:`urwpg_jax.scene`: goal mouths and blocks, zones such as the
+forbidden zones, holes and pockets, channels, rectangular and round obstacles, each ball by its radius and
+colour), every fish as its real part polygons (body, pectoral fins, the three tail segments and the caudal
+fins of :func:`urwpg_jax.shapes.fish_shape`, with the tail angles of that cycle) in its team's colour, the
+score and the clock.
 
-Colours follow ``ResetColorFishAndId`` of the original: strategy slot 0 (``Teams[0]``) is red, slot 1
-yellow; a slot keeps its colour and its place in the score line after the half-court exchange, and the score
-line says which
-half each slot defends at that moment.
+Team colours come from the scene (by default those of ``ResetColorFishAndId``: strategy slot 0 red, slot 1
+yellow); a slot keeps its colour and its place in the score line after the half-court exchange, and the score
+line says which half each slot defends at that moment.
 
 matplotlib is imported inside the functions (it is an optional dependency, the ``viz`` extra), with the Agg
 canvas directly, so no pyplot state or display backend is involved.
@@ -153,16 +153,16 @@ class _Scene:
         ax.set_aspect("equal")
         ax.axis("off")
         self.ax = ax
-        draw_field(
-            ax, params, obstacles if obstacles is not None else replay.header["geometry"].get("obstacles")
-        )
+        scene = replay.scene
+        draw_field(ax, params, obstacles, scene=scene)
 
         n = replay.fish_pos.shape[1]
         f = replay.fish_per_team
+        team_colours = [t["color"] for t in scene["teams"]] or list(SLOT_COLOURS)
         self.part_sizes = PART_SIZES
         faces = []
         for i in range(n):
-            colour = SLOT_COLOURS[(i // f) % len(SLOT_COLOURS)]
+            colour = team_colours[(i // f) % len(team_colours)]
             # body and pectoral fins in the team colour, tail segments and caudal fins a shade darker
             faces += [colour if p in (0, 1, 2) else _shade(colour, 0.75) for p in range(len(PART_SIZES))]
         self.fish = PolyCollection(
@@ -188,10 +188,11 @@ class _Scene:
             )
             for j in range(f)
         ]
-        r = params.ball_radius
         self.balls = []
-        for _ in range(replay.ball_pos.shape[1]):
-            c = Circle((0, 0), r, facecolor=BALL, edgecolor="#7a1f4a", linewidth=0.8, zorder=7, animated=blit)
+        for b in range(replay.ball_pos.shape[1]):
+            spec = scene["balls"][b] if b < len(scene["balls"]) else {}
+            r, colour = float(spec.get("radius", params.ball_radius)), spec.get("color", BALL)
+            c = Circle((0, 0), r, facecolor=colour, edgecolor="#3a2a30", linewidth=0.8, zorder=7, animated=blit)
             ax.add_patch(c)
             self.balls.append(c)
         # the score line is part of the cached background in blit mode (it changes about once a second, and
@@ -243,13 +244,14 @@ def _shade(colour: str, k: float) -> tuple[float, float, float]:
 _has_goals = has_goals
 
 
-def draw_field(ax: Any, params: Any, obstacles: Any = None) -> None:
+def draw_field(ax: Any, params: Any, obstacles: Any = None, scene: dict[str, Any] | None = None) -> None:
     """Draw the static pool on a matplotlib ``Axes``: water, walls, lines, goals, blocks, zones, obstacles.
 
     Args:
       params: :class:`~urwpg_jax.params.Params` (its ``field``).
-      obstacles: optional; an object with ``rect`` (K, 4, 2) vertices [mm] and/or ``round_center`` (K, 2) and
-        ``round_radius`` (K,) [mm], or a dict with those keys.
+      obstacles: optional extra obstacles; an object with ``rect`` (K, 4, 2) vertices [mm] and/or
+        ``round_center`` (K, 2) and ``round_radius`` (K,) [mm], or a dict with those keys.
+      scene: a checked scene (:mod:`urwpg_jax.scene`): its zones, channels and obstacles are drawn too.
     """
     from matplotlib.patches import Circle, Polygon, Rectangle
 
@@ -299,6 +301,8 @@ def draw_field(ax: Any, params: Any, obstacles: Any = None) -> None:
             ax.add_patch(
                 Polygon(blk, closed=True, facecolor=BLOCK, edgecolor="#26323c", linewidth=1.0, zorder=2)
             )
+    if scene is not None:
+        _draw_scene_objects(ax, scene, skip_water_polo_zones=_has_goals(params))
     if obstacles is not None:
         get = obstacles.get if isinstance(obstacles, dict) else (lambda k, d=None: getattr(obstacles, k, d))
         rect = get("rect")
@@ -321,6 +325,30 @@ def draw_field(ax: Any, params: Any, obstacles: Any = None) -> None:
                         zorder=3,
                     )
                 )
+
+
+def _draw_scene_objects(ax: Any, scene: dict[str, Any], skip_water_polo_zones: bool) -> None:
+    """Zones, channels and obstacles of a scene (the water-polo zones are drawn by :func:`draw_field`)."""
+    from matplotlib.patches import Circle, Polygon
+
+    for z in scene.get("zones", []):
+        if skip_water_polo_zones and z.get("label", "").endswith(("forbidden zone", "goal")):
+            continue
+        style = dict(facecolor=z["color"], alpha=0.45, edgecolor=_shade(z["color"], 0.6), linewidth=1.0,
+                     zorder=1)
+        if z["kind"] == "circle":
+            ax.add_patch(Circle(tuple(z["center"]), z["radius"], **style))
+        else:
+            ax.add_patch(Polygon(np.asarray(z["vertices"]), closed=True, **style))
+    for c in scene.get("channels", []):
+        ax.add_patch(Polygon(np.asarray(c["vertices"]), closed=True, facecolor=c["color"], alpha=0.35,
+                             edgecolor=_shade(c["color"], 0.6), zorder=1))
+    for o in scene.get("rect_obstacles", []):
+        ax.add_patch(Polygon(np.asarray(o["vertices"]), closed=True, facecolor=o["color"],
+                             edgecolor=_shade(o["color"], 0.5), zorder=3))
+    for o in scene.get("round_obstacles", []):
+        ax.add_patch(Circle(tuple(o["center"]), o["radius"], facecolor=o["color"], edgecolor=_shade(o["color"], 0.5),
+                            zorder=3))
 
 
 def _rows(replay: Replay, every: int, start: int, stop: int | None) -> np.ndarray:
