@@ -4,7 +4,8 @@ The original copies the DLL and instantiates exactly the class ``URWPGSim2D.Stra
 strategy file is a Python file holding a class ``Strategy`` (implementing
 :class:`~urwpg_jax.reference.model.IStrategy`),
 constructed without arguments. Each load executes the file afresh, so two teams loading the same file get
-separate module globals, as two AppDomains in the original.
+separate module globals, as two AppDomains in the original. A C# strategy (a ``.cs`` file or a folder of
+them) is compiled and run in its own Mono process per load (:mod:`urwpg_jax.csharp`).
 """
 
 from __future__ import annotations
@@ -143,12 +144,16 @@ def builtin_names() -> list[str]:
     return sorted(reg.names())
 
 
-def load_strategy(spec: Any) -> IStrategy:
+def load_strategy(spec: Any, *, cycle_timeout: float | None = None) -> IStrategy:
     """An IStrategy object from what a user gives: an IStrategy object (returned as is), a strategy class
-    (instantiated), the path of a strategy file, or the name of a built-in strategy.
+    (instantiated), the path of a strategy file, a C# strategy (a ``.cs`` file or a folder of ``.cs`` files,
+    run in its own Mono process: :class:`urwpg_jax.csharp.CSharpStrategy`), or the name of a built-in strategy.
 
+    Args:
+      cycle_timeout: for a C# strategy, seconds one GetDecision may take (None: its default, 10 s).
     Raises:
-      FileNotFoundError, StrategyLoadError: with what was given and what to do.
+      FileNotFoundError, StrategyLoadError: with what was given and what to do. MonoNotFoundError: a C#
+        strategy without Mono installed.
     """
     if is_strategy_object(spec):
         return spec
@@ -156,6 +161,12 @@ def load_strategy(spec: Any) -> IStrategy:
         return instantiate(spec)
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
+        from ..csharp import is_csharp_spec  # noqa: PLC0415  (light: no Mono probe)
+
+        if is_csharp_spec(s):
+            from ..csharp.bridge import CSharpStrategy  # noqa: PLC0415
+
+            return CSharpStrategy(s, cycle_timeout=cycle_timeout)
         if s.endswith(".json") or "@" in s or s in _search_aliases():
             from .policy_strategy import PolicyStrategy  # noqa: PLC0415  (tuned gains or a search alias)
 
@@ -167,11 +178,11 @@ def load_strategy(spec: Any) -> IStrategy:
             return obj
         names = builtin_names()
         raise StrategyLoadError(
-            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy) nor a built-in "
-            f"strategy; built-in names: {', '.join(names) if names else 'none available'}"
+            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy, or a C# strategy: "
+            f"a .cs file or a folder of them) nor a built-in strategy; built-in names: {', '.join(names) if names else 'none available'}"
         )
     raise StrategyLoadError(f"cannot use a {type(spec).__name__} as a strategy; give an IStrategy object, a "
-                            "strategy class, a .py path or a built-in name")
+                            "strategy class, a .py or .cs path or a built-in name")
 
 
 def team_name(strategy: IStrategy, default: str) -> tuple[str, str | None]:

@@ -21,6 +21,11 @@ Faults (spec 8; ``MissionSvr.GetLocalDecision``):
     so :class:`StrategyError` (a ValueError) is raised naming the team, the cycle and the problem; its
     ``record`` holds the result and trajectory of the cycles played, and the match can go on (the faulty
     team keeps its previous decisions).
+  * ``GetDecision`` raises :class:`~urwpg_jax.reference.faults.StrategyAbort` (a C# strategy's process hung
+    past its cycle timeout or died): :class:`StrategyError` as above.
+
+Strategies that hold resources (C# strategies run in their own process) are closed by :meth:`Match.close`,
+also on ``with Match(...) as m:``.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 from ..match_state import MatchState
 from ..shapes import fish_shape
 from ..validate import InvalidInputError, check_decisions
+from .faults import StrategyAbort
 from .loader import load_strategy, team_name
 from .model import (
     Ball,
@@ -291,6 +297,9 @@ class Match:
         None: on for a mission name, the mission object's own setting for an object.
       physics: "urwpg" (the original, quirks included) or "clean"; None: "urwpg" for a name, the object's own.
       total_seconds: match length [s]; None keeps the mission's (600 s for a name).
+      key: the match's root PRNG key instead of ``seed`` (a tournament passes its batched rollouts' keys, so
+        both kinds of match draw the same noise); typed or raw (uint32 (2,)).
+      cycle_timeout: seconds a C# strategy's GetDecision may take before its process is killed (None: 10 s).
 
     Attributes:
       mission: the current :class:`~urwpg_jax.reference.model.Mission` view (exact, without noise).
@@ -300,7 +309,8 @@ class Match:
     """
 
     def __init__(self, mission: Any, strategies: Sequence[Any], *, seed: int = 0, noise: bool | None = None,
-                 physics: str | None = None, total_seconds: int | None = None) -> None:
+                 physics: str | None = None, total_seconds: int | None = None, key: Any = None,
+                 cycle_timeout: float | None = None) -> None:
         if isinstance(strategies, (str, os.PathLike)) or len(strategies) != 2:
             raise ValueError("strategies: give exactly two strategies (one per team), e.g. "
                              "['strategies/templates/strategy3v3.py', 'my_strategy.py']")
@@ -308,7 +318,13 @@ class Match:
         self.params = self.sim.params
         self.fish_per_team = int(self.sim.fish_per_team)
         self.seed = int(seed)
-        self.strategies: list[IStrategy] = [load_strategy(s) for s in strategies]
+        self.strategies: list[IStrategy] = []
+        try:
+            for s in strategies:
+                self.strategies.append(load_strategy(s, cycle_timeout=cycle_timeout))
+        except BaseException:
+            self.close()
+            raise
         self.errors: list[StrategyFault] = []
         names = []
         for s, strat in enumerate(self.strategies):
@@ -318,7 +334,8 @@ class Match:
                 self._fault(StrategyFault(s, name, s, 0, err))
         self.team_names: tuple[str, str] = (names[0], names[1])
         self._fns = _compiled(self.sim)
-        init_key, self._run_key = split_root(jax.random.key(self.seed))
+        root = jax.random.key(self.seed) if key is None else _typed_key(key)
+        init_key, self._run_key = split_root(root)
         self.state: MatchState = self.sim.init(init_key)
         f = self.fish_per_team
         # DecisionRef: indexed by TeamsRef index, as the original's (see the module docstring).
@@ -402,6 +419,19 @@ class Match:
             n += 1
         return self.record()
 
+    def close(self) -> None:
+        """Close the strategies that hold resources (a C# strategy's process); idempotent."""
+        for strat in getattr(self, "strategies", []):
+            close = getattr(strat, "close", None)
+            if callable(close):
+                close()
+
+    def __enter__(self) -> Match:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     # ------------------------------------------------------------------------------------------- strategies
     def _fault(self, fault: StrategyFault) -> None:
         self.errors.append(fault)
@@ -411,6 +441,8 @@ class Match:
         name = self.team_names[slot]
         try:
             out = self.strategies[slot].GetDecision(mission, team_id)
+        except StrategyAbort as exc:  # the strategy cannot go on (its process hung or died): no treatment
+            return StrategyError(StrategyFault(slot, name, team_id, self.cycle, str(exc)))
         except Exception as exc:  # the original catches everything here and keeps DecisionRef
             self._fault(StrategyFault(slot, name, team_id, self.cycle,
                                       f"GetDecision raised {type(exc).__name__}: {exc}; its fish keep their "
@@ -518,6 +550,12 @@ class Match:
                           decisions=np.stack(self._applied).astype(np.int32) if self._applied else empty,
                           issued=np.stack(self._issued).astype(np.int32) if self._issued else empty)
         return self.result(), traj
+
+
+def _typed_key(key: Any) -> jax.Array:
+    """A typed PRNG key from a typed or raw (uint32 (2,)) key."""
+    k = jnp.asarray(key)
+    return k if jnp.issubdtype(k.dtype, jax.dtypes.prng_key) else jax.random.wrap_key_data(k)
 
 
 def _info(state: MatchState) -> dict[str, Any]:
