@@ -5,7 +5,10 @@ Specs:
   ``runs/x/mean.json``          tuned gains written by ``urwpg tune`` (the file names its base strategy);
   ``striker@runs/x/best.json``  the same with the base strategy given explicitly;
   aliases: ``demo`` is the mission's official demo (``demo_3v3`` for match3v3), ``parametric`` is ``striker``;
-  ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables).
+  ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables);
+  ``mine.cs``, ``team_project/`` a C# strategy (a ``.cs`` file or a folder of them), and a ``.py`` file holding only
+                                an IStrategy class ``Strategy``: tournament entrants that play one match at a time in
+                                the reference Match (``allow_istrategy=True``; batched search needs a JAX policy).
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ class Contestant:
       policy: the :class:`urwpg_jax.policy.Policy`.
       params: parameter pytree (arrays, no batch axis).
       spec: the spec it was loaded from.
+      istrategy: for an entrant without a batch policy (``policy`` None): the strategy (a C# strategy or an
+        IStrategy-only ``.py`` file) that :class:`urwpg_jax.reference.Match` loads for each of its matches.
     """
 
     label: str
@@ -37,6 +42,7 @@ class Contestant:
     policy: Any
     params: Any
     spec: str
+    istrategy: str | None = None
 
 
 def _strategies_module() -> Any:
@@ -124,15 +130,19 @@ def gain_space(name: str, field: Any = None) -> GainSpace:
     return GainSpace.from_pytrees(policy.default_params, lower, upper)
 
 
-def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None) -> Contestant:
+def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None, *,
+                  allow_istrategy: bool = False) -> Contestant:
     """Resolve a strategy spec (see the module docstring) into a :class:`Contestant`.
 
     Args:
       spec: the spec. field: the mission's pool geometry (``mission.params.field``; strategies close over
         it). fish_per_team: the mission's F (resolves the ``demo`` alias to ``demo_<F>v<F>``).
+      allow_istrategy: accept entrants without a batch policy (C# strategies, IStrategy-only ``.py`` files):
+        a Contestant with ``policy=None`` and ``istrategy`` set (tournaments play them in the reference Match).
 
     Raises:
-      ValueError: unknown strategy, a malformed or mismatched tuned file. FileNotFoundError: missing file.
+      ValueError: unknown strategy, a malformed or mismatched tuned file, an entrant without a batch policy
+        when ``allow_istrategy`` is False. FileNotFoundError: missing file.
     """
     if not isinstance(spec, str) or not spec.strip():
         raise ValueError("strategy spec: empty; give a strategy name (e.g. demo) or a tuned gains .json file")
@@ -143,8 +153,23 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
         label, rest = m.group(1), m.group(2)
     else:
         rest = spec
+    from urwpg_jax.csharp import is_csharp_spec
+
+    if is_csharp_spec(rest):
+        if not allow_istrategy:
+            raise ValueError(f"strategy spec '{spec}': a C# strategy plays one match at a time (urwpg play, compat, "
+                             "tournament); batched search (tune) needs a JAX policy")
+        stem = os.path.basename(os.path.normpath(rest))
+        return Contestant(label=label or (stem[:-3] if stem.lower().endswith(".cs") else stem), base=rest,
+                          policy=None, params=None, spec=spec, istrategy=rest)
     if rest.endswith(".py"):
-        policy = policy_from_file(rest, field)
+        try:
+            policy = policy_from_file(rest, field)
+        except NoBatchPolicyError as exc:
+            if allow_istrategy and isinstance(getattr(exc.module, "Strategy", None), type):
+                return Contestant(label=label or os.path.basename(rest)[:-3], base=rest, policy=None,
+                                  params=None, spec=spec, istrategy=rest)
+            raise
         return Contestant(label=label or os.path.basename(rest)[:-3], base=rest, policy=policy,
                           params=policy.default_params, spec=spec)
     base, path = None, None
@@ -172,6 +197,14 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     return Contestant(label=label or f"{base}@{path}", base=base, policy=policy, params=params, spec=spec)
 
 
+class NoBatchPolicyError(ValueError):
+    """A strategy file defines no batch policy; ``module`` is the module it loaded."""
+
+    def __init__(self, message: str, module: Any) -> None:
+        super().__init__(message)
+        self.module = module
+
+
 def policy_from_file(path: str, field: Any = None) -> Any:
     """The batch policy a strategy file defines: a module-level ``policy`` (a :class:`urwpg_jax.policy.Policy`)
     or ``make_policy(field)``. Files holding only an IStrategy class ``Strategy`` run in the reference adapter.
@@ -188,10 +221,11 @@ def policy_from_file(path: str, field: Any = None) -> Any:
     else:
         pol = getattr(mod, "policy", None)
     if not isinstance(pol, Policy):
-        raise ValueError(
-            f"strategy file {path}: defines no batch policy. Batched matches (tune, tournament) need a JAX "
+        raise NoBatchPolicyError(
+            f"strategy file {path}: defines no batch policy. Batched matches (tune) need a JAX "
             "policy: add a module-level `policy = urwpg_jax.policy.Policy(...)` or `make_policy(field)`. "
-            "A file holding only an IStrategy class Strategy runs one match at a time: urwpg play / compat."
+            "A file holding only an IStrategy class Strategy runs one match at a time: urwpg play / compat, "
+            "and urwpg tournament (through the reference Match).", mod
         )
     return pol
 

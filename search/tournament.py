@@ -4,6 +4,10 @@ Each scheduled pair plays ``seeds`` seeds twice, sides swapped (each strategy on
 keys for every pair (common random numbers); all matches go through one batched evaluation. The result is a
 cross table of wins/draws/losses and goal difference and Bradley-Terry-Davidson ratings with confidence
 intervals (:mod:`search.ratings`), saved as JSON/CSV and a heatmap.
+
+Entrants without a batch policy (C# strategies, IStrategy-only ``.py`` files; ``Contestant.istrategy``) play
+their matches one at a time in the reference :class:`urwpg_jax.reference.Match`, on the same match keys as the
+batched matches (so the same noise), and their results join the same cross table and ratings.
 """
 
 from __future__ import annotations
@@ -273,12 +277,15 @@ def simulator_play_fn(
     seed: int = 0,
     chunk: int | None = None,
     progress: bool = True,
+    cycle_timeout: float | None = None,
 ) -> PlayFn:
     """A :data:`PlayFn` that plays real matches of ``contestants`` with batched rollouts (see
-    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches."""
+    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches.
+    Matches with an entrant without a batch policy go through :func:`reference_play` instead (same keys)."""
     from .evaluate import match_keys, play
 
     keys = np.asarray(match_keys(seed, TOURNAMENT_STREAM, seeds))
+    one_at_a_time = np.array([getattr(c, "policy", None) is None for c in contestants], bool)
 
     def play_fn(a: np.ndarray, b: np.ndarray, seed_index: np.ndarray) -> np.ndarray:
         bar = None
@@ -286,19 +293,74 @@ def simulator_play_fn(
             from tqdm.auto import tqdm
 
             bar = tqdm(total=a.size, desc="matches", unit="match")
+        update = bar.update if bar is not None else None
+        ref = one_at_a_time[a] | one_at_a_time[b]
+        scores = np.zeros((a.size, 2), np.int64)
         try:
-            return play(
-                mission,
-                contestants,
-                a,
-                b,
-                keys[seed_index],
-                num_cycles,
-                chunk,
-                bar.update if bar is not None else None,
-            )
+            if (~ref).any():
+                scores[~ref] = play(mission, contestants, a[~ref], b[~ref], keys[seed_index[~ref]], num_cycles,
+                                    chunk, update)
+            if ref.any():
+                scores[ref] = reference_play(mission, contestants, a[ref], b[ref], keys[seed_index[ref]],
+                                             num_cycles, update, cycle_timeout)
+            return scores
         finally:
             if bar is not None:
                 bar.close()
 
     return play_fn
+
+
+def _istrategy(contestant: Any) -> Any:
+    """What the reference Match loads for a contestant: its istrategy spec, or its batch policy as an
+    IStrategy (:class:`urwpg_jax.reference.policy_strategy.PolicyStrategy`, a new one per match)."""
+    if getattr(contestant, "policy", None) is None:
+        return contestant.istrategy
+    from urwpg_jax.reference.policy_strategy import PolicyStrategy
+
+    return PolicyStrategy(contestant.policy, contestant.params, name=contestant.label)
+
+
+def reference_play(
+    mission: Any,
+    contestants: Sequence[Any],
+    a: np.ndarray,
+    b: np.ndarray,
+    keys: Any,
+    num_cycles: int,
+    progress: Callable[[int], None] | None = None,
+    cycle_timeout: float | None = None,
+) -> np.ndarray:
+    """Play match m between ``contestants[a[m]]`` (slot 0) and ``contestants[b[m]]`` (slot 1) in the reference
+    Match, one match at a time, from root key ``keys[m]``, for ``num_cycles`` cycles (as a batched rollout).
+
+    A strategy fault (``StrategyError``: a C# strategy that hung, crashed or returned a wrong number of
+    decisions) is reported as a warning and the match plays on, the faulty team's fish keeping their last
+    decisions (as the original server does when a strategy call fails).
+
+    Returns:
+      (B, 2) int goals by slot.
+    """
+    import warnings
+
+    from urwpg_jax.reference.match import Match, StrategyError
+
+    out = np.zeros((len(a), 2), np.int64)
+    for m in range(len(a)):
+        ca, cb = contestants[int(a[m])], contestants[int(b[m])]
+        faults: list[str] = []
+        with Match(mission, [_istrategy(ca), _istrategy(cb)], key=np.asarray(keys)[m],
+                   cycle_timeout=cycle_timeout) as match:
+            while not match.done and match.cycle < num_cycles:
+                try:
+                    match.step()
+                except StrategyError as exc:
+                    if not faults:
+                        faults.append(str(exc))
+            out[m] = match.result().scores
+        if faults:
+            warnings.warn(f"tournament: {ca.label} vs {cb.label} (match {m}): {faults[0]}; the match went on with "
+                          "that team's last decisions", RuntimeWarning, stacklevel=2)
+        if progress is not None:
+            progress(1)
+    return out

@@ -15,6 +15,17 @@ import urwpg_jax  # noqa: F401  (XLA flags before jax)
 # Tests that call the CLI must not write compiled programs into the user's cache (urwpg_jax.compile_cache).
 os.environ.setdefault("URWPG_CACHE_DIR", "off")
 
+# C# strategies compile into a cache of their own for the test session (urwpg_jax.csharp.toolchain), never the
+# user's ~/.cache; subprocesses (the urwpg commands) inherit it.
+if "URWPG_CSHARP_CACHE" not in os.environ:
+    import atexit
+    import shutil
+    import tempfile
+
+    _CS_CACHE = tempfile.mkdtemp(prefix="urwpg-csharp-test-cache-")
+    os.environ["URWPG_CSHARP_CACHE"] = _CS_CACHE
+    atexit.register(shutil.rmtree, _CS_CACHE, True)
+
 GOLDEN = pathlib.Path(__file__).parent / "golden"
 SLOT_OF_NAME = {"Team1": 0, "Team2": 1}  # Teams[0] = strategy slot 0 in the harness
 

@@ -22,6 +22,13 @@ def add_no_noise(p: argparse.ArgumentParser, seeded_pairings: bool = False) -> N
     p.add_argument("--no-noise", action="store_true", help=f"switch pose and observation noise off{extra}")
 
 
+def add_cycle_timeout(p: argparse.ArgumentParser) -> None:
+    """``--cycle-timeout SECONDS`` for C# strategies (default 10)."""
+    p.add_argument("--cycle-timeout", type=float, default=None, metavar="SECONDS",
+                   help="C# strategies: seconds one GetDecision may take before the strategy's process is "
+                        "killed and the match stops with its record kept (default 10)")
+
+
 def add_search_outputs(p: argparse.ArgumentParser, plots: str) -> None:
     """``--no-progress`` and ``--no-plots`` of the search commands (plots: the files it skips)."""
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")

@@ -16,6 +16,12 @@ is asked for that many host devices before JAX starts, and each runs its share u
   (their IStrategy form; :class:`PushersStrategy`, PoseToPose/Dribble through ``reference.Helpers``, for a
   strategy that exists only as a batch policy, such as ``striker``).
 * ``cores_used``: process CPU time / wall time during the runs (2.0 = both cores busy).
+* ``--csharp [FILE.cs]``: a reference match with a C# strategy (default ``strategies/csharp/pushers.cs``) in
+  both slots, each in its own Mono process: ``csharp_roundtrip_ms`` is one GetDecision as the Match sees it
+  (Mission view to bytes, the pipe both ways, the C# Mission built, the strategy's GetDecision, the reply),
+  per team per cycle; ``csharp_in_strategy_ms`` the part inside the C# GetDecision; ``csharp_encode_ms`` the
+  view-to-bytes part (on fresh views, which build their lazy polygon lists); ``compile_seconds`` the
+  compilation (cached by content hash) and process start.
 """
 
 from __future__ import annotations
@@ -87,6 +93,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also time, at the largest batch, the same rollout without the collision pass and with "
         "constant-gear policies instead of the strategies (where the time goes)",
     )
+    p.add_argument(
+        "--csharp",
+        nargs="?",
+        const="pushers",
+        default=None,
+        metavar="FILE.cs",
+        help="also time a reference match with this C# strategy in both slots (default: the shipped "
+        "strategies/csharp/pushers.cs): the per-team, per-cycle round trip to its Mono process",
+    )
+    p.add_argument("--csharp-cycles", type=int, default=200, help="cycles of the --csharp match to time")
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -313,6 +329,102 @@ def measure_reference(mission: Any, names: list[str], cycles: int, seed: int = 0
     }
 
 
+def _csharp_source(spec: str) -> str:
+    """The file of ``--csharp``: a path, or the name of a strategy shipped in strategies/csharp/."""
+    if os.path.exists(spec):
+        return spec
+    import strategies
+
+    shipped = Path(strategies.__file__).resolve().parent / "csharp" / f"{spec}.cs"
+    if shipped.is_file():
+        return str(shipped)
+    raise ValueError(f"--csharp {spec!r}: no such file (give a .cs file or folder, or a strategy of "
+                     f"strategies/csharp/: {', '.join(p.stem for p in shipped.parent.glob('*.cs'))})")
+
+
+def measure_csharp(mission: Any, spec: str, cycles: int, seed: int = 0) -> dict[str, Any] | None:
+    """Time a reference match with the C# strategy ``spec`` in both slots (see the module docstring).
+
+    Returns None (with a note on stderr) when Mono is not installed.
+    """
+    from ..csharp import unavailable_reason
+
+    reason = unavailable_reason()
+    if reason is not None:
+        print(f"bench: --csharp skipped: {reason}", file=sys.stderr)
+        return None
+    from ..csharp import protocol
+    from ..csharp.bridge import CSharpStrategy
+    from ..reference import Match
+
+    source = _csharp_source(spec)
+    t0 = time.perf_counter()
+    strats = [CSharpStrategy(source), CSharpStrategy(source)]
+    load_s = time.perf_counter() - t0
+    calls: list[float] = []
+    inside: list[float] = []
+
+    def timed(s: Any) -> Any:
+        call = s.GetDecision
+
+        def get_decision(mission_view: Any, team_id: int) -> Any:
+            t = time.perf_counter()
+            out = call(mission_view, team_id)
+            calls.append(time.perf_counter() - t)
+            inside.append(s.last_micros * 1e-6)
+            return out
+
+        return get_decision
+
+    with Match(mission, strats, seed=seed) as match:
+        match.step()  # the one-off JIT of the match's step
+        for s in strats:
+            s.GetDecision = timed(s)  # type: ignore[method-assign]
+        t0 = time.perf_counter()
+        for _ in range(cycles):
+            if match.done:
+                break
+            match.step()
+        run_s = time.perf_counter() - t0
+        played = len(calls) // 2
+        enc = []
+        for _ in range(20):  # fresh views: their lazy polygon lists are built by the encoder, as in a match
+            view = match.observed_mission(0)
+            t = time.perf_counter()
+            protocol.encode_mission(view)
+            enc.append(time.perf_counter() - t)
+    rt = sorted(calls)
+    mean_rt = statistics.fmean(calls) if calls else float("nan")
+    msps = played / run_s if run_s > 0 else float("nan")
+    rec = {
+        "kind": "csharp",
+        "batch": 1,
+        "cycles": played,
+        "devices": 1,
+        "compile_seconds": load_s,
+        "run_seconds": run_s,
+        "match_steps_per_second": msps,
+        "fish_steps_per_second": msps * 2 * mission.fish_per_team,
+        "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
+        "cores_used": None,
+        "csharp_strategy": source,
+        "csharp_roundtrip_ms": mean_rt * 1e3,
+        "csharp_roundtrip_p95_ms": rt[int(0.95 * (len(rt) - 1))] * 1e3 if rt else float("nan"),
+        "csharp_in_strategy_ms": statistics.fmean(inside) * 1e3 if inside else float("nan"),
+        "csharp_encode_ms": statistics.median(enc) * 1e3,
+        "csharp_10min_match_strategy_seconds": 6000 * 2 * mean_rt,
+    }
+    print(
+        f"  C# {Path(source).name}: {rec['csharp_roundtrip_ms']:.3f} ms per team per cycle (p95 "
+        f"{rec['csharp_roundtrip_p95_ms']:.3f}; encoding the view {rec['csharp_encode_ms']:.3f}, inside "
+        f"GetDecision {rec['csharp_in_strategy_ms']:.3f}); a 10-minute match with two C# teams spends "
+        f"{rec['csharp_10min_match_strategy_seconds']:.1f} s in strategy calls",
+        file=sys.stderr,
+        flush=True,
+    )
+    return rec
+
+
 def _reference_match(match_cls: Any, mission: Any, names: list[str], seed: int) -> Any:
     """A reference Match on the same mission: each built-in strategy's IStrategy form where it has one, else
     :class:`PushersStrategy` (an IStrategy of PoseToPose/Dribble calls through ``reference.Helpers``, the way
@@ -415,6 +527,9 @@ def run(args: argparse.Namespace) -> int:
         args.batch = [max(QUICK["batch"][0], n_dev) // n_dev * n_dev]
         args.cycles, args.repeats = QUICK["cycles"], QUICK["repeats"]
         args.reference_cycles = min(args.reference_cycles, QUICK["reference_cycles"])
+        args.csharp_cycles = min(getattr(args, "csharp_cycles", 200), QUICK["reference_cycles"])
+    if getattr(args, "csharp_cycles", 1) < 1:
+        raise ValueError(f"--csharp-cycles={args.csharp_cycles} must be >= 1")
     for b in args.batch:
         if b < 1:
             raise ValueError(f"--batch {b} must be >= 1")
@@ -445,6 +560,10 @@ def run(args: argparse.Namespace) -> int:
         records.append(rec)
     if args.breakdown:
         records += breakdown(mission, policies, max(args.batch), args.cycles, n_dev, args.repeats, args.seed)
+    if getattr(args, "csharp", None):
+        cs = measure_csharp(mission, args.csharp, args.csharp_cycles, args.seed)
+        if cs is not None:
+            records.append(cs)
     if ref is not None:
         records.append(ref)
         for r in records:
@@ -498,4 +617,7 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
         argv.append("--breakdown")
     if args.json:
         argv += ["--json", args.json]
+    if getattr(args, "csharp", None):
+        argv += ["--csharp", args.csharp]
+    argv += ["--csharp-cycles", str(getattr(args, "csharp_cycles", 200))]
     return argv

@@ -9,6 +9,7 @@ first cycle and field that differ are reported (exit code 1), else "identical fo
 The twin: ``--policy module:attr`` or ``--policy path/to/file.py:attr``, where ``attr`` is a
 :class:`~urwpg_jax.policy.Policy` or a function returning one. Without ``--policy``: for a built-in strategy
 name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``.
+A C# strategy (a ``.cs`` file or a folder of them, run in Mono as in ``urwpg play``) needs ``--policy``.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from ._options import add_mission, add_no_noise, add_physics
+from ._options import add_cycle_timeout, add_mission, add_no_noise, add_physics
 
 NAME = "compat"
 HELP = ("Run an IStrategy class in the reference adapter and its JAX twin in the batch simulator on the same "
@@ -30,8 +31,8 @@ HELP = ("Run an IStrategy class in the reference adapter and its JAX twin in the
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("strategy", metavar="STRATEGY",
-                   help="the IStrategy: a strategy file (path/to/strategy.py holding a class Strategy) or a "
-                        "built-in strategy name")
+                   help="the IStrategy: a strategy file (path/to/strategy.py holding a class Strategy), a C# "
+                        "strategy (a .cs file or a folder of .cs files) or a built-in strategy name")
     p.add_argument("--policy", default=None, metavar="MODULE:ATTR",
                    help="its JAX twin: module:attr or file.py:attr (a Policy or a function returning one); "
                         "default: the built-in's policy, or POLICY in the strategy file")
@@ -45,6 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_physics(p)
     p.add_argument("--atol", type=float, default=1e-4,
                    help="absolute tolerance on float fields (integers, flags and decisions compare exactly)")
+    add_cycle_timeout(p)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,6 +132,11 @@ def resolve_twin(strategy: Any, policy: Any, field: Any) -> Any:
         return _load_policy_spec(policy) if isinstance(policy, str) else _as_policy(policy, "policy")
     if isinstance(strategy, (str, os.PathLike)):
         s = os.fspath(strategy)
+        from ..csharp import is_csharp_spec
+
+        if is_csharp_spec(s):
+            raise ValueError(f"{s} is a C# strategy, which holds no JAX twin; give its twin with --policy "
+                             "module:attr (e.g. --policy strategies.demo_3v3:POLICY)")
         if s.endswith(".py") or os.sep in s:
             from ..reference.loader import load_module
 
@@ -195,7 +202,7 @@ def _first_difference(seed: int, ref: Any, twin: Any, rows: int, f: int, atol: f
 
 def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", opponent: Any = None,
           opponent_policy: Any = None, seeds: Sequence[int] = (0,), cycles: int = 200, noise: bool = True,
-          physics: str = "urwpg", atol: float = 1e-4) -> CompatReport:
+          physics: str = "urwpg", atol: float = 1e-4, cycle_timeout: float | None = None) -> CompatReport:
     """Play ``strategy`` (IStrategy, in the adapter) and its twin ``policy`` (JAX, in a rollout), same seeds.
 
     Args:
@@ -204,6 +211,7 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
       doc. mission: a mission name or object. opponent / opponent_policy: the other team (default: the same
       pair). seeds: match seeds. cycles: N cycles compared per seed. noise, physics: as ``Match``.
       atol: tolerance on float fields [their units]; integers, flags and decisions compare exactly.
+      cycle_timeout: seconds a C# strategy's GetDecision may take (None: 10 s).
     Returns: a :class:`CompatReport` (``.identical``, ``.difference``).
     """
     import jax
@@ -226,12 +234,15 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
     traj = jax.device_get(res.trajectory)
     played = []
     for b, seed in enumerate(seeds):
-        match = Match(sim, [strategy, opp], seed=int(seed))  # a file or name loads a new object per match
+        # a file or name loads a new object per match (a C# strategy: a new process, closed after the match)
+        match = Match(sim, [strategy, opp], seed=int(seed), cycle_timeout=cycle_timeout)
         error: StrategyError | None = None
         try:
             match.run(cycles)
         except StrategyError as exc:
             error = exc
+        finally:
+            match.close()
         _, ref = match.record()
         twin_b = jax.tree_util.tree_map(lambda x, b=b: x[b], traj)
         rows = match.cycle + 1
@@ -250,7 +261,8 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
 def run(args: argparse.Namespace) -> int:
     report = check(args.strategy, args.policy, mission=args.mission, opponent=args.opponent,
                    opponent_policy=args.opponent_policy, seeds=args.seeds, cycles=args.cycles,
-                   noise=not args.no_noise, physics=args.physics, atol=args.atol)
+                   noise=not args.no_noise, physics=args.physics, atol=args.atol,
+                   cycle_timeout=getattr(args, "cycle_timeout", None))
     print(report)
     sys.stdout.flush()
     return 0 if report.identical else 1

@@ -1,10 +1,15 @@
-"""``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched."""
+"""``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched.
+
+Entrants without a batch policy (a C# strategy: a ``.cs`` file or a folder of them; a ``.py`` file holding only
+an IStrategy class) play their matches one at a time in the reference Match, on the same match keys; their
+results join the same cross table and ratings.
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from ._options import add_mission, add_no_noise, add_search_outputs
+from ._options import add_cycle_timeout, add_mission, add_no_noise, add_search_outputs
 
 NAME = "tournament"
 HELP = (
@@ -21,7 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=argparse.SUPPRESS,
         metavar="STRAT",
         help="strategies: names (demo, parametric, striker, demo_3v3...), tuned gains files "
-        "(runs/NAME/mean.json), BASE@FILE, or LABEL=SPEC to name one in the tables",
+        "(runs/NAME/mean.json), BASE@FILE, C# strategies (Strategy.cs or a folder of .cs files) or IStrategy "
+        ".py files (played one match at a time in the reference Match), or LABEL=SPEC to name one in the tables",
     )
     add_mission(p)
     p.add_argument(
@@ -54,6 +60,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
     )
     add_no_noise(p, seeded_pairings=True)
+    add_cycle_timeout(p)
     add_search_outputs(p, plots="heatmap.png")
 
 
@@ -74,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"tournament: --level {args.level} must be in (0, 1)")
     mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
     f, field = mission.fish_per_team, mission.params.field
-    field_ = [load_strategy(s, field, f) for s in specs]
+    field_ = [load_strategy(s, field, f, allow_istrategy=True) for s in specs]
     labels = unique_labels([c.label for c in field_])
     schedule(labels, getattr(args, "anchor", None))  # validate the field and anchors before any compile
     play_fn = simulator_play_fn(
@@ -85,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         chunk=args.chunk or None,
         progress=not args.no_progress,
+        cycle_timeout=getattr(args, "cycle_timeout", None),
     )
     result = run_tournament(
         labels,

@@ -26,6 +26,7 @@ import collections
 import os
 import select
 import subprocess
+import sys
 import threading
 import time
 import weakref
@@ -95,8 +96,9 @@ class CSharpStrategy:
             stderr=subprocess.PIPE, close_fds=True, start_new_session=True)
         _LIVE.add(self)
         self._finalizer = weakref.finalize(self, _kill, self._proc)
-        self._stderr_thread = threading.Thread(target=self._drain, args=(self._proc.stderr,), daemon=True,
-                                               name=f"csharp-stderr-{os.getpid()}")
+        # The thread holds no reference to self, so an unclosed strategy can still be garbage collected.
+        self._stderr_thread = threading.Thread(target=_drain, args=(self._proc.stderr, self._tail, self._echo,
+                                                                    self.label), daemon=True, name="csharp-stderr")
         self._stderr_thread.start()
         try:
             kind, body = self._request(P.hello(str(self.compiled.dll)), load_timeout, "loading")
@@ -229,22 +231,6 @@ class CSharpStrategy:
         except (AttributeError, IndexError, TypeError):
             return None
 
-    def _drain(self, stream: Any) -> None:
-        """Keep the tail of the host's stderr (the strategy's console output); never let the pipe fill up."""
-        try:
-            for raw in iter(stream.readline, b""):
-                line = raw.decode("utf-8", errors="replace").rstrip("\n")
-                self._tail.append(line)
-                if self._echo:
-                    print(f"[{self.label}] {line}", flush=True, file=__import__("sys").stderr)
-        except (OSError, ValueError):
-            pass
-        finally:
-            try:
-                stream.close()
-            except OSError:
-                pass
-
     def _text(self, kind: int, body: bytes) -> str:
         try:
             return P.Reader(body).str() or ""
@@ -311,6 +297,23 @@ class CSharpStrategy:
         self._stderr_thread.join(timeout=1.0)
         self._fail(f"its process exited (code {code}) during {what}" if code is not None
                    else f"its process closed its output during {what}")
+
+
+def _drain(stream: Any, tail: collections.deque[str], echo: bool, label: str) -> None:
+    """Keep the tail of a host's stderr (the strategy's console output); never let the pipe fill up."""
+    try:
+        for raw in iter(stream.readline, b""):
+            line = raw.decode("utf-8", errors="replace").rstrip("\n")
+            tail.append(line)
+            if echo:
+                print(f"[{label}] {line}", flush=True, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+    finally:
+        try:
+            stream.close()
+        except OSError:
+            pass
 
 
 def _kill(proc: subprocess.Popen[bytes]) -> None:

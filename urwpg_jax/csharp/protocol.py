@@ -150,104 +150,107 @@ class ProtocolError(RuntimeError):
     """The host sent something that is not a valid reply (a host bug or a corrupted stream)."""
 
 
-class _Writer:
-    """Accumulates a struct format and its values; ``bytes()`` packs them in one call."""
-
-    __slots__ = ("fmt", "vals")
-
-    def __init__(self) -> None:
-        self.fmt: list[str] = ["<"]
-        self.vals: list[Any] = []
-
-    def i32(self, v: Any) -> None:
-        self.fmt.append("i")
-        self.vals.append(int(v))
-
-    def f32(self, v: Any) -> None:
-        self.fmt.append("f")
-        self.vals.append(float(v))  # a float32 widens to double exactly and packs back unchanged
-
-    def bool(self, v: Any) -> None:
-        self.fmt.append("B")
-        self.vals.append(1 if v else 0)
-
-    def str(self, v: Any) -> None:
-        if v is None:
-            self.i32(-1)
-            return
-        b = str(v).encode("utf-8")
-        self.fmt.append(f"i{len(b)}s")
-        self.vals += (len(b), b)
-
-    def v3(self, v: Any) -> None:
-        self.fmt.append("fff")
-        if isinstance(v, tuple):
-            self.vals += (float(v[0]), float(v[1]), float(v[2]))
-        else:
-            self.vals += (float(v.X), float(v.Y), float(v.Z))
-
-    def bytes(self) -> bytes:
-        return struct.pack("".join(self.fmt), *self.vals)
+_SCALAR = {"i32": "i", "f32": "f", "bool": "?"}
 
 
-def _map(w: _Writer, m: Mapping[Any, Any] | None) -> None:
-    items = list((m or {}).items())
-    w.i32(len(items))
-    for k, v in items:
-        w.str(str(k))
-        w.str(None if v is None else str(v))
+def _str_part(v: Any) -> tuple[str, tuple[Any, ...]]:
+    if v is None:
+        return "i", (-1,)
+    b = str(v).encode("utf-8")
+    return f"i{len(b)}s", (len(b), b)
 
 
-def _write(w: _Writer, cls: str, obj: Any) -> None:
-    for name, kind, default in SCHEMA[cls]:
-        v = getattr(obj, name, default)
-        if kind == "i32":
-            w.i32(v)
-        elif kind == "f32":
-            w.f32(v)
-        elif kind == "v3":
-            w.v3(v)
+def _gen_encoder(cls: str, encoders: dict[str, Callable[[Any, list[str], list[Any]], None]]) -> Callable[..., None]:
+    """Generate ``enc(obj, fmt, vals)`` for class ``cls`` of :data:`SCHEMA`: appends struct format pieces and
+    values, member by member (runs of scalars in one piece). Generated once: a view has ~1000 values a call."""
+    lines = ["def enc(o, F, V):", "    g = getattr"]
+    consts: dict[str, Any] = {}
+    run_fmt, run_vals = [], []
+
+    def flush() -> None:
+        if run_fmt:
+            lines.append(f"    F.append({''.join(run_fmt)!r})")
+            lines.append(f"    V.extend(({', '.join(run_vals)},))")
+            run_fmt.clear()
+            run_vals.clear()
+
+    for k, (name, kind, default) in enumerate(SCHEMA[cls]):
+        d = f"D{k}"
+        consts[d] = default
+        get = f"g(o, {name!r}, {d})"
+        if isinstance(kind, str) and kind in _SCALAR:
+            run_fmt.append(_SCALAR[kind])
+            run_vals.append(f"bool({get})" if kind == "bool" else get)
+            continue
+        if kind == "v3":
+            run_fmt.append("fff")
+            lines.append(f"    p{k} = {get}")
+            lines.append(f"    x{k} = p{k} if p{k}.__class__ is tuple else (p{k}.X, p{k}.Y, p{k}.Z)")
+            run_vals.append(f"*x{k}")
+            continue
+        if kind == "dec":
+            run_fmt.append("ii")
+            lines.append(f"    p{k} = {get}")
+            lines.append(f"    x{k} = p{k} if p{k}.__class__ is tuple else (p{k}.VCode, p{k}.TCode)")
+            run_vals.append(f"*x{k}")
+            continue
+        flush()
+        lines.append(f"    v = {get}")
+        if kind == "str":
+            lines.append("    f, x = STR(v)")
+            lines.append("    F.append(f)")
+            lines.append("    V.extend(x)")
         elif kind == "v3list":
-            w.i32(len(v))
-            for p in v:
-                w.v3(p)
-        elif kind == "bool":
-            w.bool(v)
-        elif kind == "str":
-            w.str(v)
-        elif kind == "dec":
-            if isinstance(v, tuple):
-                w.i32(v[0])
-                w.i32(v[1])
-            else:
-                w.i32(v.VCode)
-                w.i32(v.TCode)
+            lines.append("    F.append('i' + 'fff' * len(v))")
+            lines.append("    V.append(len(v))")
+            lines.append("    for p in v:")
+            lines.append("        V.extend(p if p.__class__ is tuple else (p.X, p.Y, p.Z))")
+        elif kind in ("f32list", "i32list"):
+            c = "f" if kind == "f32list" else "i"
+            lines.append(f"    F.append('i' + {c!r} * len(v))")
+            lines.append("    V.append(len(v))")
+            lines.append("    V.extend(v)")
         elif kind == "map":
-            _map(w, v)
-        elif kind == "f32list":
-            w.i32(len(v))
-            for x in v:
-                w.f32(x)
-        elif kind == "i32list":
-            w.i32(len(v))
-            for x in v:
-                w.i32(x)
+            lines.append("    MAP(v, F, V)")
         elif kind[0] == "obj":
-            if v is None:
-                raise ValueError(f"mission view: {cls}.{name} is None; the C# Mission needs a {kind[1]}")
-            _write(w, kind[1], v)
+            lines.append(f"    if v is None: raise ValueError('mission view: {cls}.{name} is None; the C# "
+                         f"Mission needs a {kind[1]}')")
+            lines.append(f"    ENC[{kind[1]!r}](v, F, V)")
         else:  # ("list", CLASS)
-            w.i32(len(v))
-            for x in v:
-                _write(w, kind[1], x)
+            lines.append("    F.append('i')")
+            lines.append("    V.append(len(v))")
+            lines.append(f"    e = ENC[{kind[1]!r}]")
+            lines.append("    for x in v:")
+            lines.append("        e(x, F, V)")
+    flush()
+    scope: dict[str, Any] = {"STR": _str_part, "MAP": _map, "ENC": encoders, **consts}
+    exec("\n".join(lines), scope)  # noqa: S102  (code generated from SCHEMA above, no outside input)
+    return scope["enc"]
+
+
+def _map(m: Mapping[Any, Any] | None, fmt: list[str], vals: list[Any]) -> None:
+    items = list((m or {}).items())
+    fmt.append("i")
+    vals.append(len(items))
+    for k, v in items:
+        for x in (k, v):
+            f, xs = _str_part(None if x is None else str(x))
+            fmt.append(f)
+            vals.extend(xs)
+
+
+_ENCODERS: dict[str, Callable[[Any, list[str], list[Any]], None]] = {}
+for _cls in SCHEMA:
+    _ENCODERS[_cls] = _gen_encoder(_cls, _ENCODERS)
 
 
 def encode_mission(mission: Any) -> bytes:
     """The MISSION payload of a Mission view (``urwpg_jax.reference.model.Mission`` or anything with the same
     members): every member of :data:`SCHEMA`, taken from the view, float32 values bit for bit."""
-    w = _Writer()
-    _write(w, "Mission", mission)
-    return w.bytes()
+    fmt: list[str] = ["<"]
+    vals: list[Any] = []
+    _ENCODERS["Mission"](mission, fmt, vals)
+    return struct.pack("".join(fmt), *vals)
 
 
 def frame(kind: int, payload: bytes = b"") -> bytes:
