@@ -6,9 +6,10 @@ Specs:
   ``striker@runs/x/best.json``  the same with the base strategy given explicitly;
   aliases: ``demo`` is the mission's official demo (``demo_3v3`` for match3v3), ``parametric`` is ``striker``;
   ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables);
-  ``mine.cs``, ``team_project/`` a C# strategy (a ``.cs`` file or a folder of them), and a ``.py`` file holding only
-                                an IStrategy class ``Strategy``: tournament entrants that play one match at a time in
-                                the reference Match (``allow_istrategy=True``; batched search needs a JAX policy).
+  ``mine.cs``, ``team_project/`` a C# strategy (a ``.cs`` file or a folder of them), and a ``.py`` file
+                                holding only an IStrategy class ``Strategy``: tournament entrants that play
+                                one match at a time in the reference Match (``allow_istrategy=True``;
+                                batched search needs a JAX policy).
 """
 
 from __future__ import annotations
@@ -138,7 +139,8 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
       spec: the spec. field: the mission's pool geometry (``mission.params.field``; strategies close over
         it). fish_per_team: the mission's F (resolves the ``demo`` alias to ``demo_<F>v<F>``).
       allow_istrategy: accept entrants without a batch policy (C# strategies, IStrategy-only ``.py`` files):
-        a Contestant with ``policy=None`` and ``istrategy`` set (tournaments play them in the reference Match).
+        a Contestant with ``policy=None`` and ``istrategy`` set (tournaments play them in the reference
+        Match).
 
     Raises:
       ValueError: unknown strategy, a malformed or mismatched tuned file, an entrant without a batch policy
@@ -157,8 +159,8 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
 
     if is_csharp_spec(rest):
         if not allow_istrategy:
-            raise ValueError(f"strategy spec '{spec}': a C# strategy plays one match at a time (urwpg play, compat, "
-                             "tournament); batched search (tune) needs a JAX policy")
+            raise ValueError(f"strategy spec '{spec}': a C# strategy plays one match at a time (urwpg play, "
+                             "compat, tournament); batched search (tune) needs a JAX policy")
         stem = os.path.basename(os.path.normpath(rest))
         return Contestant(label=label or (stem[:-3] if stem.lower().endswith(".cs") else stem), base=rest,
                           policy=None, params=None, spec=spec, istrategy=rest)

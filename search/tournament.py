@@ -298,8 +298,8 @@ def simulator_play_fn(
         scores = np.zeros((a.size, 2), np.int64)
         try:
             if (~ref).any():
-                scores[~ref] = play(mission, contestants, a[~ref], b[~ref], keys[seed_index[~ref]], num_cycles,
-                                    chunk, update)
+                scores[~ref] = play(mission, contestants, a[~ref], b[~ref], keys[seed_index[~ref]],
+                                    num_cycles, chunk, update)
             if ref.any():
                 scores[ref] = reference_play(mission, contestants, a[ref], b[ref], keys[seed_index[ref]],
                                              num_cycles, update, cycle_timeout)
@@ -359,8 +359,8 @@ def reference_play(
                         faults.append(str(exc))
             out[m] = match.result().scores
         if faults:
-            warnings.warn(f"tournament: {ca.label} vs {cb.label} (match {m}): {faults[0]}; the match went on with "
-                          "that team's last decisions", RuntimeWarning, stacklevel=2)
+            warnings.warn(f"tournament: {ca.label} vs {cb.label} (match {m}): {faults[0]}; the match went on "
+                          "with that team's last decisions", RuntimeWarning, stacklevel=2)
         if progress is not None:
             progress(1)
     return out

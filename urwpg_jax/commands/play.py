@@ -2,7 +2,8 @@
 
 LEFT and RIGHT are strategy files (``path/to/strategy.py`` holding a class ``Strategy``, e.g. the ported
 templates in ``strategies/templates/``), C# strategies (a team's ``Strategy.cs`` or its project folder of
-``.cs`` files, run unmodified in Mono: see docs/csharp.md) or built-in strategy names with an IStrategy form. LEFT is strategy
+``.cs`` files, run unmodified in Mono: see docs/csharp.md) or built-in strategy names with an IStrategy form.
+LEFT is strategy
 slot 0 and starts on the left half. Prints the score, the winner, the goals, the fouls and any strategy
 errors.
 """

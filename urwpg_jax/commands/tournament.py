@@ -1,8 +1,8 @@
 """``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched.
 
-Entrants without a batch policy (a C# strategy: a ``.cs`` file or a folder of them; a ``.py`` file holding only
-an IStrategy class) play their matches one at a time in the reference Match, on the same match keys; their
-results join the same cross table and ratings.
+Entrants without a batch policy (a C# strategy: a ``.cs`` file or a folder of them; a ``.py`` file holding
+only an IStrategy class) play their matches one at a time in the reference Match, on the same match keys;
+their results join the same cross table and ratings.
 """
 
 from __future__ import annotations
@@ -26,8 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=argparse.SUPPRESS,
         metavar="STRAT",
         help="strategies: names (demo, parametric, striker, demo_3v3...), tuned gains files "
-        "(runs/NAME/mean.json), BASE@FILE, C# strategies (Strategy.cs or a folder of .cs files) or IStrategy "
-        ".py files (played one match at a time in the reference Match), or LABEL=SPEC to name one in the tables",
+        "(runs/NAME/mean.json), BASE@FILE, C# strategies (Strategy.cs or a folder of .cs files) or "
+        "IStrategy .py files (played one match at a time in the reference Match), or LABEL=SPEC to name one "
+        "in the tables",
     )
     add_mission(p)
     p.add_argument(

@@ -1,10 +1,10 @@
 """Teams' own C# strategies, unmodified: a C# facade of the original's strategy API, and a bridge to it.
 
 A ``.cs`` file or a folder of ``.cs`` files (a team's strategy project) is accepted wherever a strategy is:
-``reference.Match``, ``urwpg play``, ``urwpg compat``, ``urwpg tournament``. It is compiled with Mono's ``mcs``
-against a facade of URWPGSim2D's strategy-facing assemblies (written for urwpg-jax; ``cs/``), and runs in its
-own Mono process per team (:class:`CSharpStrategy`), which receives the same Mission view a Python strategy
-gets, field for field, each cycle (:mod:`.protocol`). See ``docs/csharp.md``.
+``reference.Match``, ``urwpg play``, ``urwpg compat``, ``urwpg tournament``. It is compiled with Mono's
+``mcs`` against a facade of URWPGSim2D's strategy-facing assemblies (written for urwpg-jax; ``cs/``), and
+runs in its own Mono process per team (:class:`CSharpStrategy`), which receives the same Mission view a
+Python strategy gets, field for field, each cycle (:mod:`.protocol`). See ``docs/csharp.md``.
 """
 
 from __future__ import annotations
@@ -13,8 +13,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CSharpStrategy", "CSharpStrategyException", "MonoNotFoundError", "compile_strategy",
-           "is_csharp_spec", "unavailable_reason"]
+__all__ = [
+    "CSharpStrategy",
+    "CSharpStrategyException",
+    "MonoNotFoundError",
+    "compile_strategy",
+    "is_csharp_spec",
+    "unavailable_reason",
+]
 
 
 def is_csharp_spec(spec: Any) -> bool:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import collections
+import contextlib
 import os
 import select
 import subprocess
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..reference.faults import StrategyAbort
 from ..reference.loader import StrategyLoadError
-from . import protocol as P
+from . import protocol as P  # noqa: N812  (P.DECIDE reads as the protocol's names)
 from .toolchain import HOST_EXE, CompiledStrategy, compile_strategy, facade_dir, toolchain
 
 DEFAULT_CYCLE_TIMEOUT = 10.0  # [s] per GetDecision call (generous: the original's cycle is 100 ms)
@@ -75,10 +76,16 @@ class CSharpStrategy:
       MonoNotFoundError: Mono is not installed. FileNotFoundError, StrategyLoadError: see the module doc.
     """
 
-    def __init__(self, source: str | os.PathLike[str] | CompiledStrategy, *,
-                 cycle_timeout: float | None = None, load_timeout: float = LOAD_TIMEOUT) -> None:
-        self.cycle_timeout = DEFAULT_CYCLE_TIMEOUT if cycle_timeout is None else \
-            _check_timeout(cycle_timeout, "cycle_timeout")
+    def __init__(
+        self,
+        source: str | os.PathLike[str] | CompiledStrategy,
+        *,
+        cycle_timeout: float | None = None,
+        load_timeout: float = LOAD_TIMEOUT,
+    ) -> None:
+        self.cycle_timeout = (
+            DEFAULT_CYCLE_TIMEOUT if cycle_timeout is None else _check_timeout(cycle_timeout, "cycle_timeout")
+        )
         load_timeout = _check_timeout(load_timeout, "load_timeout")
         self.compiled = source if isinstance(source, CompiledStrategy) else compile_strategy(source)
         self.label = self.compiled.label
@@ -92,13 +99,22 @@ class CSharpStrategy:
         tc = toolchain()
         host = facade_dir() / HOST_EXE
         self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
-            [tc.mono, "--debug", str(host)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, close_fds=True, start_new_session=True)
+            [tc.mono, "--debug", str(host)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            close_fds=True,
+            start_new_session=True,
+        )
         _LIVE.add(self)
         self._finalizer = weakref.finalize(self, _kill, self._proc)
         # The thread holds no reference to self, so an unclosed strategy can still be garbage collected.
-        self._stderr_thread = threading.Thread(target=_drain, args=(self._proc.stderr, self._tail, self._echo,
-                                                                    self.label), daemon=True, name="csharp-stderr")
+        self._stderr_thread = threading.Thread(
+            target=_drain,
+            args=(self._proc.stderr, self._tail, self._echo, self.label),
+            daemon=True,
+            name="csharp-stderr",
+        )
         self._stderr_thread.start()
         try:
             kind, body = self._request(P.hello(str(self.compiled.dll)), load_timeout, "loading")
@@ -111,12 +127,16 @@ class CSharpStrategy:
             raise StrategyLoadError(f"C# strategy {self.label}: {msg}")
         if kind != P.READY:
             self.close()
-            raise StrategyLoadError(f"C# strategy {self.label}: the host answered message type {kind:#x} to HELLO")
+            raise StrategyLoadError(
+                f"C# strategy {self.label}: the host answered message type {kind:#x} to HELLO"
+            )
         r = P.Reader(body)
         version, ok, text = r.i32(), r.u8(), r.str()
         if version != P.VERSION:
             self.close()
-            raise StrategyLoadError(f"C# strategy {self.label}: host protocol {version}, expected {P.VERSION}")
+            raise StrategyLoadError(
+                f"C# strategy {self.label}: host protocol {version}, expected {P.VERSION}"
+            )
         self._name, self._name_error = (text, None) if ok else (None, text)
 
     # ------------------------------------------------------------------------------------------- IStrategy
@@ -133,15 +153,18 @@ class CSharpStrategy:
           a list of :class:`~urwpg_jax.reference.model.Decision` (as many as the C# array holds), or None when
           the C# method returned null.
         Raises:
-          CSharpStrategyException: the C# method threw. StrategyAbort: no answer in time (the process is killed),
-            the process died, or the array's length is not the team's fish count.
+          CSharpStrategyException: the C# method threw. StrategyAbort: no answer in time (the process is
+            killed), the process died, or the array's length is not the team's fish count.
         """
         from ..reference.model import Decision
 
         self._calls += 1
         cycle = self._cycle_of(mission)
-        kind, body = self._request(P.decide(cycle, teamId, mission), self.cycle_timeout, f"GetDecision (call "
-                                   f"{self._calls}, teamId {teamId})")
+        kind, body = self._request(
+            P.decide(cycle, teamId, mission),
+            self.cycle_timeout,
+            f"GetDecision (call {self._calls}, teamId {teamId})",
+        )
         r = P.Reader(body)
         if kind == P.EXCEPTION:
             exc_type, message, trace = r.str() or "", r.str() or "", r.str() or ""
@@ -153,13 +176,15 @@ class CSharpStrategy:
             return None
         n = self._fish_count(mission, teamId)
         if n is not None and codes.shape[0] != n:
-            raise StrategyAbort(f"C# strategy {self.label}: GetDecision returned {codes.shape[0]} decisions for "
-                                f"the {n} fish of TeamsRef[{teamId}] (FishCntPerTeam); return one Decision per fish")
+            raise StrategyAbort(
+                f"C# strategy {self.label}: GetDecision returned {codes.shape[0]} decisions for "
+                f"the {n} fish of TeamsRef[{teamId}] (FishCntPerTeam); return one Decision per fish"
+            )
         return [Decision(int(v), int(t)) for v, t in codes]
 
     # ------------------------------------------------------------------------------------------- tests
     def echo(self, mission: Any) -> dict[str, str]:
-        """What the host decodes from ``mission``: ``{member path: value}`` (see :func:`.protocol.parse_dump`)."""
+        """What the host decodes from ``mission``: ``{member path: value}`` (:func:`.protocol.parse_dump`)."""
         kind, body = self._request(P.echo(mission), self.cycle_timeout, "ECHO")
         if kind != P.DUMP:
             self._fail(f"the host answered message type {kind:#x} to ECHO")
@@ -243,13 +268,13 @@ class CSharpStrategy:
         proc = self._proc
         if proc is not None:
             _kill(proc)
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                pass
             self._stderr_thread.join(timeout=1.0)
         tail = self.output()
-        raise StrategyAbort(f"C# strategy {self.label}: {why}" + (f"\nits last output:\n{tail}" if tail else ""))
+        raise StrategyAbort(
+            f"C# strategy {self.label}: {why}" + (f"\nits last output:\n{tail}" if tail else "")
+        )
 
     def _request(self, message: bytes, timeout: float, what: str) -> tuple[int, bytes]:
         proc = self._proc
@@ -269,15 +294,19 @@ class CSharpStrategy:
         body = self._read(proc, length, deadline, what, timeout)
         return body[0], bytes(body[1:])
 
-    def _read(self, proc: subprocess.Popen[bytes], n: int, deadline: float, what: str, timeout: float) -> bytes:
+    def _read(
+        self, proc: subprocess.Popen[bytes], n: int, deadline: float, what: str, timeout: float
+    ) -> bytes:
         assert proc.stdout is not None
         fd = proc.stdout.fileno()
         buf = self._buf
         while len(buf) < n:
             left = deadline - time.monotonic()
             if left <= 0:
-                self._fail(f"{what} did not answer within {timeout:g} s (cycle timeout; --cycle-timeout / "
-                           "cycle_timeout= to change it): the process was killed")
+                self._fail(
+                    f"{what} did not answer within {timeout:g} s (cycle timeout; --cycle-timeout / "
+                    "cycle_timeout= to change it): the process was killed"
+                )
             ready, _, _ = select.select([fd], [], [], left)
             if not ready:
                 continue
@@ -295,8 +324,11 @@ class CSharpStrategy:
         except subprocess.TimeoutExpired:
             code = None
         self._stderr_thread.join(timeout=1.0)
-        self._fail(f"its process exited (code {code}) during {what}" if code is not None
-                   else f"its process closed its output during {what}")
+        self._fail(
+            f"its process exited (code {code}) during {what}"
+            if code is not None
+            else f"its process closed its output during {what}"
+        )
 
 
 def _drain(stream: Any, tail: collections.deque[str], echo: bool, label: str) -> None:
@@ -310,10 +342,8 @@ def _drain(stream: Any, tail: collections.deque[str], echo: bool, label: str) ->
     except (OSError, ValueError):
         pass
     finally:
-        try:
+        with contextlib.suppress(OSError):
             stream.close()
-        except OSError:
-            pass
 
 
 def _kill(proc: subprocess.Popen[bytes]) -> None:
@@ -323,24 +353,18 @@ def _kill(proc: subprocess.Popen[bytes]) -> None:
     try:
         os.killpg(proc.pid, 9)
     except (OSError, ProcessLookupError):
-        try:
+        with contextlib.suppress(OSError):
             proc.kill()
-        except OSError:
-            pass
-    try:
+    with contextlib.suppress(subprocess.TimeoutExpired):
         proc.wait(timeout=5.0)
-    except subprocess.TimeoutExpired:
-        pass
 
 
 @atexit.register
 def _close_all() -> None:
     """No host outlives the interpreter."""
     for s in list(_LIVE):
-        try:
+        with contextlib.suppress(Exception):  # best effort at exit
             s.close()
-        except Exception:  # noqa: BLE001  (best effort at exit)
-            pass
 
 
 def codes_of(decisions: Any) -> np.ndarray:

@@ -2,10 +2,10 @@
 
 The facade (``cs/*.cs``: XNA's Vector3/MathHelper, URWPGSim2D.Core's tables, URWPGSim2D.Common's object model,
 URWPGSim2D.StrategyLoader's IStrategy, URWPGSim2D.StrategyHelper's Helpers) and the strategy host are compiled
-once per content hash into ``<cache>/facade-<hash>/``; a strategy (a ``.cs`` file or a folder of them, a team's
-strategy project) once per content hash into ``<cache>/strategy-<hash>/``. ``<cache>`` is
-``$URWPG_CSHARP_CACHE`` or ``~/.cache/urwpg-jax/csharp``. A folder is built in a temporary folder beside it and
-renamed into place, so concurrent builds never see half a build.
+once per content hash into ``<cache>/facade-<hash>/``; a strategy (a ``.cs`` file or a folder of them, a
+team's strategy project) once per content hash into ``<cache>/strategy-<hash>/``. ``<cache>`` is
+``$URWPG_CSHARP_CACHE`` or ``~/.cache/urwpg-jax/csharp``. A folder is built in a temporary folder beside it
+and renamed into place, so concurrent builds never see half a build.
 
 Needs Mono's ``mono`` and ``mcs`` (Debian: ``apt-get install mono-runtime mono-mcs``; ``libmono-system-
 drawing4.0-cil`` adds System.Drawing for strategies that use it).
@@ -37,14 +37,22 @@ FACADE: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("URWPGSim2D.Core", "Core.cs", ()),
     ("URWPGSim2D.Common", "Common.cs", ("Microsoft.Xna.Framework",)),
     ("URWPGSim2D.StrategyLoader", "StrategyLoader.cs", ("URWPGSim2D.Common",)),
-    ("URWPGSim2D.StrategyHelper", "StrategyHelper.cs",
-     ("Microsoft.Xna.Framework", "URWPGSim2D.Core", "URWPGSim2D.Common")),
+    (
+        "URWPGSim2D.StrategyHelper",
+        "StrategyHelper.cs",
+        ("Microsoft.Xna.Framework", "URWPGSim2D.Core", "URWPGSim2D.Common"),
+    ),
 )
 HELPER_ASSEMBLY = "URWPGSim2D.StrategyHelper"
 # System assemblies a strategy project may use, referenced when the Mono install has them (the original's
 # projects reference these by default).
-OPTIONAL_REFERENCES = ("System.Drawing", "System.Windows.Forms", "System.Data", "System.Xml.Linq",
-                       "System.Data.DataSetExtensions")
+OPTIONAL_REFERENCES = (
+    "System.Drawing",
+    "System.Windows.Forms",
+    "System.Data",
+    "System.Xml.Linq",
+    "System.Data.DataSetExtensions",
+)
 _OWN_HELPER = re.compile(rb"namespace\s+URWPGSim2D\s*\.\s*StrategyHelper\b")
 _SKIP_DIRS = {"bin", "obj"}
 
@@ -86,8 +94,12 @@ def _lib_dir(mono: str, mcs: str) -> str | None:
     except (OSError, UnicodeError):
         pass
     root = Path(os.path.realpath(mono)).parent.parent
-    candidates += [root / "lib" / "mono" / "4.5", Path("/usr/lib/mono/4.5"), Path("/usr/local/lib/mono/4.5"),
-                   Path("/Library/Frameworks/Mono.framework/Versions/Current/lib/mono/4.5")]
+    candidates += [
+        root / "lib" / "mono" / "4.5",
+        Path("/usr/lib/mono/4.5"),
+        Path("/usr/local/lib/mono/4.5"),
+        Path("/Library/Frameworks/Mono.framework/Versions/Current/lib/mono/4.5"),
+    ]
     for c in candidates:
         if (c / "mscorlib.dll").is_file():
             return str(c)
@@ -106,7 +118,8 @@ def toolchain() -> Toolchain:
         missing = " and ".join(n for n, p in (("mono", mono), ("mcs", mcs)) if p is None)
         raise MonoNotFoundError(
             f"C# strategies need Mono, but {missing} is not on PATH; install it (Debian/Ubuntu: "
-            "apt-get install mono-runtime mono-mcs libmono-system-drawing4.0-cil; see https://www.mono-project.com)")
+            "apt-get install mono-runtime mono-mcs libmono-system-drawing4.0-cil; see https://www.mono-project.com)"
+        )
     try:
         out = subprocess.run([mcs, "--version"], capture_output=True, text=True, timeout=60, check=True)
     except (OSError, subprocess.SubprocessError) as exc:
@@ -184,18 +197,46 @@ def facade_dir() -> Path:
             refs = [f"-r:{tmp / (d + '.dll')}" for d in deps]
             if name == "URWPGSim2D.Common" and tc.has_drawing:
                 refs.append("-r:System.Drawing")
-            out = _run_mcs(tc, ["-langversion:3", "-target:library", "-debug", "-optimize+", *define_args, *refs,
-                                f"-out:{tmp / (name + '.dll')}", str(_CS_DIR / src)], f"the facade {src}")
+            out = _run_mcs(
+                tc,
+                [
+                    "-langversion:3",
+                    "-target:library",
+                    "-debug",
+                    "-optimize+",
+                    *define_args,
+                    *refs,
+                    f"-out:{tmp / (name + '.dll')}",
+                    str(_CS_DIR / src),
+                ],
+                f"the facade {src}",
+            )
             if out.returncode != 0:
-                raise RuntimeError(f"the C# facade {src} does not compile with {tc.version} (a bug in urwpg-jax; "
-                                   "please report it):\n" + "\n".join(_errors(out)))
-        refs = [f"-r:{tmp / (n + '.dll')}" for n in ("Microsoft.Xna.Framework", "URWPGSim2D.Common",
-                                                       "URWPGSim2D.StrategyLoader")]
-        out = _run_mcs(tc, ["-target:exe", "-debug", "-optimize+", *refs, f"-out:{tmp / HOST_EXE}",
-                            str(_CS_DIR / "Host.cs")], "the strategy host")
+                raise RuntimeError(
+                    f"the C# facade {src} does not compile with {tc.version} (a bug in urwpg-jax; "
+                    "please report it):\n" + "\n".join(_errors(out))
+                )
+        refs = [
+            f"-r:{tmp / (n + '.dll')}"
+            for n in ("Microsoft.Xna.Framework", "URWPGSim2D.Common", "URWPGSim2D.StrategyLoader")
+        ]
+        out = _run_mcs(
+            tc,
+            [
+                "-target:exe",
+                "-debug",
+                "-optimize+",
+                *refs,
+                f"-out:{tmp / HOST_EXE}",
+                str(_CS_DIR / "Host.cs"),
+            ],
+            "the strategy host",
+        )
         if out.returncode != 0:
-            raise RuntimeError("the C# strategy host does not compile (a bug in urwpg-jax; please report it):\n"
-                               + "\n".join(_errors(out)))
+            raise RuntimeError(
+                "the C# strategy host does not compile (a bug in urwpg-jax; please report it):\n"
+                + "\n".join(_errors(out))
+            )
         return _install(tmp, final)
     finally:
         if tmp.exists():
@@ -214,17 +255,23 @@ def strategy_sources(path: str | os.PathLike[str]) -> tuple[Path, list[Path]]:
     p = Path(path)
     if p.is_file():
         if p.suffix.lower() != ".cs":
-            raise StrategyLoadError(f"C# strategy {str(p)!r} is not a .cs file; give a .cs file or a folder of them")
+            raise StrategyLoadError(
+                f"C# strategy {str(p)!r} is not a .cs file; give a .cs file or a folder of them"
+            )
         return p.parent, [p.resolve()]
     if not p.is_dir():
-        raise FileNotFoundError(f"C# strategy {str(p)!r} does not exist; give a .cs file or a folder of .cs files "
-                                "(a team's strategy project)")
+        raise FileNotFoundError(
+            f"C# strategy {str(p)!r} does not exist; give a .cs file or a folder of .cs files "
+            "(a team's strategy project)"
+        )
     found = []
     for dirpath, dirnames, filenames in os.walk(p):
         dirnames[:] = sorted(d for d in dirnames if d.lower() not in _SKIP_DIRS and not d.startswith("."))
         found += [Path(dirpath) / f for f in filenames if f.lower().endswith(".cs")]
     if not found:
-        raise StrategyLoadError(f"C# strategy folder {str(p)!r} holds no .cs files (bin/ and obj/ are skipped)")
+        raise StrategyLoadError(
+            f"C# strategy folder {str(p)!r} holds no .cs files (bin/ and obj/ are skipped)"
+        )
     return p, sorted((f.resolve() for f in found), key=lambda f: str(f.relative_to(p.resolve())))
 
 
@@ -244,12 +291,12 @@ def compile_strategy(path: str | os.PathLike[str]) -> CompiledStrategy:
 
     The sources are compiled together with ``mcs -target:library`` (the default C# language version, which
     accepts the original's C# 3) against the facade and the usual System assemblies. A project that declares
-    ``namespace URWPGSim2D.StrategyHelper`` (its own, often modified, StrategyHelper.cs) is compiled without the
-    facade's Helpers assembly, as real teams compile theirs into the strategy.
+    ``namespace URWPGSim2D.StrategyHelper`` (its own, often modified, StrategyHelper.cs) is compiled without
+    the facade's Helpers assembly, as real teams compile theirs into the strategy.
 
     Raises:
-      MonoNotFoundError: no Mono. FileNotFoundError: no such path. StrategyLoadError: not C# sources, or they do
-        not compile (the message holds mcs's errors with file and line).
+      MonoNotFoundError: no Mono. FileNotFoundError: no such path. StrategyLoadError: not C# sources, or they
+        do not compile (the message holds mcs's errors with file and line).
     """
     tc = toolchain()
     facade = facade_dir()
@@ -257,8 +304,14 @@ def compile_strategy(path: str | os.PathLike[str]) -> CompiledStrategy:
     label = str(path)
     blobs = [(s, s.read_bytes()) for s in sources]
     own_helper = any(_OWN_HELPER.search(b) for _, b in blobs)
-    key = _digest([facade.name.encode(), b"own" if own_helper else b"shared", ",".join(tc.optional).encode(),
-                   *(str(s.relative_to(root.resolve())).encode() + b"\0" + b for s, b in blobs)])
+    key = _digest(
+        [
+            facade.name.encode(),
+            b"own" if own_helper else b"shared",
+            ",".join(tc.optional).encode(),
+            *(str(s.relative_to(root.resolve())).encode() + b"\0" + b for s, b in blobs),
+        ]
+    )
     stem = Path(path).stem if Path(path).is_file() else Path(path).resolve().name
     name = re.sub(r"[^A-Za-z0-9_.-]", "_", stem) or "Strategy"
     if name.lower().startswith(("urwpgsim2d.", "microsoft.xna")) or name == HOST_EXE[:-4]:
@@ -273,11 +326,16 @@ def compile_strategy(path: str | os.PathLike[str]) -> CompiledStrategy:
         facade_refs = [n for n, _, _ in FACADE if not (own_helper and n == HELPER_ASSEMBLY)]
         refs = [f"-r:{facade / (n + '.dll')}" for n in facade_refs]
         refs += ["-r:System.Core", "-r:System.Xml"] + [f"-r:{r}" for r in tc.optional]
-        out = _run_mcs(tc, ["-target:library", "-debug", *refs, f"-out:{tmp / dll.name}",
-                            *(str(s) for s in sources)], f"C# strategy {label}")
+        out = _run_mcs(
+            tc,
+            ["-target:library", "-debug", *refs, f"-out:{tmp / dll.name}", *(str(s) for s in sources)],
+            f"C# strategy {label}",
+        )
         if out.returncode != 0:
             errs = _errors(out)
-            raise StrategyLoadError(f"C# strategy {label} does not compile ({tc.version}):\n" + "\n".join(errs))
+            raise StrategyLoadError(
+                f"C# strategy {label} does not compile ({tc.version}):\n" + "\n".join(errs)
+            )
         _install(tmp, final)
         return CompiledStrategy(dll, tuple(sources), own_helper, label)
     finally:

@@ -147,7 +147,8 @@ def builtin_names() -> list[str]:
 def load_strategy(spec: Any, *, cycle_timeout: float | None = None) -> IStrategy:
     """An IStrategy object from what a user gives: an IStrategy object (returned as is), a strategy class
     (instantiated), the path of a strategy file, a C# strategy (a ``.cs`` file or a folder of ``.cs`` files,
-    run in its own Mono process: :class:`urwpg_jax.csharp.CSharpStrategy`), or the name of a built-in strategy.
+    run in its own Mono process: :class:`urwpg_jax.csharp.CSharpStrategy`), or the name of a built-in
+    strategy.
 
     Args:
       cycle_timeout: for a C# strategy, seconds one GetDecision may take (None: its default, 10 s).
@@ -178,8 +179,9 @@ def load_strategy(spec: Any, *, cycle_timeout: float | None = None) -> IStrategy
             return obj
         names = builtin_names()
         raise StrategyLoadError(
-            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy, or a C# strategy: "
-            f"a .cs file or a folder of them) nor a built-in strategy; built-in names: {', '.join(names) if names else 'none available'}"
+            f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy, or a C# "
+            f"strategy: a .cs file or a folder of them) nor a built-in strategy; built-in names: "
+            f"{', '.join(names) if names else 'none available'}"
         )
     raise StrategyLoadError(f"cannot use a {type(spec).__name__} as a strategy; give an IStrategy object, a "
                             "strategy class, a .py or .cs path or a built-in name")
