@@ -17,7 +17,8 @@ is asked for that many host devices before JAX starts, and each runs its share u
   strategy that exists only as a batch policy, such as ``striker``).
 * ``cores_used``: process CPU time / wall time during the runs (2.0 = both cores busy).
 * ``--csharp [FILE.cs]``: a reference match with a C# strategy (default ``strategies/csharp/pushers.cs``) in
-  both slots, each in its own Mono process: ``csharp_roundtrip_ms`` is one GetDecision as the Match sees it
+  both slots, each in its own Mono process: ``csharp_roundtrip_ms`` (mean; also ``_median_ms``, ``_p95_ms``)
+  is one GetDecision as the Match sees it
   (Mission view to bytes, the pipe both ways, the C# Mission built, the strategy's GetDecision, the reply),
   per team per cycle; ``csharp_in_strategy_ms`` the part inside the C# GetDecision; ``csharp_encode_ms`` the
   view-to-bytes part (on fresh views, which build their lazy polygon lists); ``compile_seconds`` the
@@ -409,14 +410,16 @@ def measure_csharp(mission: Any, spec: str, cycles: int, seed: int = 0) -> dict[
         "cores_used": None,
         "csharp_strategy": source,
         "csharp_roundtrip_ms": mean_rt * 1e3,
+        "csharp_roundtrip_median_ms": statistics.median(calls) * 1e3 if calls else float("nan"),
         "csharp_roundtrip_p95_ms": rt[int(0.95 * (len(rt) - 1))] * 1e3 if rt else float("nan"),
         "csharp_in_strategy_ms": statistics.fmean(inside) * 1e3 if inside else float("nan"),
         "csharp_encode_ms": statistics.median(enc) * 1e3,
         "csharp_10min_match_strategy_seconds": 6000 * 2 * mean_rt,
     }
     print(
-        f"  C# {Path(source).name}: {rec['csharp_roundtrip_ms']:.3f} ms per team per cycle (p95 "
-        f"{rec['csharp_roundtrip_p95_ms']:.3f}; encoding the view {rec['csharp_encode_ms']:.3f}, inside "
+        f"  C# {Path(source).name}: {rec['csharp_roundtrip_ms']:.3f} ms per team per cycle (median "
+        f"{rec['csharp_roundtrip_median_ms']:.3f}, p95 {rec['csharp_roundtrip_p95_ms']:.3f}; encoding the view "
+        f"{rec['csharp_encode_ms']:.3f}, inside "
         f"GetDecision {rec['csharp_in_strategy_ms']:.3f}); a 10-minute match with two C# teams spends "
         f"{rec['csharp_10min_match_strategy_seconds']:.1f} s in strategy calls",
         file=sys.stderr,

@@ -360,13 +360,16 @@ namespace URWPGSim2D.Bridge
     {
         static Stream output;
 
+        // One write per frame: the simulator wakes up once, with the whole reply.
         static void Send(byte type, MemoryStream payload)
         {
-            byte[] body = payload == null ? new byte[0] : payload.ToArray();
-            byte[] head = BitConverter.GetBytes((uint)(body.Length + 1));
-            output.Write(head, 0, 4);
-            output.WriteByte(type);
-            output.Write(body, 0, body.Length);
+            int n = payload == null ? 0 : (int)payload.Length;
+            byte[] frame = new byte[5 + n];
+            byte[] head = BitConverter.GetBytes((uint)(n + 1));
+            Buffer.BlockCopy(head, 0, frame, 0, 4);
+            frame[4] = type;
+            if (n > 0) Buffer.BlockCopy(payload.GetBuffer(), 0, frame, 5, n);
+            output.Write(frame, 0, frame.Length);
             output.Flush();
         }
 
