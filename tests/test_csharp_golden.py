@@ -40,13 +40,14 @@ def sim() -> Any:
 
 
 # The original hands strategies the Mission cloned after ProcessControlRules, before Mission.Draw moves the
-# fish polygons to the final pose; the Python view's PolygonVertices are built at the final pose, so a strategy
-# that reads them (head_pushers: Dribble from the head) decides differently once in a while (first at cycle
-# 261). Strict: this must be dropped when the view's vertex lists lag as the original's clone does.
+# fish polygons to the final pose; the Python view's PolygonVertices are built at the final pose, so a
+# strategy that reads them (head_pushers: Dribble from the head) decides differently once in a while (first
+# at cycle 261). Strict: this must be dropped when the view's vertex lists lag as the original's clone does.
 LAGGING_VERTICES = pytest.mark.xfail(
     strict=True, reason="the Mission view's PolygonVertices are at the pose after Draw; the original's clone "
     "(taken before Draw) lags it, and head_pushers reads PolygonVertices[0]")
-MATCHES = [pytest.param(n, marks=LAGGING_VERTICES) if "headpushers" in n else n for n in sorted(GOLDEN["matches"])]
+MATCHES = [pytest.param(n, marks=LAGGING_VERTICES) if "headpushers" in n else n
+           for n in sorted(GOLDEN["matches"])]
 
 
 @pytest.mark.parametrize("name", MATCHES)
