@@ -57,8 +57,9 @@ _OWN_HELPER = re.compile(rb"namespace\s+URWPGSim2D\s*\.\s*StrategyHelper\b")
 _SKIP_DIRS = {"bin", "obj"}
 
 
-class MonoNotFoundError(RuntimeError):
-    """Mono (``mono`` and ``mcs``) is not installed; the message says how to install it."""
+class MonoNotFoundError(StrategyLoadError):
+    """Mono (``mono`` and ``mcs``) is not installed; the message says how to install it. (A StrategyLoadError,
+    so the commands print it as a user error.)"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,9 +116,10 @@ def toolchain() -> Toolchain:
     """
     mono, mcs = shutil.which("mono"), shutil.which("mcs")
     if mono is None or mcs is None:
-        missing = " and ".join(n for n, p in (("mono", mono), ("mcs", mcs)) if p is None)
+        names = [n for n, p in (("mono", mono), ("mcs", mcs)) if p is None]
         raise MonoNotFoundError(
-            f"C# strategies need Mono, but {missing} is not on PATH; install it (Debian/Ubuntu: "
+            f"C# strategies need Mono, but {' and '.join(names)} {'is' if len(names) == 1 else 'are'} not on "
+            "PATH; install it (Debian/Ubuntu: "
             "apt-get install mono-runtime mono-mcs libmono-system-drawing4.0-cil; see https://www.mono-project.com)"
         )
     try:
