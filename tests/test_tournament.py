@@ -265,3 +265,19 @@ def test_load_strategy__istrategy_only_file_says_where_it_runs(tmp_path):
                  "    def GetDecision(self, mission, teamId):\n        return []\n")
     with _pytest.raises(ValueError, match="urwpg play / compat"):
         load_strategy(str(f))
+
+
+def test_load_strategy__istrategy_only_file_is_a_reference_entrant_in_tournaments(tmp_path):
+    """With allow_istrategy (urwpg tournament), an IStrategy-only file becomes an entrant without a batch
+    policy, played in the reference Match; a file with neither a policy nor a class Strategy is still refused."""
+    from search.loading import load_strategy
+
+    f = tmp_path / "mine.py"
+    f.write_text("class Strategy:\n    def GetTeamName(self):\n        return 'x'\n"
+                 "    def GetDecision(self, mission, teamId):\n        return []\n")
+    c = load_strategy(f"me={f}", allow_istrategy=True)
+    assert c.label == "me" and c.policy is None and c.istrategy == str(f)
+    empty = tmp_path / "empty.py"
+    empty.write_text("X = 1\n")
+    with pytest.raises(ValueError, match="defines no batch policy"):
+        load_strategy(str(empty), allow_istrategy=True)
