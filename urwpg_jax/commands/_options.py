@@ -23,10 +23,12 @@ def add_no_noise(p: argparse.ArgumentParser, seeded_pairings: bool = False) -> N
 
 
 def add_cycle_timeout(p: argparse.ArgumentParser) -> None:
-    """``--cycle-timeout SECONDS`` for C# strategies (default 10)."""
-    p.add_argument("--cycle-timeout", type=float, default=None, metavar="SECONDS",
+    """``--cycle-timeout SECONDS`` for C# strategies."""
+    from ..csharp import DEFAULT_CYCLE_TIMEOUT  # light: no Mono probe
+
+    p.add_argument("--cycle-timeout", type=float, default=DEFAULT_CYCLE_TIMEOUT, metavar="SECONDS",
                    help="C# strategies: seconds one GetDecision may take before the strategy's process is "
-                        "killed and the match stops with its record kept (default 10)")
+                        "killed (a fault: play and compat stop the match, keeping its record)")
 
 
 def add_search_outputs(p: argparse.ArgumentParser, plots: str) -> None:

@@ -13,7 +13,10 @@ import os
 from pathlib import Path
 from typing import Any
 
+DEFAULT_CYCLE_TIMEOUT = 10.0  # [s] per GetDecision call (generous: the original's cycle is 100 ms)
+
 __all__ = [
+    "DEFAULT_CYCLE_TIMEOUT",
     "CSharpStrategy",
     "CSharpStrategyException",
     "MonoNotFoundError",

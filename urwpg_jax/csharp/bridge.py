@@ -38,10 +38,10 @@ import numpy as np
 
 from ..reference.faults import StrategyAbort
 from ..reference.loader import StrategyLoadError
+from . import DEFAULT_CYCLE_TIMEOUT
 from . import protocol as P  # noqa: N812  (P.DECIDE reads as the protocol's names)
 from .toolchain import HOST_EXE, CompiledStrategy, compile_strategy, facade_dir, toolchain
 
-DEFAULT_CYCLE_TIMEOUT = 10.0  # [s] per GetDecision call (generous: the original's cycle is 100 ms)
 LOAD_TIMEOUT = 60.0  # [s] for the host to start and construct the strategy
 OUTPUT_ENV = "URWPG_CSHARP_OUTPUT"  # "1": echo the strategies' console output to stderr as it comes
 _TAIL_LINES = 40
