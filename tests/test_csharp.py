@@ -220,6 +220,44 @@ def test_project_folder__own_strategy_helper_and_build_folders(tmp_path: Path, v
     assert [(x.VCode, x.TCode) for x in d] == [(15, 3), (0, 0), (0, 0)]
 
 
+def test_project_file__compiles_what_the_csproj_lists(tmp_path: Path) -> None:
+    """A folder with one .csproj compiles the files its <Compile Include> items name (Windows paths), so a
+    stale copy of the strategy beside them (a duplicate class) is left out, as in the team's own build."""
+    proj = tmp_path / "Team"
+    (proj / "Backup").mkdir(parents=True)
+    (proj / "Src").mkdir()
+    text = (CS / "demo_1v1.cs").read_text(encoding="utf-8")
+    (proj / "Src" / "Strategy.cs").write_text(text, encoding="utf-8")
+    (proj / "Backup" / "Strategy.cs").write_text(text, encoding="utf-8")  # would be a duplicate definition
+    (proj / "Team.csproj").write_text(
+        '<?xml version="1.0" encoding="utf-8"?>\n'
+        '<Project ToolsVersion="3.5" xmlns="http://schemas.microsoft.com/developer/msbuild/2003">\n'
+        '  <ItemGroup><Compile Include="Src\\Strategy.cs" /></ItemGroup>\n</Project>\n', encoding="utf-8")
+    compiled = T.compile_strategy(proj)
+    assert [p.relative_to(proj.resolve()).as_posix() for p in compiled.sources] == ["Src/Strategy.cs"]
+    (proj / "Team.csproj").write_text((proj / "Team.csproj").read_text().replace("Src\\", "Gone\\"))
+    with pytest.raises(FileNotFoundError, match=r"compiles 'Gone\\\\Strategy.cs', which is missing"):
+        T.compile_strategy(proj)
+
+
+def test_sources__gbk_files_compile_with_their_chinese_strings(tmp_path: Path) -> None:
+    """A source saved as GB2312/GBK (not UTF-8) compiles with its Chinese string literals intact; compile
+    errors in it name the team's file."""
+    from urwpg_jax.csharp import CSharpStrategy
+    from urwpg_jax.reference.loader import StrategyLoadError
+
+    src = _cs(tmp_path, "gbk", "public Decision[] GetDecision(Mission mission, int teamId) { return null; }",
+              team="水球3VS3 北京队")
+    src.write_bytes(src.read_text(encoding="utf-8").encode("gbk"))
+    with pytest.raises(UnicodeDecodeError):
+        src.read_bytes().decode("utf-8")
+    with CSharpStrategy(src) as s:
+        assert s.GetTeamName() == "水球3VS3 北京队"
+    src.write_bytes(src.read_bytes().replace(b"return null;", b"return nothing;"))
+    with pytest.raises(StrategyLoadError, match=rf"{src}\(\d+,\d+\): error CS0103"):
+        CSharpStrategy(src)
+
+
 # ----------------------------------------------------------------------------------------------- protocol
 def test_protocol__the_mission_view_crosses_field_for_field(view3: Any) -> None:
     """Every member the protocol carries arrives in the C# Mission with the view's value, float32 exact."""

@@ -248,11 +248,14 @@ def facade_dir() -> Path:
 def strategy_sources(path: str | os.PathLike[str]) -> tuple[Path, list[Path]]:
     """(root, sources) of a strategy given as a ``.cs`` file or a folder of ``.cs`` files.
 
-    A folder is searched recursively, skipping ``bin``/``obj`` and hidden folders (build output of a Visual
-    Studio project); sources are sorted by relative path.
+    A folder holding one Visual Studio project file (``*.csproj``) gives the sources the project compiles
+    (its ``<Compile Include="...">`` items), so stale copies lying beside them are left out, as in the team's
+    own build. Otherwise the folder is searched recursively, skipping ``bin``/``obj`` and hidden folders
+    (build output); sources are sorted by relative path.
 
     Raises:
-      FileNotFoundError: no such file or folder. StrategyLoadError: not a .cs file, or a folder without any.
+      FileNotFoundError: no such file or folder, or a file the project lists is missing. StrategyLoadError:
+        not a .cs file, a folder without any, or an unreadable project file.
     """
     p = Path(path)
     if p.is_file():
@@ -266,6 +269,9 @@ def strategy_sources(path: str | os.PathLike[str]) -> tuple[Path, list[Path]]:
             f"C# strategy {str(p)!r} does not exist; give a .cs file or a folder of .cs files "
             "(a team's strategy project)"
         )
+    projects = sorted(p.glob("*.csproj"))
+    if len(projects) == 1:
+        return p, _project_sources(projects[0])
     found = []
     for dirpath, dirnames, filenames in os.walk(p):
         dirnames[:] = sorted(d for d in dirnames if d.lower() not in _SKIP_DIRS and not d.startswith("."))
@@ -274,7 +280,53 @@ def strategy_sources(path: str | os.PathLike[str]) -> tuple[Path, list[Path]]:
         raise StrategyLoadError(
             f"C# strategy folder {str(p)!r} holds no .cs files (bin/ and obj/ are skipped)"
         )
-    return p, sorted((f.resolve() for f in found), key=lambda f: str(f.relative_to(p.resolve())))
+    return p, sorted((f.resolve() for f in found), key=lambda f: os.path.relpath(f, p.resolve()))
+
+
+def _project_sources(project: Path) -> list[Path]:
+    """The ``.cs`` files a ``.csproj`` compiles (``<Compile Include>``, paths relative to the project)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(project).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise StrategyLoadError(f"C# project {str(project)!r} cannot be read: {exc}") from exc
+    files = []
+    for el in root.iter():
+        if el.tag.rsplit("}", 1)[-1] == "Compile" and el.get("Include", "").lower().endswith(".cs"):
+            f = (project.parent / el.get("Include", "").replace("\\", "/")).resolve()
+            if not f.is_file():
+                raise FileNotFoundError(
+                    f"C# project {str(project)!r} compiles {el.get('Include')!r}, which is missing")
+            files.append(f)
+    if not files:
+        raise StrategyLoadError(f"C# project {str(project)!r} compiles no .cs files (no <Compile Include>)")
+    return files
+
+
+def _utf8_sources(blobs: list[tuple[Path, bytes]], into: Path) -> tuple[list[Path], dict[str, str]]:
+    """The sources mcs reads as UTF-8: a file that is not UTF-8 (an older editor's GB2312/GBK, the usual
+    encoding of Chinese Windows) is decoded as GB18030 and written as UTF-8 into ``into``. Returns the paths
+    to compile and {copy: original} to name the originals in compiler messages."""
+    out, renamed = [], {}
+    for k, (src, b) in enumerate(blobs):
+        try:
+            b.decode("utf-8")
+            out.append(src)
+            continue
+        except UnicodeDecodeError:
+            pass
+        try:
+            text = b.decode("gb18030")
+        except UnicodeDecodeError as exc:
+            raise StrategyLoadError(f"C# source {str(src)!r} is neither UTF-8 nor GB18030/GBK text: {exc}") \
+                from exc
+        copy = into / "src" / f"{k}_{src.name}"
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        copy.write_text(text, encoding="utf-8-sig")
+        out.append(copy)
+        renamed[str(copy)] = str(src)
+    return out, renamed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -311,7 +363,7 @@ def compile_strategy(path: str | os.PathLike[str]) -> CompiledStrategy:
             facade.name.encode(),
             b"own" if own_helper else b"shared",
             ",".join(tc.optional).encode(),
-            *(str(s.relative_to(root.resolve())).encode() + b"\0" + b for s, b in blobs),
+            *(os.path.relpath(s, root.resolve()).encode() + b"\0" + b for s, b in blobs),
         ]
     )
     stem = Path(path).stem if Path(path).is_file() else Path(path).resolve().name
@@ -328,13 +380,16 @@ def compile_strategy(path: str | os.PathLike[str]) -> CompiledStrategy:
         facade_refs = [n for n, _, _ in FACADE if not (own_helper and n == HELPER_ASSEMBLY)]
         refs = [f"-r:{facade / (n + '.dll')}" for n in facade_refs]
         refs += ["-r:System.Core", "-r:System.Xml"] + [f"-r:{r}" for r in tc.optional]
+        compiled, renamed = _utf8_sources(blobs, tmp)
         out = _run_mcs(
             tc,
-            ["-target:library", "-debug", *refs, f"-out:{tmp / dll.name}", *(str(s) for s in sources)],
+            ["-target:library", "-debug", *refs, f"-out:{tmp / dll.name}", *(str(s) for s in compiled)],
             f"C# strategy {label}",
         )
         if out.returncode != 0:
             errs = _errors(out)
+            for copy, original in renamed.items():  # name the team's own files, not the UTF-8 copies
+                errs = [e.replace(copy, original) for e in errs]
             raise StrategyLoadError(
                 f"C# strategy {label} does not compile ({tc.version}):\n" + "\n".join(errs)
             )
