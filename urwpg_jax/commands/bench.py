@@ -377,7 +377,7 @@ def measure_csharp(mission: Any, spec: str, cycles: int, seed: int = 0) -> dict[
 
         return get_decision
 
-    with Match(mission, strats, seed=seed) as match:
+    with strats[0], strats[1], Match(mission, strats, seed=seed) as match:
         match.step()  # the one-off JIT of the match's step
         for s in strats:
             s.GetDecision = timed(s)  # type: ignore[method-assign]

@@ -24,8 +24,9 @@ Faults (spec 8; ``MissionSvr.GetLocalDecision``):
   * ``GetDecision`` raises :class:`~urwpg_jax.reference.faults.StrategyAbort` (a C# strategy's process hung
     past its cycle timeout or died): :class:`StrategyError` as above.
 
-Strategies that hold resources (C# strategies run in their own process) are closed by :meth:`Match.close`,
-also on ``with Match(...) as m:``.
+The strategies a Match loads itself (from files, names or classes) and that hold resources (a C# strategy
+runs in its own process) are closed by :meth:`Match.close`, also on ``with Match(...) as m:``; strategy
+objects passed in stay the caller's to close.
 """
 
 from __future__ import annotations
@@ -319,9 +320,13 @@ class Match:
         self.fish_per_team = int(self.sim.fish_per_team)
         self.seed = int(seed)
         self.strategies: list[IStrategy] = []
+        self._owned: list[Any] = []  # loaded here (not passed in as objects): closed by close()
         try:
             for s in strategies:
-                self.strategies.append(load_strategy(s, cycle_timeout=cycle_timeout))
+                strat = load_strategy(s, cycle_timeout=cycle_timeout)
+                self.strategies.append(strat)
+                if strat is not s:
+                    self._owned.append(strat)
         except BaseException:
             self.close()
             raise
@@ -420,8 +425,8 @@ class Match:
         return self.record()
 
     def close(self) -> None:
-        """Close the strategies that hold resources (a C# strategy's process); idempotent."""
-        for strat in getattr(self, "strategies", []):
+        """Close the strategies this Match loaded that hold resources (a C# strategy's process); idempotent."""
+        for strat in getattr(self, "_owned", []):
             close = getattr(strat, "close", None)
             if callable(close):
                 close()
