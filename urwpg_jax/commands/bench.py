@@ -418,8 +418,8 @@ def measure_csharp(mission: Any, spec: str, cycles: int, seed: int = 0) -> dict[
     }
     print(
         f"  C# {Path(source).name}: {rec['csharp_roundtrip_ms']:.3f} ms per team per cycle (median "
-        f"{rec['csharp_roundtrip_median_ms']:.3f}, p95 {rec['csharp_roundtrip_p95_ms']:.3f}; encoding the view "
-        f"{rec['csharp_encode_ms']:.3f}, inside "
+        f"{rec['csharp_roundtrip_median_ms']:.3f}, p95 {rec['csharp_roundtrip_p95_ms']:.3f}; encoding the "
+        f"view {rec['csharp_encode_ms']:.3f}, inside "
         f"GetDecision {rec['csharp_in_strategy_ms']:.3f}); a 10-minute match with two C# teams spends "
         f"{rec['csharp_10min_match_strategy_seconds']:.1f} s in strategy calls",
         file=sys.stderr,

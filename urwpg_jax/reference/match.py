@@ -425,7 +425,7 @@ class Match:
         return self.record()
 
     def close(self) -> None:
-        """Close the strategies this Match loaded that hold resources (a C# strategy's process); idempotent."""
+        """Close the strategies this Match loaded that hold resources (a C# strategy's process)."""
         for strat in getattr(self, "_owned", []):
             close = getattr(strat, "close", None)
             if callable(close):
