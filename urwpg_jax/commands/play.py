@@ -1,9 +1,11 @@
 """``urwpg play``: one match in the reference adapter, as the original server plays it.
 
 The strategies are strategy files (``path/to/strategy.py`` holding a class ``Strategy``, e.g. the ported
-templates in ``strategies/templates/``), built-in strategy names or tuned gains files: two for a two-team
-mission (the first is strategy slot 0 and starts on the left half), one for a one-team mission. Prints the
-score, the winner, the scoring events, the fouls, the mission's own measure and any strategy errors.
+templates in ``strategies/templates/``), C# strategies (a team's ``Strategy.cs`` or its project folder of
+``.cs`` files, run unmodified in Mono: see docs/csharp.md), built-in strategy names or tuned gains files: two
+for a two-team mission (the first is strategy slot 0 and starts on the left half), one for a one-team
+mission. Prints the score, the winner, the scoring events, the fouls, the mission's own measure and any
+strategy errors.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._options import add_mission, add_no_noise, add_physics
+from ._options import add_cycle_timeout, add_mission, add_no_noise, add_physics
 
 NAME = "play"
 HELP = "Play one match (two strategies, or one in a one-team mission) and print the result."
@@ -19,8 +21,9 @@ HELP = "Play one match (two strategies, or one in a one-team mission) and print 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("strategies", metavar="STRATEGY", nargs="+",
-                   help="one strategy per team: a .py file, a built-in name or a tuned gains file; in a two-team "
-                        "mission the first is slot 0 (it starts on the left half)")
+                   help="one strategy per team: a .py file, a C# strategy (.cs file or folder of .cs files), a "
+                        "built-in name or a tuned gains file; in a two-team mission the first is slot 0 (it "
+                        "starts on the left half)")
     add_mission(p)
     p.add_argument("--seconds", type=int, default=None,
                    help="match length in seconds (the original offers 600, 300, 180, 60; default: 600)")
@@ -33,13 +36,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replay", default=None, metavar="OUT.npz", help="also write a replay file")
     p.add_argument("--html", default=None, metavar="OUT.html",
                    help="also write the browser viewer of the match (one self-contained HTML file)")
+    add_cycle_timeout(p)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..reference.match import Match, StrategyError
 
     match = Match(args.mission, list(args.strategies), seed=args.seed, noise=not args.no_noise,
-                  physics=args.physics, total_seconds=args.seconds)
+                  physics=args.physics, total_seconds=args.seconds,
+                  cycle_timeout=getattr(args, "cycle_timeout", None))
     if match.num_teams == 2:
         who = f"{match.team_names[0]} (LEFT, slot 0) vs {match.team_names[1]} (RIGHT, slot 1)"
     else:
@@ -51,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     except StrategyError as exc:  # the record of the cycles played is kept
         failure = exc
         result, traj = exc.record if exc.record is not None else match.record()
+    finally:
+        match.close()  # C# strategies' processes
     print(result.summary())
     meta = {"strategies": list(args.strategies), "seed": args.seed,
             "extra": {"team_names": list(result.team_names), "adapter": "urwpg_jax.reference.Match"}}

@@ -1,11 +1,16 @@
 """``urwpg tournament STRAT...``: round robin (or league vs anchors), sides swapped, batched; in a one-team
-mission a ranking on the mission's measure, every entrant on the same seeds (:mod:`search.solo`)."""
+mission a ranking on the mission's measure, every entrant on the same seeds (:mod:`search.solo`).
+
+Entrants without a batch policy (a C# strategy: a ``.cs`` file or a folder of them; a ``.py`` file holding
+only an IStrategy class) play their matches one at a time in the reference Match, on the same match keys;
+their results join the same cross table and ratings.
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from ._options import add_mission, add_no_noise, add_search_outputs
+from ._options import add_cycle_timeout, add_mission, add_no_noise, add_search_outputs
 
 NAME = "tournament"
 HELP = (
@@ -23,7 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=argparse.SUPPRESS,
         metavar="STRAT",
         help="strategies: names (demo, parametric, striker, demo_3v3...), tuned gains files "
-        "(runs/NAME/mean.json), BASE@FILE, or LABEL=SPEC to name one in the tables",
+        "(runs/NAME/mean.json), BASE@FILE, C# strategies (Strategy.cs or a folder of .cs files) or "
+        "IStrategy .py files (played one match at a time in the reference Match), or LABEL=SPEC to name one "
+        "in the tables",
     )
     add_mission(p)
     p.add_argument(
@@ -65,6 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "OUT/replays/match_K.npz and match_K.html (the browser viewer); repeatable",
     )
     add_no_noise(p, seeded_pairings=True)
+    add_cycle_timeout(p)
     add_search_outputs(p, plots="heatmap.png")
 
 
@@ -84,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 < args.level < 1.0:
         raise ValueError(f"tournament: --level {args.level} must be in (0, 1)")
     mission = urwpg_jax.make(args.mission, total_seconds=args.seconds, noise=False if args.no_noise else None)
-    field_ = [load_strategy(s, mission=mission) for s in specs]
+    field_ = [load_strategy(s, mission=mission, allow_istrategy=True) for s in specs]
     labels = unique_labels([c.label for c in field_])
     if mission.num_teams == 1:
         if args.html_match:
@@ -108,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         chunk=args.chunk or None,
         progress=not args.no_progress,
+        cycle_timeout=getattr(args, "cycle_timeout", None),
     )
     result = run_tournament(
         labels,

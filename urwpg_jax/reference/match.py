@@ -21,6 +21,12 @@ Faults (spec 8; ``MissionSvr.GetLocalDecision``):
     so :class:`StrategyError` (a ValueError) is raised naming the team, the cycle and the problem; its
     ``record`` holds the result and trajectory of the cycles played, and the match can go on (the faulty
     team keeps its previous decisions).
+  * ``GetDecision`` raises :class:`~urwpg_jax.reference.faults.StrategyAbort` (a C# strategy's process hung
+    past its cycle timeout or died): :class:`StrategyError` as above.
+
+The strategies a Match loads itself (from files, names or classes) and that hold resources (a C# strategy
+runs in its own process) are closed by :meth:`Match.close`, also on ``with Match(...) as m:``; strategy
+objects passed in stay the caller's to close.
 """
 
 from __future__ import annotations
@@ -28,7 +34,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import warnings
-from collections.abc import Sequence
 from typing import Any
 
 import jax
@@ -38,6 +43,7 @@ import numpy as np
 from ..match_state import MatchState
 from ..shapes import fish_shape
 from ..validate import InvalidInputError, check_decisions
+from .faults import StrategyAbort
 from .loader import load_strategy, team_name
 from .model import (
     Ball,
@@ -322,6 +328,9 @@ class Match:
         mission that places at random): ``{"fish": [[x, z, heading], ...] (TeamsRef order), "balls": [[x, z],
         ...]}``, either key optional.
       overrides: other mission fields, e.g. ``server_drive=False`` for 花样游泳.
+      key: the match's root PRNG key instead of ``seed`` (a tournament passes its batched rollouts' keys, so
+        both kinds of match draw the same noise); typed or raw (uint32 (2,)).
+      cycle_timeout: seconds a C# strategy's GetDecision may take before its process is killed (None: 10 s).
 
     Attributes:
       mission: the current :class:`~urwpg_jax.reference.model.Mission` view (exact, without noise).
@@ -331,15 +340,26 @@ class Match:
     """
 
     def __init__(self, mission: Any, strategies: Any, *, seed: int = 0, noise: bool | None = None,
-                 physics: str | None = None, total_seconds: int | None = None,
-                 initial: dict[str, Any] | None = None, **overrides: Any) -> None:
+                 physics: str | None = None, total_seconds: int | None = None, key: Any = None,
+                 cycle_timeout: float | None = None, initial: dict[str, Any] | None = None,
+                 **overrides: Any) -> None:
         self.sim = resolve_mission(mission, noise, physics, total_seconds, **overrides)
         self.params = self.sim.params
         self.num_teams = int(self.sim.num_teams)
         self.fish_per_team = int(self.sim.fish_per_team)
         strategies = _as_list(strategies, self.num_teams, self.sim.name)
         self.seed = int(seed)
-        self.strategies: list[IStrategy] = [load_strategy(s) for s in strategies]
+        self.strategies: list[IStrategy] = []
+        self._owned: list[Any] = []  # loaded here (not passed in as objects): closed by close()
+        try:
+            for s in strategies:
+                strat = load_strategy(s, cycle_timeout=cycle_timeout)
+                self.strategies.append(strat)
+                if strat is not s:
+                    self._owned.append(strat)
+        except BaseException:
+            self.close()
+            raise
         self.errors: list[StrategyFault] = []
         names = []
         for s, strat in enumerate(self.strategies):
@@ -349,7 +369,8 @@ class Match:
                 self._fault(StrategyFault(s, name, s, 0, err))
         self.team_names: tuple[str, ...] = tuple(names)
         self._fns = _compiled(self.sim)
-        init_key, self._run_key = split_root(jax.random.key(self.seed))
+        root = jax.random.key(self.seed) if key is None else _typed_key(key)
+        init_key, self._run_key = split_root(root)
         self.state: MatchState = self.sim.init(init_key)
         if initial is not None:
             unknown = set(initial) - {"fish", "balls"}
@@ -447,6 +468,19 @@ class Match:
             n += 1
         return self.record()
 
+    def close(self) -> None:
+        """Close the strategies this Match loaded that hold resources (a C# strategy's process)."""
+        for strat in getattr(self, "_owned", []):
+            close = getattr(strat, "close", None)
+            if callable(close):
+                close()
+
+    def __enter__(self) -> Match:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     # ------------------------------------------------------------------------------------------- strategies
     def _fault(self, fault: StrategyFault) -> None:
         self.errors.append(fault)
@@ -456,8 +490,8 @@ class Match:
         name = self.team_names[slot]
         try:
             out = self.strategies[slot].GetDecision(mission, team_id)
-        except StrategyError as exc:  # a fault the strategy host cannot recover from (e.g. a dead process)
-            return exc
+        except StrategyAbort as exc:  # the strategy cannot go on (its process hung or died): no treatment
+            return StrategyError(StrategyFault(slot, name, team_id, self.cycle, str(exc)))
         except Exception as exc:  # the original catches everything here and keeps DecisionRef
             self._fault(StrategyFault(slot, name, team_id, self.cycle,
                                       f"GetDecision raised {type(exc).__name__}: {exc}; its fish keep their "
@@ -584,6 +618,12 @@ def _as_list(strategies: Any, num_teams: int, mission: str) -> list[Any]:
                          f"strateg{'ies' if num_teams > 1 else 'y'} (one per team), e.g. [{example}], "
                          f"got {len(strategies)}")
     return strategies
+
+
+def _typed_key(key: Any) -> jax.Array:
+    """A typed PRNG key from a typed or raw (uint32 (2,)) key."""
+    k = jnp.asarray(key)
+    return k if jnp.issubdtype(k.dtype, jax.dtypes.prng_key) else jax.random.wrap_key_data(k)
 
 
 def _info(sim: Any, state: MatchState) -> dict[str, Any]:
