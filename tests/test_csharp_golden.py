@@ -40,14 +40,10 @@ def sim() -> Any:
 
 
 # The original hands strategies the Mission cloned after ProcessControlRules, before Mission.Draw moves the
-# fish polygons to the final pose; the Python view's PolygonVertices are built at the final pose, so a
-# strategy that reads them (head_pushers: Dribble from the head) decides differently once in a while (first
-# at cycle 261). Strict: this must be dropped when the view's vertex lists lag as the original's clone does.
-LAGGING_VERTICES = pytest.mark.xfail(
-    strict=True, reason="the Mission view's PolygonVertices are at the pose after Draw; the original's clone "
-    "(taken before Draw) lags it, and head_pushers reads PolygonVertices[0]")
-MATCHES = [pytest.param(n, marks=LAGGING_VERTICES) if "headpushers" in n else n
-           for n in sorted(GOLDEN["matches"])]
+# fish polygons to the final pose, so its PolygonVertices lag the final pose after a push; head_pushers
+# (Dribble from the head vertex) follows the recorded trajectory only with that view (urwpg_jax.observe; with
+# the post-Draw view it first decides differently at cycle 261).
+MATCHES = sorted(GOLDEN["matches"])
 
 
 @pytest.mark.parametrize("name", MATCHES)

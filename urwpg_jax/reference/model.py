@@ -156,13 +156,13 @@ class MathHelper:
 
     @staticmethod
     def ToRadians(degrees: Any) -> np.float32:
-        """``(float)(degrees * 0.017453292519943295)``."""
-        return F32(float(F32(degrees)) * 0.017453292519943295)
+        """``degrees * 0.0174532924f``: XNA multiplies in float32 (its shipped IL), not in double."""
+        return F32(F32(degrees) * F32(0.0174532924))
 
     @staticmethod
     def ToDegrees(radians: Any) -> np.float32:
-        """``(float)(radians * 57.295779513082323)``."""
-        return F32(float(F32(radians)) * 57.295779513082323)
+        """``radians * 57.2957764f``: XNA multiplies in float32 (its shipped IL)."""
+        return F32(F32(radians) * F32(57.2957764))
 
     @staticmethod
     def WrapAngle(angle: Any) -> np.float32:
@@ -315,7 +315,7 @@ class TeamCommonPara:
     MyHalfCourt: HalfCourt = HalfCourt.LEFT
     Score: int = 0
     Name: str = ""
-    IsReady: bool = True
+    IsReady: bool = False  # the clone's default: TeamCommonPara.CopyTo does not copy it
 
 
 @dataclasses.dataclass(eq=False)
@@ -342,7 +342,7 @@ class MissionCommonPara:
     IsPaused: bool = False
     IsPauseNeeded: bool = False
     IsExchangedHalfCourt: bool = False
-    IsGoalBlockNeeded: bool = True
+    IsGoalBlockNeeded: bool = False  # the clone's default: MissionCommonPara.Clone does not copy it
 
     @property
     def MsPerPeriod(self) -> int:
