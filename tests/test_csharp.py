@@ -862,8 +862,7 @@ def test_play__a_csharp_team_plays_a_match(sims: dict[str, Any], capsys: pytest.
 
     args = argparse.Namespace(
         mission=sims["match1v1"],
-        left=str(CS / "demo_1v1.cs"),
-        right="demo_1v1",
+        strategies=[str(CS / "demo_1v1.cs"), "demo_1v1"],
         seconds=None,
         seed=0,
         no_noise=False,
