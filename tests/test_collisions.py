@@ -461,6 +461,24 @@ def test_resolve__fish_against_round_obstacle_is_pushed_out_along_the_centre_lin
     assert np.asarray(con.fish_obstacle).tolist() == [True]
 
 
+def test_resolve__ball_obstacle_flag_follows_the_last_ball_obstacle_detection() -> None:
+    """``Ball.Collision`` is set (hit) or cleared (miss) by every ball-obstacle detection, so after the pass
+    it says BALL_OBSTACLE only for a ball resting against the *last* obstacle of the list.
+
+    ```
+      obs1 x 0..100, z -50..50      obs2 x 600..700, z -50..50
+      ball A at (158, 0) touches obs1, ball B at (542, 0) touches obs2, ball C at (-900, 0) touches none
+    ```
+    """
+    obst = C.Obstacles.make(rect=np.float32([[[0, -50], [100, -50], [100, 50], [0, 50]],
+                                             [[600, -50], [700, -50], [700, 50], [600, 50]]]))
+    fish, balls, order = _scene(np.float32([[-600, -500]]), [0.0], [0.0],
+                                np.float32([[156, 0], [544, 0], [-900, 0]]), [0, 0, 0], [0, 0, 0])
+    _, b, con = jax.jit(lambda f, bl, o: C.resolve(P, f, bl, o, obst))(fish, balls, order)
+    assert np.asarray(con.ball_obstacle).tolist() == [False, True, False]
+    np.testing.assert_array_equal(np.asarray(b.pos[:2, 0]), [158, 542])  # pushed out to touching
+
+
 def test_resolve__coincident_centres_give_no_nan() -> None:
     """Two fish on the same pose, two balls on the same point, all at one spot: every output is finite."""
     fish, balls, order = _scene(np.float32([[0, 0], [0, 0]]), [0.0, 0.0], [100.0, 100.0],

@@ -586,6 +586,7 @@ class _Pass:
     f_pool: jax.Array
     f_obst: jax.Array
     b_fish: jax.Array  # (M,)
+    b_obst: jax.Array  # (M,) bool Ball.Collision == BALL_OBSTACLE (the last ball-obstacle detection decides)
 
 
 def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
@@ -596,7 +597,11 @@ def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from:
 
 
 def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int, ...]) -> _Pass:
-    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again)."""
+    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again).
+
+    Every detection sets ``Ball.Collision`` to BALL_OBSTACLE on a hit and NONE on a miss, so the last one
+    decides (``b_obst``): the second detection of the last obstacle when the first hit, else the first.
+    """
     clean = params.physics == "clean"
     for k in range(st.bpos.shape[0]):
         rb = radii[k]
@@ -608,7 +613,7 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), r.hit)
             r2 = g.poly_circle(obst.rect[n], 4, b, rb, static=True)
             b = jnp.where(r.hit & r2.hit, b - r2.mtv, b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b))
+            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b), b_obst=st.b_obst.at[k].set(r.hit & r2.hit))
         for n in range(obst.round_center.shape[0]):
             def push(b: jax.Array, n: int = n) -> tuple[jax.Array, jax.Array, jax.Array]:
                 hit, nrm, dist = g.circle_circle(b, rb, obst.round_center[n], obst.round_radius[n])
@@ -617,8 +622,9 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int
             b, hit, nrm = push(st.bpos[k])
             v2 = response_ball_static(nrm, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-            b2, _, _ = push(b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+            b2, hit2, _ = push(b)
+            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)),
+                                     b_obst=st.b_obst.at[k].set(hit & hit2))
     return st
 
 
@@ -800,7 +806,8 @@ def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int
         st, theta=st.theta.at[f1].set(th2), pos=st.pos.at[f1].set(pf), vdir=st.vdir.at[f1].set(vd),
         gpos=st.gpos.at[f1].set(gp), gth=st.gth.at[f1].set(gt),
         bpos=st.bpos.at[k].set(pb), bv=st.bv.at[k].set(sp), bvdir=st.bvdir.at[k].set(d),
-        f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag))
+        f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag),
+        b_obst=st.b_obst.at[k].set(st.b_obst[k] & ~flag))  # a hit sets Ball.Collision = FISH_BALL
 
 
 def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
@@ -855,7 +862,7 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     pos, theta = fish.pos.astype(F32), fish.theta.astype(F32)
     st = _Pass(pos=pos, theta=theta, vdir=fish.vdir.astype(F32), gpos=pos, gth=theta,
                bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
-               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm)
+               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm, b_obst=zm)
     st = _ball_obstacles(params, st, obst, radii)
     st = _ball_ball(params, st, radii)
     order = jnp.asarray(order, jnp.int32)
@@ -886,7 +893,7 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     return out_fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
                                      fish_obstacle=st.f_obst, ball_fish=st.b_fish, polygon_pos=st.gpos,
                                      polygon_theta=st.gth, polygon_tail=fish.tail.astype(F32),
-                                     aborted=jnp.zeros((), bool))
+                                     ball_obstacle=st.b_obst, aborted=jnp.zeros((), bool))
 
 
 def resolve_batch(params: Params, fish: FishState, balls: BallState, order: jax.Array,

@@ -1054,6 +1054,7 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
                           v=jnp.moveaxis(st["bv"], -1, 0), vdir=jnp.moveaxis(st["bvd"], -1, 0))
     contacts = Contacts(fish_ball=back(st["fb"]), fish_fish=back(st["ff"]), fish_pool=back(st["fp"]),
                         fish_obstacle=jnp.zeros((bsz, n), bool), ball_fish=jnp.moveaxis(st["bf"], -1, 0),
+                        ball_obstacle=jnp.zeros((bsz, m), bool),
                         polygon_pos=jnp.stack([back(st["gx"]), back(st["gz"])], -1),
                         polygon_theta=back(st["gth"]), polygon_tail=fish.tail.astype(F32),
                         aborted=jnp.zeros((bsz,), bool))

@@ -114,6 +114,9 @@ class Contacts:
       fish_ball, fish_fish, fish_pool, fish_obstacle: (N,) bool ``FISH_BALL``, ``FISH_FISH``, ``FISH_POOL``
         (walls and goal blocks), ``FISH_OBSTACLE`` set this cycle.
       ball_fish: (M,) bool the ball was hit by a fish this cycle.
+      ball_obstacle: (M,) bool ``Ball.Collision == BALL_OBSTACLE`` after the pass: every ball-obstacle
+        detection sets it (hit) or clears it (miss) and a fish-ball hit clears it, so with obstacles the
+        pass's last ball-obstacle detection decides (missions test it, e.g. 带球避障's ball foul).
       polygon_pos: (N, 2) float32 [mm], polygon_theta: (N,) float32 [rad], polygon_tail: (N, 3) float32
         [rad]: the pose and tail angles each fish's collision polygons (``PolygonVertices`` and the part
         polygons) were last built with. The pass rebuilds them only in its detectors, so they can lag the
@@ -128,6 +131,7 @@ class Contacts:
     fish_pool: jax.Array
     fish_obstacle: jax.Array
     ball_fish: jax.Array
+    ball_obstacle: jax.Array
     polygon_pos: jax.Array
     polygon_theta: jax.Array
     polygon_tail: jax.Array
@@ -143,6 +147,7 @@ class Contacts:
         lead = fish.pos.shape[:-2]
         zn = jnp.zeros(lead + (n,), bool)
         return Contacts(fish_ball=zn, fish_fish=zn, fish_pool=zn, fish_obstacle=zn,
-                        ball_fish=jnp.zeros(lead + (num_balls,), bool), polygon_pos=fish.pos.astype(F32),
+                        ball_fish=jnp.zeros(lead + (num_balls,), bool),
+                        ball_obstacle=jnp.zeros(lead + (num_balls,), bool), polygon_pos=fish.pos.astype(F32),
                         polygon_theta=fish.theta.astype(F32), polygon_tail=fish.tail.astype(F32),
                         aborted=jnp.zeros(lead, bool))
