@@ -444,8 +444,8 @@ def test_resolve__fish_against_rectangle_is_pushed_out_by_the_full_mtv() -> None
     assert np.asarray(con.fish_obstacle).tolist() == [True]
 
 
-def test_resolve__fish_against_round_obstacle_is_pushed_out_along_the_centre_line() -> None:
-    """A fish whose head tip is 10 mm inside a round obstacle (approximated routine, docs/physics.md).
+def test_resolve__clean_fish_against_round_obstacle_is_pushed_out_along_the_centre_line() -> None:
+    """physics="clean": a fish whose head tip is 10 mm inside a round obstacle (the circle test).
 
     ```
       fish (0,0) heading +X, head tip (110,0)    ( obstacle centre (170,0), R 70 )
@@ -456,9 +456,57 @@ def test_resolve__fish_against_round_obstacle_is_pushed_out_along_the_centre_lin
     obst = C.Obstacles.make(round_center=np.float32([[170, 0]]), round_radius=np.int32([70]))
     fish, balls, order = _scene(np.float32([[0, 0]]), [0.0], [100.0], np.float32([[-600, -500]]), [0], [0])
     with jax.disable_jit():
-        f, _, con = C.resolve(P, fish, balls, order, obst)
+        f, _, con = C.resolve(P.replace(physics="clean"), fish, balls, order, obst)
     np.testing.assert_allclose(np.asarray(f.pos), [[-10.003, 0]], atol=2e-3)
-    assert np.asarray(con.fish_obstacle).tolist() == [True]
+    assert np.asarray(con.fish_obstacle).tolist() == [True] and not bool(con.aborted)
+
+
+ROUND = json.loads((HERE / "round_obstacle_detection.json").read_text())["calls"]
+
+
+def test_detect_fish_round_obstacle__replays_the_original_bit_for_bit() -> None:
+    """480 direct calls of the original's fish / round-obstacle detection (r80 at the origin; fish at 8
+    distances x 12 directions x 5 headings, 3 tail shapes): the fish position after the call, the result
+    (hit, unnormalised normal, MTV = normal * (R - dist), action point) and whether it threw the
+    ArgumentOutOfRangeException of the edge list indexed one past its end (265 calls throw, 16 hit)."""
+    x = jnp.asarray(np.asarray([c["in"] for c in ROUND], np.float64).astype(np.float32))
+
+    def one(v: jax.Array) -> tuple:
+        p, r, throws, _, _ = C.detect_fish_round_obstacle(P, v[:2], v[2], v[3:6], jnp.zeros(2, jnp.float32),
+                                                          jnp.int32(80))
+        return p, r, throws
+
+    pos, res, throws = jax.device_get(jax.jit(jax.vmap(one))(x))
+    assert sum(c["exc"] is not None for c in ROUND) == 265 and sum(c["hit"] for c in ROUND) == 16
+    bad = []
+    for i, c in enumerate(ROUND):
+        got = (pos[i], res.hit[i], res.normal[i], res.mtv[i], res.action[i], throws[i])
+        want = (c["after"], c["hit"], c["n"], c["mtv"], c["act"], c["exc"] == "ArgumentOutOfRangeException")
+        if not all(np.array_equal(np.asarray(g, np.float32), np.asarray(w, np.float64).astype(np.float32))
+                   for g, w in zip(got, want, strict=True)):
+            bad.append((i, c["in"], [np.asarray(g).tolist() for g in got], want))
+    assert not bad, bad[:3]
+
+
+def test_resolve__round_obstacle_exception_skips_the_rest_of_the_pass() -> None:
+    """Fish 0 at a pose where the original's round-obstacle routine throws (the first recorded call that
+    throws after moving the fish): the pass keeps that correction and stops there. Fish 1, pressed into
+    the left wall, is not clamped; the ball outside the pool is not put back; ``aborted`` is set and no
+    FISH_OBSTACLE flag is raised for the throwing call."""
+    case = next(c for c in ROUND if c["exc"] and c["after"] != c["in"][:2])
+    x, z, th, t1, t2, t3 = np.asarray(case["in"], np.float64).astype(np.float32)
+    obst = C.Obstacles.make(round_center=np.float32([[0, 0]]), round_radius=np.int32([80]))
+    fish, balls, order = _scene(np.float32([[x, z], [-1490, 500]]), [th, np.pi], [0.0, 0.0],
+                                np.float32([[2000, 0]]), [0], [0])
+    fish = fish.replace(tail=jnp.asarray(np.float32([[t1, t2, t3], [0, 0, 0]])))
+    f, b, con = C.resolve(P, fish, balls, order, obst)
+    np.testing.assert_array_equal(np.asarray(f.pos), np.float32([case["after"], [-1490, 500]]))
+    np.testing.assert_array_equal(np.asarray(b.pos), np.float32([[2000, 0]]))
+    assert bool(con.aborted) and np.asarray(con.fish_obstacle).tolist() == [False, False]
+    assert not np.asarray(con.fish_pool).any()
+    # the same scene in clean physics (the circle test never throws): fish 1 is clamped, the ball put back
+    f2, b2, con2 = C.resolve(P.replace(physics="clean"), fish, balls, order, obst)
+    assert not bool(con2.aborted) and float(f2.pos[1, 0]) > -1490 and float(b2.pos[0, 0]) < 1500
 
 
 def test_resolve__ball_obstacle_flag_follows_the_last_ball_obstacle_detection() -> None:

@@ -16,9 +16,14 @@ Inside the detectors the polygons are also copied before the corrections, as the
 The response formulas are those of ``URWPGSim2D.Core.CollisionResponse`` (spec 5.3-5.6), in its float32
 operation order: velocities are split into normal and tangential parts through angles from ``acos``.
 
+Exceptions: the original's fish / round-obstacle routine throws for most poses that pass its gates
+(:func:`poly_round_obstacle`); its server then skips the rest of the cycle. The pass keeps what was done
+before the throw, freezes every later stage (the fish's other tests, later fish, ball-border, the second
+ball-obstacle stage) and sets ``Contacts.aborted`` (the engine then skips the rules and ``Draw``).
+
 ``params.physics == "clean"`` fixes four quirks (docs/physics.md): the ball direction sign after bounces, the
 zero-normal response on fresh contacts, the always-positive spin and the ball-ball direction written to the
-wrong ball.
+wrong ball; it also tests round obstacles with the polygon-circle test (no exception).
 """
 
 from __future__ import annotations
@@ -587,6 +592,12 @@ class _Pass:
     f_obst: jax.Array
     b_fish: jax.Array  # (M,)
     b_obst: jax.Array  # (M,) bool Ball.Collision == BALL_OBSTACLE (the last ball-obstacle detection decides)
+    aborted: jax.Array  # () bool a detection threw: everything after it in the cycle is skipped
+
+
+def _select(cond: jax.Array, a: _Pass, b: _Pass) -> _Pass:
+    """``a`` where ``cond`` (a () bool) else ``b``, field by field."""
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
 
 
 def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
@@ -660,9 +671,83 @@ def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     return st
 
 
+_TAIL_GROUP = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
+_BODY_GROUP = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
+_NO_THROW = np.bool_(False)
+
+
+def _detect_groups(params: Params, pos: jax.Array, th: jax.Array, tail: jax.Array, gp: jax.Array,
+                   gt: jax.Array, order: tuple, gates: tuple, test, tail1_bug: bool,  # noqa: ANN001
+                   ab: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, Hit, jax.Array]:
+    """One fish-obstacle detector call: its part groups in order, each part's correction applied at once.
+
+    ``test(part_poly, part) -> (Hit, throws)``; a part whose test throws stops the call (and the cycle):
+    the corrections made before it stay, nothing after it happens, and the result is the default (no hit).
+    ``ab`` says the cycle was already aborted (then nothing happens at all).
+    Returns (pos, gpos, gth, result, aborted).
+    """
+    clean = params.physics == "clean"
+    best, maxdis = Hit.none(), F32(0)
+    for group, gi in order:
+        parts = _shape1(params, gp, gt, tail).parts  # each group is copied when its gate opens
+        any_hit = jnp.zeros((), bool)
+        for part in group:
+            r, throws = test(parts[part], part)
+            live = gates[gi] & ~ab
+            ab = ab | (live & throws)
+            live = live & ~throws
+            h = live & r.hit
+            step = best.mtv if (part == TAIL1 and tail1_bug and not clean) else r.mtv
+            pos = jnp.where(h, pos + step, pos)
+            best, maxdis = _keep_longest(best, maxdis, r, live)
+            any_hit = any_hit | h
+        gp, gt = _rebuilt(any_hit, pos, th, gp, gt)
+    return pos, gp, gt, best.where(~ab, Hit.none()), ab
+
+
+def _round_gates(params: Params, shp, center: jax.Array, radius: jax.Array) -> tuple:  # noqa: ANN001
+    """(body gate, tail gate) of ``DetectCollisionBetweenFishAndObstacle(fish, RoundedObstacle)``."""
+    fg, of = params.fish, jnp.asarray(radius).astype(F32)
+    gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - center))
+    return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - center))),
+            gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - center))))
+
+
+def _round_test(params: Params, center: jax.Array, radius: jax.Array):  # noqa: ANN202
+    def test(part_poly: jax.Array, part: int) -> tuple[Hit, jax.Array]:
+        if params.physics == "clean":  # the circle test (MTV obstacle -> fish), which never throws
+            return g.poly_circle(part_poly, PART_SIZES[part], center, radius, static=True), _NO_THROW
+        return poly_round_obstacle(part_poly, PART_SIZES[part], center, radius)
+    return test
+
+
+def detect_fish_round_obstacle(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array,
+                               center: jax.Array, radius: jax.Array, gpos: jax.Array | None = None,
+                               gth: jax.Array | None = None) -> tuple[jax.Array, Hit, jax.Array, jax.Array, jax.Array]:
+    """``DetectCollisionBetweenFishAndObstacle(ref fish, RoundedObstacle)`` for one fish.
+
+    Gates (root, then body and tail circles, all from the polygons the fish holds); the body group (body,
+    left and right pectoral, copied before any correction), then the tail group (tail 1-3, caudal fins,
+    copied after the body group's rebuild), each part by :func:`poly_round_obstacle` with ``fish += MTV``
+    at once; the tail-1 branch adds the running result's MTV instead of its own (unless clean). A part that
+    throws ends the call with the corrections made so far (``throws``).
+
+    Args: pos (2,), theta (), tail (3,) of the fish; center (2,) [mm], radius () int [mm] of the obstacle;
+      gpos (2,), gth () the pose of the fish's polygons (None: the current pose).
+    Returns: (fish pos, result, throws, gpos, gth).
+    """
+    gpos, gth = _geo(pos, theta, gpos, gth)
+    gates = _round_gates(params, _shape1(params, gpos, gth, tail), center, radius)
+    p, gp, gt, best, ab = _detect_groups(params, pos, theta, tail, gpos, gth, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)),
+                                         gates, _round_test(params, center, radius), True, jnp.zeros((), bool))
+    return p, best, ab, gp, gt
+
+
 def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, vel: jax.Array,
                     obst: Obstacles) -> _Pass:
-    """Fish f1 against rectangles (SAT, tail group then body group) and round obstacles; then response."""
+    """Fish f1 against rectangles (SAT, tail group then body group) and round obstacles, each detection
+    followed by its response; a round-obstacle detection that throws sets ``st.aborted`` (see
+    :func:`poly_round_obstacle`) and skips its response and everything after it."""
     clean = params.physics == "clean"
     fg = params.fish
     tail = fish.tail[f1]
@@ -677,63 +762,99 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
         return dataclasses.replace(st, theta=st.theta.at[f1].set(th), pos=st.pos.at[f1].set(p),
                                    vdir=st.vdir.at[f1].set(vd), f_obst=st.f_obst.at[f1].set(st.f_obst[f1] | h))
 
-    def groups(st: _Pass, order: tuple, gate_fn, test, tail1_bug: bool) -> _Pass:  # noqa: ANN001
-        pos, th = st.pos[f1], st.theta[f1]
-        gp, gt = st.gpos[f1], st.gth[f1]
-        shp = _shape1(params, gp, gt, tail)
-        gates = gate_fn(shp)
-        best, maxdis = Hit.none(), F32(0)
-        for group, gi in order:
-            parts = _shape1(params, gp, gt, tail).parts  # each group is copied when its gate opens
-            any_hit = jnp.zeros((), bool)
-            for part in group:
-                r = test(parts[part], part)
-                h = gates[gi] & r.hit
-                step = best.mtv if (part == TAIL1 and tail1_bug and not clean) else r.mtv
-                pos = jnp.where(h, pos + step, pos)
-                best, maxdis = _keep_longest(best, maxdis, r, gates[gi])
-                any_hit = any_hit | h
-            gp, gt = _rebuilt(any_hit, pos, th, gp, gt)
+    def detect(st: _Pass, order: tuple, gates: tuple, test, tail1_bug: bool) -> _Pass:  # noqa: ANN001
+        pos, gp, gt, best, ab = _detect_groups(params, st.pos[f1], st.theta[f1], tail, st.gpos[f1], st.gth[f1],
+                                               order, gates, test, tail1_bug, st.aborted)
         st = dataclasses.replace(st, pos=st.pos.at[f1].set(pos), gpos=st.gpos.at[f1].set(gp),
-                                 gth=st.gth.at[f1].set(gt))
+                                 gth=st.gth.at[f1].set(gt), aborted=ab)
         return apply(st, best)
 
-    tail_parts = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
-    body_parts = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
     for n in range(obst.rect.shape[0]):
         oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
         poly, pc = _pad5(obst.rect[n]), g.center(obst.rect[n], 4)
-
-        def gate_rect(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
-            return (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
-                    gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
+        shp = _shape1(params, st.gpos[f1], st.gth[f1], tail)
+        gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
+        gates = (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
+                 gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
 
         def sat_rect(part_poly, part, poly=poly, pc=pc):  # noqa: ANN001, ANN202
             return g.sat(part_poly, poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
-                         g.center(part_poly, PART_SIZES[part]), pc, static=True)
-        st = groups(st, ((tail_parts, 0), (body_parts, 1)), gate_rect, sat_rect, False)
+                         g.center(part_poly, PART_SIZES[part]), pc, static=True), _NO_THROW
+        st = detect(st, ((_TAIL_GROUP, 0), (_BODY_GROUP, 1)), gates, sat_rect, False)
     for n in range(obst.round_center.shape[0]):
         oc, orad = obst.round_center[n], obst.round_radius[n]
-
-        def gate_round(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            of = orad.astype(F32)
-            gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - oc))
-            return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - oc))),
-                    gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - oc))))
-
-        def test_round(part_poly, part, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
-            # the end and mutates the edge list; we use the circle test with the normal pointing obstacle ->
-            # fish. The original's tail-1 branch adds the running result's MTV (kept unless clean).
-            return _poly_round(part_poly, PART_SIZES[part], oc, orad)
-        st = groups(st, ((body_parts, 0), (tail_parts, 1)), gate_round, test_round, True)
+        gates = _round_gates(params, _shape1(params, st.gpos[f1], st.gth[f1], tail), oc, orad)
+        st = detect(st, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)), gates, _round_test(params, oc, orad), True)
     return st
 
 
-def _poly_round(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> Hit:
-    """Polygon vs round obstacle (approximation, docs/physics.md): the circle test, MTV obstacle -> polygon."""
-    return g.poly_circle(poly, n, oc, orad, static=True)
+def poly_round_obstacle(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> tuple[Hit, jax.Array]:
+    """``CollisionBetweenPolygonAndRoundedObstacle(polygon, roundedObstacle)`` as shipped, quirks included.
+
+    Edge by edge (i = 0, 1, ...), with ``next = i + 1`` (never wrapped): the loop first negates edge ``next``
+    of the polygon's edge list **in place**, so from the second iteration on the edge read is the negated one;
+    then the vertex-region test at vertex ``next`` between the (normalised) current edge and the negated next
+    edge (angles by double ``acos`` of clamped float32 cosines). In the region with ``(int)dist <= R`` it is a
+    hit with the *unnormalised* normal obstacle - vertex and depth R - dist, and the loop stops. Out of the
+    region, a SAT test on the edge's normal: a gap stops the loop with no hit while no earlier edge overlapped;
+    once one overlapped, ``Intersect`` stays true and later gaps no longer stop it. A loop that is not stopped
+    reaches the last edge, whose ``next`` indexes one past the end of the edge list: the original throws an
+    ``ArgumentOutOfRangeException`` there (``throws``). A hit's normal is flipped to point obstacle ->
+    polygon, MTV = normal * depth (so |MTV| = dist * (R - dist)), action point = obstacle + MTV.
+
+    Args:
+      poly: (V, 2) float32 [mm] with V >= n (the first n vertices are the polygon).
+      n: vertex count (static). oc: (2,) float32 [mm] obstacle centre. orad: () int32 [mm] ``RadiusMm``.
+    Returns:
+      (Hit, throws () bool). When it throws the Hit is the default (no hit).
+    """
+    px, pz = poly[:n, 0], poly[:n, 1]
+    cx, cz = oc[0], oc[1]
+    rf = jnp.asarray(orad).astype(F32)
+    cur = [(px[(i + 1) % n] - px[i], pz[(i + 1) % n] - pz[i]) for i in range(n)]  # BuildEdges
+    done = jnp.zeros((), bool)
+    inter = jnp.zeros((), bool)
+    hit = jnp.zeros((), bool)
+    nx, nz, depth = F32(0), F32(0), F32(0)
+    for i in range(n - 1):
+        j = i + 1
+        ex, ez = g.normalize(*cur[i])
+        cur[j] = (-cur[j][0], -cur[j][1])  # polygon.Edges[next] = -polygon.Edges[next]
+        dx, dz = cx - px[j], cz - pz[j]
+        vx, vz = g.normalize(dx, dz)
+        tx, tz = g.normalize(*cur[j])
+        ang_a = g.acos_d(g.clamp_unit(g.dot(ex, ez, vx, vz)))
+        ang_b = g.acos_d(g.clamp_unit(g.dot(tx, tz, vx, vz)))
+        ang_s = g.acos_d(g.clamp_unit(g.dot(ex, ez, tx, tz)))
+        in_region = (ang_a <= ang_s) & (ang_b <= ang_s)
+        dist = g.length(dx, dz)
+        vhit = jnp.trunc(dist).astype(jnp.int32) <= orad  # (int)distance <= RadiusMm
+        axx, axz = g.normalize(-ez, ex)
+        da = axx * px + axz * pz
+        min_a, max_a = jnp.min(da), jnp.max(da)
+        b0 = g.dot(axx, axz, cx - axx * rf, cz - axz * rf)
+        b1 = g.dot(axx, axz, cx + axx * rf, cz + axz * rf)
+        min_b, max_b = jnp.minimum(b0, b1), jnp.maximum(b0, b1)
+        over = jnp.where(min_a < min_b, min_b - max_a <= 0, min_a - max_b <= 0)
+        live = ~done
+        v_sel = live & in_region & vhit
+        sat = live & ~in_region
+        stop_gap = sat & ~over & ~inter
+        nx, nz = jnp.where(v_sel, dx, nx), jnp.where(v_sel, dz, nz)
+        depth = jnp.where(v_sel, rf - dist, depth)
+        hit = hit | v_sel
+        inter = inter | (sat & over)
+        done = done | v_sel | stop_gap
+    throws = ~done
+    ctr = g.center(poly, n)
+    flip = g.dot(ctr[0] - cx, ctr[1] - cz, nx, nz) < 0
+    nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
+    zero = F32(0)
+    nx, nz = jnp.where(hit, nx, zero), jnp.where(hit, nz, zero)
+    mx, mz = nx * depth, nz * depth
+    res = Hit(hit=hit, normal=jnp.stack([nx, nz]), mtv=jnp.stack([mx, mz]),
+              action=jnp.where(hit, jnp.stack([cx + mx, cz + mz]), zero))
+    return res, throws
 
 
 def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f2: jax.Array,
@@ -862,16 +983,23 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     pos, theta = fish.pos.astype(F32), fish.theta.astype(F32)
     st = _Pass(pos=pos, theta=theta, vdir=fish.vdir.astype(F32), gpos=pos, gth=theta,
                bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
-               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm, b_obst=zm)
+               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm, b_obst=zm, aborted=jnp.zeros((), bool))
+    # Only the original's fish-round obstacle routine can throw (clean physics uses the circle test).
+    can_throw = obst.round_center.shape[0] > 0 and params.physics != "clean"
     st = _ball_obstacles(params, st, obst, radii)
     st = _ball_ball(params, st, radii)
     order = jnp.asarray(order, jnp.int32)
 
-    def per_fish(i: jax.Array, st: _Pass) -> _Pass:
+    def per_fish(i: jax.Array, st_in: _Pass) -> _Pass:
         f1 = order[g.unhoisted(i)]  # the fish and pair loops stay out of one-kernel compilation (compile time)
-        v1 = velocity_vector(fish.v[f1], st.vdir[f1])  # once per fish, before its obstacles
-        st = _fish_obstacles(params, st, fish, f1, v1, obst)
+        v1 = velocity_vector(fish.v[f1], st_in.vdir[f1])  # once per fish, before its obstacles
+        st = _fish_obstacles(params, st_in, fish, f1, v1, obst)
+        if not can_throw:
+            return _fish_rest(st, f1, v1, i)
+        # a throw skips the rest of the pass: this fish's later stages and every later fish
+        return _select(st_in.aborted, st_in, _select(st.aborted, st, _fish_rest(st, f1, v1, i)))
 
+    def _fish_rest(st: _Pass, f1: jax.Array, v1: jax.Array, i: jax.Array) -> _Pass:
         def pair(j: jax.Array, st: _Pass) -> _Pass:
             j = g.unhoisted(j)
             f2 = order[j]
@@ -886,14 +1014,14 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
                                    gth=st.gth.at[f1].set(gt), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
-    st = _ball_border(params, st, radii)
-    st = _ball_obstacles(params, st, obst, radii)
+    end = _ball_obstacles(params, _ball_border(params, st, radii), obst, radii)
+    st = _select(st.aborted, st, end) if can_throw else end
     out_fish = fish.replace(pos=st.pos, theta=st.theta, vdir=st.vdir)
     balls = balls.replace(pos=st.bpos, v=st.bv, vdir=st.bvdir)
     return out_fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
                                      fish_obstacle=st.f_obst, ball_fish=st.b_fish, polygon_pos=st.gpos,
                                      polygon_theta=st.gth, polygon_tail=fish.tail.astype(F32),
-                                     ball_obstacle=st.b_obst, aborted=jnp.zeros((), bool))
+                                     ball_obstacle=st.b_obst, aborted=st.aborted)
 
 
 def resolve_batch(params: Params, fish: FishState, balls: BallState, order: jax.Array,
