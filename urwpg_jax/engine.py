@@ -6,7 +6,8 @@ Order: ``RemainingCycles--`` -> ``SetDecisionsToFishes`` (clamped 0..15; a missi
 TeamsRef order) -> the mission's control rules -> the tail animation that ``RoboFish.Draw`` would run
 (``DeflectionAngleOfJoint1`` of the TargetTactic at the post-rules clock, straightened when a message box was
 shown), after which ``pause_needed`` is cleared as the server does. A finished match (``done``) is an absorbing
-no-op. The strategies' next decisions are not part of the step (see :mod:`urwpg_jax.rollout`).
+no-op; a match also finishes after a cycle that leaves ``RemainingCycles < 0`` (the server's loop stops then).
+The strategies' next decisions are not part of the step (see :mod:`urwpg_jax.rollout`).
 
 Exceptions of the original: where the original's step throws (a mission's collision routine or rule indexing
 past a list), its server catches the exception and skips the rest of the cycle. The collision pass or the
@@ -122,7 +123,10 @@ def after_collisions(mission: Mission, state: MatchState, contacts: Contacts) ->
         keep = keep | ruled.contacts.aborted
         pause = ruled.contacts.aborted & ruled.pause_needed
     tail = jnp.where(keep, fs.tail, tail)
-    return ruled.replace(fish=fs.replace(tail=tail), pause_needed=pause)
+    # The server's SimulationLoop stops before a cycle once RemainingCycles < 0 (missions whose time-up
+    # handler leaves IsRunning set, e.g. 带球接力 and 水球斯诺克, play one cycle at RemainingCycles -1).
+    done = ruled.done | (ruled.remaining_cycles < 0)
+    return ruled.replace(fish=fs.replace(tail=tail), pause_needed=pause, done=done)
 
 
 def step(mission: Mission, key: jax.Array, state: MatchState, decisions: jax.Array) -> MatchState:
