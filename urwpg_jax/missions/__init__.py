@@ -15,10 +15,14 @@ from .base import MATCH_MINUTES, Mission, line_up
 from .match1v1 import Match1V1
 from .match3v3 import Match3V3
 from .match5v5 import Match5V5
+from .obstacle_dribble import ObstacleDribble
+from .obstacle_race import ObstacleRace
+from .relay import Relay
+from .snooker import Snooker
 from .water_polo import WaterPoloMission
 
-__all__ = ["Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "WaterPoloMission", "info",
-           "line_up", "make", "names", "register", "resolve_name"]
+__all__ = ["Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "ObstacleDribble", "ObstacleRace",
+           "Relay", "Snooker", "WaterPoloMission", "info", "line_up", "make", "names", "register", "resolve_name"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,3 +130,7 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
 register("match1v1", Match1V1, fish_per_team=1, num_balls=1)
 register("match3v3", Match3V3, fish_per_team=3, num_balls=1)
 register("match5v5", Match5V5, fish_per_team=5, num_balls=1)
+register("obstacle_race", ObstacleRace, fish_per_team=1, num_balls=2, num_teams=1)
+register("snooker", Snooker, fish_per_team=1, num_balls=10, num_teams=1)
+register("relay", Relay, fish_per_team=2, num_balls=1, num_teams=1)
+register("obstacle_dribble", ObstacleDribble, fish_per_team=1, num_balls=1, num_teams=1)
