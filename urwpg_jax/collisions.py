@@ -600,6 +600,26 @@ def _select(cond: jax.Array, a: _Pass, b: _Pass) -> _Pass:
     return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
 
 
+def _loop(count: int, body, st: _Pass) -> _Pass:  # noqa: ANN001
+    """``body(i, st)`` for i = 0 .. count-1 in order: a ``fori_loop`` (one body instance: compile time) whose
+    counter is kept out of one-kernel loop compilation (:func:`geometry.unhoisted`); inline for 0 or 1."""
+    if count == 0:
+        return st
+    if count == 1:
+        return body(0, st)
+    return jax.lax.fori_loop(0, count, lambda i, s: body(g.unhoisted(i), s), st)
+
+
+def _ball_loop(radii: tuple[int, ...], body, st: _Pass) -> _Pass:  # noqa: ANN001
+    """``body(k, RadiusMm, st)`` for every ball in order: one loop when all balls have one radius, else
+    unrolled (the radius is a static int of the detections)."""
+    if len(set(radii)) <= 1:
+        return _loop(len(radii), lambda k, s: body(k, radii[0], s), st)
+    for k, rb in enumerate(radii):
+        st = body(k, rb, st)
+    return st
+
+
 def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
                        hit: jax.Array) -> _Pass:
     sp, d = speed_and_direction(vel, sign_from)
@@ -614,19 +634,21 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int
     decides (``b_obst``): the second detection of the last obstacle when the first hit, else the first.
     """
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
-        rb = radii[k]
+
+    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
-        for n in range(obst.rect.shape[0]):
+
+        def rect(n: jax.Array | int, st: _Pass) -> _Pass:
             r = g.poly_circle(obst.rect[n], 4, st.bpos[k], rb, static=True)
             b = jnp.where(r.hit, st.bpos[k] - r.mtv, st.bpos[k])
             v2 = response_ball_static(r.normal, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), r.hit)
             r2 = g.poly_circle(obst.rect[n], 4, b, rb, static=True)
             b = jnp.where(r.hit & r2.hit, b - r2.mtv, b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b), b_obst=st.b_obst.at[k].set(r.hit & r2.hit))
-        for n in range(obst.round_center.shape[0]):
-            def push(b: jax.Array, n: int = n) -> tuple[jax.Array, jax.Array, jax.Array]:
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(b), b_obst=st.b_obst.at[k].set(r.hit & r2.hit))
+
+        def round_(n: jax.Array | int, st: _Pass) -> _Pass:
+            def push(b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
                 hit, nrm, dist = g.circle_circle(b, rb, obst.round_center[n], obst.round_radius[n])
                 depth = (rb + obst.round_radius[n]).astype(F32) - dist
                 return jnp.where(hit, b + nrm * depth, b), hit, nrm
@@ -634,40 +656,54 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int
             v2 = response_ball_static(nrm, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
             b2, hit2, _ = push(b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)),
-                                     b_obst=st.b_obst.at[k].set(hit & hit2))
-    return st
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)),
+                                       b_obst=st.b_obst.at[k].set(hit & hit2))
+
+        st = _loop(obst.rect.shape[0], rect, st)
+        return _loop(obst.round_center.shape[0], round_, st)
+
+    return _ball_loop(radii, one_ball, st)
 
 
 def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean)."""
     clean = params.physics == "clean"
     m_balls = st.bpos.shape[0]
+    uniform = len(set(radii)) <= 1
+
+    def pair(k: jax.Array | int, m: jax.Array | int, ra: int, rm: int, vk: jax.Array, st: _Pass) -> _Pass:
+        vm = velocity_vector(st.bv[m], st.bvdir[m])
+
+        def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+            hit, nrm, dist = g.circle_circle(a, ra, b, rm)
+            s = (F32(ra + rm) - dist) / F32(2)
+            return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
+        a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
+        va, vb = response_ball_ball(nrm, vk, vm)
+        spa, da = speed_and_direction(va, va[1])
+        spb, db = speed_and_direction(vb, vb[1])
+        bv = st.bv.at[k].set(jnp.where(hit, spa, st.bv[k])).at[m].set(jnp.where(hit, spb, st.bv[m]))
+        bvdir = st.bvdir.at[k].set(jnp.where(hit, da, st.bvdir[k]))
+        if clean:
+            bvdir = bvdir.at[m].set(jnp.where(hit, db, bvdir[m]))
+        else:
+            bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
+        a2, b2, _, _ = sep(a, b)
+        bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
+        return dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+
+    if uniform and m_balls > 2:  # one pair body: k, then every later m, in order
+        r0 = radii[0]
+
+        def per_k(k: jax.Array, st: _Pass) -> _Pass:
+            vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
+            return _loop(m_balls, lambda m, s: jax.lax.cond(m > k, lambda s2: pair(k, m, r0, r0, vk, s2),
+                                                             lambda s2: s2, s), st)
+        return _loop(m_balls, per_k, st)
     for k in range(m_balls):
         vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
         for m in range(k + 1, m_balls):
-            vm = velocity_vector(st.bv[m], st.bvdir[m])
-
-            ra, rm = radii[k], radii[m]
-
-            def sep(a: jax.Array, b: jax.Array, ra: int = ra, rm: int = rm
-                    ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-                hit, nrm, dist = g.circle_circle(a, ra, b, rm)
-                s = (F32(ra + rm) - dist) / F32(2)
-                return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
-            a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
-            va, vb = response_ball_ball(nrm, vk, vm)
-            spa, da = speed_and_direction(va, va[1])
-            spb, db = speed_and_direction(vb, vb[1])
-            bv = st.bv.at[k].set(jnp.where(hit, spa, st.bv[k])).at[m].set(jnp.where(hit, spb, st.bv[m]))
-            bvdir = st.bvdir.at[k].set(jnp.where(hit, da, st.bvdir[k]))
-            if clean:
-                bvdir = bvdir.at[m].set(jnp.where(hit, db, bvdir[m]))
-            else:
-                bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
-            a2, b2, _, _ = sep(a, b)
-            bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
-            st = dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+            st = pair(k, m, radii[k], radii[m], vk, st)
     return st
 
 
@@ -769,7 +805,7 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
                                  gth=st.gth.at[f1].set(gt), aborted=ab)
         return apply(st, best)
 
-    for n in range(obst.rect.shape[0]):
+    def rect(n: jax.Array | int, st: _Pass) -> _Pass:
         oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
         poly, pc = _pad5(obst.rect[n]), g.center(obst.rect[n], 4)
         shp = _shape1(params, st.gpos[f1], st.gth[f1], tail)
@@ -777,15 +813,18 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
         gates = (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
                  gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
 
-        def sat_rect(part_poly, part, poly=poly, pc=pc):  # noqa: ANN001, ANN202
+        def sat_rect(part_poly, part):  # noqa: ANN001, ANN202
             return g.sat(part_poly, poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
                          g.center(part_poly, PART_SIZES[part]), pc, static=True), _NO_THROW
-        st = detect(st, ((_TAIL_GROUP, 0), (_BODY_GROUP, 1)), gates, sat_rect, False)
-    for n in range(obst.round_center.shape[0]):
+        return detect(st, ((_TAIL_GROUP, 0), (_BODY_GROUP, 1)), gates, sat_rect, False)
+
+    def round_(n: jax.Array | int, st: _Pass) -> _Pass:
         oc, orad = obst.round_center[n], obst.round_radius[n]
         gates = _round_gates(params, _shape1(params, st.gpos[f1], st.gth[f1], tail), oc, orad)
-        st = detect(st, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)), gates, _round_test(params, oc, orad), True)
-    return st
+        return detect(st, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)), gates, _round_test(params, oc, orad), True)
+
+    st = _loop(obst.rect.shape[0], rect, st)
+    return _loop(obst.round_center.shape[0], round_, st)
 
 
 def poly_round_obstacle(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> tuple[Hit, jax.Array]:
@@ -896,7 +935,7 @@ def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f
         f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
 
 
-def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array,
+def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: jax.Array | int, v1: jax.Array,
                rb: int) -> _Pass:
     """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
@@ -934,15 +973,17 @@ def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int
 def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
+
+    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])
-        b, hit, n = detect_ball_border(params, st.bpos[k], radii[k])
+        b, hit, n = detect_ball_border(params, st.bpos[k], rb)
         v2 = response_ball_static(n, vel, 0.001)
         # The original takes the sign from velocityAfterCollisionB.Z, which is always 0 (spec 5.6).
         st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-        b2, _, _ = detect_ball_border(params, b, radii[k])
-        st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
-    return st
+        b2, _, _ = detect_ball_border(params, b, rb)
+        return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+
+    return _ball_loop(radii, one_ball, st)
 
 
 def ball_radii_of(params: Params, num_balls: int, ball_radii: tuple[int, ...] | None) -> tuple[int, ...]:
@@ -1006,8 +1047,7 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
             return jax.lax.cond(j > i, lambda s: _fish_fish_pair(params, s, fish, f1, f2, v1), lambda s: s, st)
 
         st = jax.lax.fori_loop(0, n, pair, st)
-        for k in range(m):
-            st = _fish_ball(params, st, fish, f1, k, v1, radii[k])
+        st = _ball_loop(radii, lambda k, rb, s: _fish_ball(params, s, fish, f1, k, v1, rb), st)
         p, flag, gp, gt = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1], st.gpos[f1],
                                              st.gth[f1])
         return dataclasses.replace(st, pos=st.pos.at[f1].set(p), gpos=st.gpos.at[f1].set(gp),
