@@ -222,11 +222,13 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
         opponent if opponent is not None else strategy,
         resolve_twin(opponent if opponent is not None else strategy, opponent_policy, sim.params.field))
     keys = jnp.stack([jax.random.key(int(s)) for s in seeds])
-    res = rollout(sim, (twin, opp_twin), keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
+    one_team = sim.num_teams == 1  # a one-team mission plays the strategy alone (no opponent)
+    pols = (twin,) if one_team else (twin, opp_twin)
+    res = rollout(sim, pols, keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
     traj = jax.device_get(res.trajectory)
     played = []
     for b, seed in enumerate(seeds):
-        match = Match(sim, [strategy, opp], seed=int(seed))  # a file or name loads a new object per match
+        match = Match(sim, [strategy] if one_team else [strategy, opp], seed=int(seed))  # a new object per match
         error: StrategyError | None = None
         try:
             match.run(cycles)
