@@ -7,8 +7,8 @@ it plays; per mission, ``demo`` is the official sample strategy and ``parametric
 Dribble baseline (:func:`demo_for`, :func:`parametric_for`).
 
 >>> import strategies
->>> strategies.names()
-('demo_1v1', 'demo_3v3', 'demo_5v5', 'striker')
+>>> strategies.names("match3v3")
+('demo_3v3', 'striker')
 >>> policy = strategies.get("striker")            # 3000x2000 pool
 >>> from urwpg_jax.params import FIELD_4500
 >>> policy5 = strategies.get("striker", field=FIELD_4500)   # 5v5 pool
@@ -24,7 +24,18 @@ from typing import Any
 from urwpg_jax.params import FieldGeometry
 from urwpg_jax.policy import Policy
 
-from . import demo_1v1, demo_3v3, demo_5v5, striker
+from . import (
+    demo_1v1,
+    demo_3v3,
+    demo_5v5,
+    demo_relay,
+    demo_snooker,
+    dribbler,
+    obstacle_racer,
+    pocketer,
+    relay_runner,
+    striker,
+)
 
 WATER_POLO = ("match1v1", "match3v3", "match5v5")
 
@@ -132,6 +143,20 @@ register(demo_1v1.NAME, _constant(demo_1v1.POLICY), demo_1v1, missions=("match1v
 register(demo_3v3.NAME, _constant(demo_3v3.POLICY), demo_3v3, missions=("match3v3",), role="demo")
 register(demo_5v5.NAME, _constant(demo_5v5.POLICY), demo_5v5, missions=("match5v5",), role="demo")
 register(striker.NAME, _by_field(striker.make_policy), None, missions=WATER_POLO, role="parametric")
+
+
+def _made(make: Callable[[], Policy]) -> Callable[[Any, FieldGeometry | None], Policy]:
+    """A factory for a strategy of one mission (``make`` caches its one Policy)."""
+    return lambda mission, field: make()
+
+
+register(obstacle_racer.NAME, _made(obstacle_racer.make_policy), None, missions=("obstacle_race",),
+         role="parametric")
+register(demo_snooker.NAME, _constant(demo_snooker.POLICY), demo_snooker, missions=("snooker",), role="demo")
+register(pocketer.NAME, _made(pocketer.make_policy), None, missions=("snooker",), role="parametric")
+register(demo_relay.NAME, _constant(demo_relay.POLICY), demo_relay, missions=("relay",), role="demo")
+register(relay_runner.NAME, _made(relay_runner.make_policy), None, missions=("relay",), role="parametric")
+register(dribbler.NAME, _made(dribbler.make_policy), None, missions=("obstacle_dribble",), role="parametric")
 
 
 def provider() -> Any:

@@ -44,7 +44,7 @@ def private(rec: dict[str, Any], row: dict[str, Any]) -> dict[str, Any]:
 
 
 def start(mission: Any, rec: dict[str, Any], rules_from: Callable[[dict[str, Any]], Any]) -> MatchState:
-    """The state of row 0: ``init`` with the recorded fish / balls placed, the clock and the private fields."""
+    """Row 0's state: ``init`` with the recorded fish and balls placed, the clock and the private fields."""
     row = rec["trace"][0]
     s = mission.init(jax.random.key(0))
     fish = f32([f[:3] for f in row["fish"]])
@@ -74,7 +74,8 @@ def _runner(mission: Any, cycles: int) -> Callable[..., Any]:
             s = step(s, d)
             return s, s
         _, traj = jax.lax.scan(body, s0, jnp.swapaxes(dec, 0, 1))
-        return jax.tree_util.tree_map(lambda a, t: jnp.concatenate([a[:, None], jnp.swapaxes(t, 0, 1)], 1), s0, traj)
+        return jax.tree_util.tree_map(lambda a, t: jnp.concatenate([a[:, None], jnp.swapaxes(t, 0, 1)], 1),
+                                      s0, traj)
 
     return run
 
@@ -91,7 +92,7 @@ def replay(mission: Any, recs: Sequence[dict[str, Any]], rules_from: Callable[[d
 def compare(mission: Any, traj: MatchState, rec: dict[str, Any],
             checks: Callable[[MatchState, dict[str, Any], int], list[str]] | None = None,
             limit: int = 6) -> list[str]:
-    """Mismatches of one replayed run (trajectory without the batch axis) against its recording, cycle by cycle:
+    """Mismatches of one replayed run (trajectory without the batch axis) against its recording, by cycle:
     every fish X/Z/th/V/VDir/W, codes, target codes, collision flags, tails; every ball X/Z/V/VDir and its
     BALL_OBSTACLE flag; the scores, the clock, ``IsRunning``, HtMissionVariables; plus ``checks``. Stops
     after ``limit`` bad cycles."""
@@ -101,18 +102,22 @@ def compare(mission: Any, traj: MatchState, rec: dict[str, Any],
         fish, balls = st.fish, st.balls
         rf = np.asarray([f[:16] for f in row["fish"]], np.float64)
         rb = np.asarray(row["balls"], np.float64)
-        col = (np.asarray(st.contacts.fish_fish) * COL_FISH_FISH + np.asarray(st.contacts.fish_ball) * COL_FISH_BALL
-               + np.asarray(st.contacts.fish_pool) * COL_FISH_POOL
-               + np.asarray(st.contacts.fish_obstacle) * COL_FISH_OBSTACLE)
+        con = st.contacts
+        col = (np.asarray(con.fish_fish) * COL_FISH_FISH + np.asarray(con.fish_ball) * COL_FISH_BALL
+               + np.asarray(con.fish_pool) * COL_FISH_POOL
+               + np.asarray(con.fish_obstacle) * COL_FISH_OBSTACLE)
         ours = {
             "X": fish.pos[:, 0], "Z": fish.pos[:, 1], "th": fish.theta, "V": fish.v, "VDir": fish.vdir,
-            "W": fish.omega, "VC": fish.vcode, "TC": fish.tcode, "tV": fish.target_vcode, "tT": fish.target_tcode,
-            "col": col, "ballX": balls.pos[:, 0], "ballZ": balls.pos[:, 1], "ballV": balls.v, "ballVDir": balls.vdir,
+            "W": fish.omega, "VC": fish.vcode, "TC": fish.tcode, "tV": fish.target_vcode,
+            "tT": fish.target_tcode, "col": col, "ballX": balls.pos[:, 0], "ballZ": balls.pos[:, 1],
+            "ballV": balls.v, "ballVDir": balls.vdir,
         }
         want = {
-            "X": f32(rf[:, 0]), "Z": f32(rf[:, 1]), "th": f32(rf[:, 2]), "V": f32(rf[:, 3]), "VDir": f32(rf[:, 4]),
+            "X": f32(rf[:, 0]), "Z": f32(rf[:, 1]), "th": f32(rf[:, 2]), "V": f32(rf[:, 3]),
+            "VDir": f32(rf[:, 4]),
             "W": f32(rf[:, 5]), "VC": rf[:, 6].astype(np.int32), "TC": rf[:, 7].astype(np.int32),
-            "tV": rf[:, 8].astype(np.int32), "tT": rf[:, 9].astype(np.int32), "col": rf[:, 12].astype(np.int64),
+            "tV": rf[:, 8].astype(np.int32), "tT": rf[:, 9].astype(np.int32),
+            "col": rf[:, 12].astype(np.int64),
             "ballX": f32(rb[:, 0]), "ballZ": f32(rb[:, 1]), "ballV": f32(rb[:, 2]), "ballVDir": f32(rb[:, 3]),
         }
         if c == 0:
@@ -125,17 +130,18 @@ def compare(mission: Any, traj: MatchState, rec: dict[str, Any],
             msgs.append(f"cycle {c} tail: ours {tail.tolist()} original {wt.tolist()}")
         bobst = (rb[:, 4].astype(np.int64) & COL_BALL_OBSTACLE) != 0
         if c > 0 and not np.array_equal(np.asarray(st.contacts.ball_obstacle), bobst):
-            msgs.append(f"cycle {c} ball BALL_OBSTACLE: ours {np.asarray(st.contacts.ball_obstacle).tolist()} "
+            msgs.append(f"cycle {c} ball BALL_OBSTACLE: ours {np.asarray(con.ball_obstacle).tolist()} "
                         f"original {bobst.tolist()}")
         scores = [t[2] for t in row["teams"]]
-        for k, (a, b) in {"scores": (np.asarray(st.scores).tolist(), scores), "rem": (int(st.remaining_cycles), row["rem"]),
-                          "tot": (int(st.total_seconds), row["tot"]),
-                          "ht": (mission.mission_variables(st), row["ht"])}.items():
+        pairs = {"scores": (np.asarray(st.scores).tolist(), scores),
+                 "rem": (int(st.remaining_cycles), row["rem"]),
+                 "tot": (int(st.total_seconds), row["tot"]), "ht": (mission.mission_variables(st), row["ht"])}
+        for k, (a, b) in pairs.items():
             if a != b and not (k == "ht" and c == 0):  # row 0: private fields placed, not yet published
                 msgs.append(f"cycle {c} {k}: ours {a} original {b}")
-        # IsRunning: the row after the last one (the loop stopped) or run=0 means the match is over
-        if c > 0 and bool(st.done) != (row["run"] == 0 or (c == len(rec["trace"]) - 1
-                                                           and rec["inputs"]["cycles_run"] < rec["inputs"]["max_cycles"])):
+        # over: IsRunning went false, or this is the last row of a run the server's loop stopped early
+        stopped = c == len(rec["trace"]) - 1 and rec["inputs"]["cycles_run"] < rec["inputs"]["max_cycles"]
+        if c > 0 and bool(st.done) != (row["run"] == 0 or stopped):
             msgs.append(f"cycle {c} done: ours {bool(st.done)} original run={row['run']}")
         if checks is not None:
             msgs += checks(st, row, c)

@@ -133,10 +133,6 @@ class Snooker(Mission):
         return np.array([[c * 2, 0], [x1, r], [x1, -r], [x2, 2 * r], [x2, 0], [x2, -2 * r],
                          [-c * 2, 0], [-c * 4, 0], [-c * 6, -c * 2], [-c * 6, c * 2]], np.float32)
 
-    @property
-    def ball_radii(self) -> tuple[int, ...]:
-        return (int(self.params.ball_radius),) * 10
-
     # ------------------------------------------------------------------------------------------ the cycle
     def init(self, key: jax.Array) -> MatchState:
         """``SetMission``: the fish at (-6 x 184, 0) facing 0, the balls on their spots, flag 1023."""
