@@ -16,9 +16,14 @@ Inside the detectors the polygons are also copied before the corrections, as the
 The response formulas are those of ``URWPGSim2D.Core.CollisionResponse`` (spec 5.3-5.6), in its float32
 operation order: velocities are split into normal and tangential parts through angles from ``acos``.
 
+Exceptions: the original's fish / round-obstacle routine throws for most poses that pass its gates
+(:func:`poly_round_obstacle`); its server then skips the rest of the cycle. The pass keeps what was done
+before the throw, freezes every later stage (the fish's other tests, later fish, ball-border, the second
+ball-obstacle stage) and sets ``Contacts.aborted`` (the engine then skips the rules and ``Draw``).
+
 ``params.physics == "clean"`` fixes four quirks (docs/physics.md): the ball direction sign after bounces, the
 zero-normal response on fresh contacts, the always-positive spin and the ball-ball direction written to the
-wrong ball.
+wrong ball; it also tests round obstacles with the polygon-circle test (no exception).
 """
 
 from __future__ import annotations
@@ -585,6 +590,33 @@ class _Pass:
     f_pool: jax.Array
     f_obst: jax.Array
     b_fish: jax.Array  # (M,)
+    b_obst: jax.Array  # (M,) bool Ball.Collision == BALL_OBSTACLE (the last ball-obstacle detection decides)
+    aborted: jax.Array  # () bool a detection threw: everything after it in the cycle is skipped
+
+
+def _select(cond: jax.Array, a: _Pass, b: _Pass) -> _Pass:
+    """``a`` where ``cond`` (a () bool) else ``b``, field by field."""
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
+
+
+def _loop(count: int, body, st: _Pass) -> _Pass:  # noqa: ANN001
+    """``body(i, st)`` for i = 0 .. count-1 in order: a ``fori_loop`` (one body instance: compile time) whose
+    counter is kept out of one-kernel loop compilation (:func:`geometry.unhoisted`); inline for 0 or 1."""
+    if count == 0:
+        return st
+    if count == 1:
+        return body(0, st)
+    return jax.lax.fori_loop(0, count, lambda i, s: body(g.unhoisted(i), s), st)
+
+
+def _ball_loop(radii: tuple[int, ...], body, st: _Pass) -> _Pass:  # noqa: ANN001
+    """``body(k, RadiusMm, st)`` for every ball in order: one loop when all balls have one radius, else
+    unrolled (the radius is a static int of the detections)."""
+    if len(set(radii)) <= 1:
+        return _loop(len(radii), lambda k, s: body(k, radii[0], s), st)
+    for k, rb in enumerate(radii):
+        st = body(k, rb, st)
+    return st
 
 
 def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
@@ -595,67 +627,162 @@ def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from:
 
 
 def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int, ...]) -> _Pass:
-    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again)."""
+    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again).
+
+    Every detection sets ``Ball.Collision`` to BALL_OBSTACLE on a hit and NONE on a miss, so the last one
+    decides (``b_obst``): the second detection of the last obstacle when the first hit, else the first.
+    """
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
-        rb = radii[k]
+
+    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
-        for n in range(obst.rect.shape[0]):
+
+        def rect(n: jax.Array | int, st: _Pass) -> _Pass:
             r = g.poly_circle(obst.rect[n], 4, st.bpos[k], rb, static=True)
             b = jnp.where(r.hit, st.bpos[k] - r.mtv, st.bpos[k])
             v2 = response_ball_static(r.normal, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), r.hit)
             r2 = g.poly_circle(obst.rect[n], 4, b, rb, static=True)
             b = jnp.where(r.hit & r2.hit, b - r2.mtv, b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b))
-        for n in range(obst.round_center.shape[0]):
-            def push(b: jax.Array, n: int = n) -> tuple[jax.Array, jax.Array, jax.Array]:
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(b), b_obst=st.b_obst.at[k].set(r.hit & r2.hit))
+
+        def round_(n: jax.Array | int, st: _Pass) -> _Pass:
+            def push(b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
                 hit, nrm, dist = g.circle_circle(b, rb, obst.round_center[n], obst.round_radius[n])
                 depth = (rb + obst.round_radius[n]).astype(F32) - dist
                 return jnp.where(hit, b + nrm * depth, b), hit, nrm
             b, hit, nrm = push(st.bpos[k])
             v2 = response_ball_static(nrm, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-            b2, _, _ = push(b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
-    return st
+            b2, hit2, _ = push(b)
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)),
+                                       b_obst=st.b_obst.at[k].set(hit & hit2))
+
+        st = _loop(obst.rect.shape[0], rect, st)
+        return _loop(obst.round_center.shape[0], round_, st)
+
+    return _ball_loop(radii, one_ball, st)
 
 
 def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean)."""
     clean = params.physics == "clean"
     m_balls = st.bpos.shape[0]
+    uniform = len(set(radii)) <= 1
+
+    def pair(k: jax.Array | int, m: jax.Array | int, ra: int, rm: int, vk: jax.Array, st: _Pass) -> _Pass:
+        vm = velocity_vector(st.bv[m], st.bvdir[m])
+
+        def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+            hit, nrm, dist = g.circle_circle(a, ra, b, rm)
+            s = (F32(ra + rm) - dist) / F32(2)
+            return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
+        a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
+        va, vb = response_ball_ball(nrm, vk, vm)
+        spa, da = speed_and_direction(va, va[1])
+        spb, db = speed_and_direction(vb, vb[1])
+        bv = st.bv.at[k].set(jnp.where(hit, spa, st.bv[k])).at[m].set(jnp.where(hit, spb, st.bv[m]))
+        bvdir = st.bvdir.at[k].set(jnp.where(hit, da, st.bvdir[k]))
+        if clean:
+            bvdir = bvdir.at[m].set(jnp.where(hit, db, bvdir[m]))
+        else:
+            bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
+        a2, b2, _, _ = sep(a, b)
+        bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
+        return dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+
+    if uniform and m_balls > 2:  # one pair body: k, then every later m, in order
+        r0 = radii[0]
+
+        def per_k(k: jax.Array, st: _Pass) -> _Pass:
+            vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
+            return _loop(m_balls, lambda m, s: jax.lax.cond(m > k, lambda s2: pair(k, m, r0, r0, vk, s2),
+                                                             lambda s2: s2, s), st)
+        return _loop(m_balls, per_k, st)
     for k in range(m_balls):
         vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
         for m in range(k + 1, m_balls):
-            vm = velocity_vector(st.bv[m], st.bvdir[m])
-
-            ra, rm = radii[k], radii[m]
-
-            def sep(a: jax.Array, b: jax.Array, ra: int = ra, rm: int = rm
-                    ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-                hit, nrm, dist = g.circle_circle(a, ra, b, rm)
-                s = (F32(ra + rm) - dist) / F32(2)
-                return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
-            a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
-            va, vb = response_ball_ball(nrm, vk, vm)
-            spa, da = speed_and_direction(va, va[1])
-            spb, db = speed_and_direction(vb, vb[1])
-            bv = st.bv.at[k].set(jnp.where(hit, spa, st.bv[k])).at[m].set(jnp.where(hit, spb, st.bv[m]))
-            bvdir = st.bvdir.at[k].set(jnp.where(hit, da, st.bvdir[k]))
-            if clean:
-                bvdir = bvdir.at[m].set(jnp.where(hit, db, bvdir[m]))
-            else:
-                bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
-            a2, b2, _, _ = sep(a, b)
-            bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
-            st = dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+            st = pair(k, m, radii[k], radii[m], vk, st)
     return st
+
+
+_TAIL_GROUP = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
+_BODY_GROUP = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
+_NO_THROW = np.bool_(False)
+
+
+def _detect_groups(params: Params, pos: jax.Array, th: jax.Array, tail: jax.Array, gp: jax.Array,
+                   gt: jax.Array, order: tuple, gates: tuple, test, tail1_bug: bool,  # noqa: ANN001
+                   ab: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, Hit, jax.Array]:
+    """One fish-obstacle detector call: its part groups in order, each part's correction applied at once.
+
+    ``test(part_poly, part) -> (Hit, throws)``; a part whose test throws stops the call (and the cycle):
+    the corrections made before it stay, nothing after it happens, and the result is the default (no hit).
+    ``ab`` says the cycle was already aborted (then nothing happens at all).
+    Returns (pos, gpos, gth, result, aborted).
+    """
+    clean = params.physics == "clean"
+    best, maxdis = Hit.none(), F32(0)
+    for group, gi in order:
+        parts = _shape1(params, gp, gt, tail).parts  # each group is copied when its gate opens
+        any_hit = jnp.zeros((), bool)
+        for part in group:
+            r, throws = test(parts[part], part)
+            live = gates[gi] & ~ab
+            ab = ab | (live & throws)
+            live = live & ~throws
+            h = live & r.hit
+            step = best.mtv if (part == TAIL1 and tail1_bug and not clean) else r.mtv
+            pos = jnp.where(h, pos + step, pos)
+            best, maxdis = _keep_longest(best, maxdis, r, live)
+            any_hit = any_hit | h
+        gp, gt = _rebuilt(any_hit, pos, th, gp, gt)
+    return pos, gp, gt, best.where(~ab, Hit.none()), ab
+
+
+def _round_gates(params: Params, shp, center: jax.Array, radius: jax.Array) -> tuple:  # noqa: ANN001
+    """(body gate, tail gate) of ``DetectCollisionBetweenFishAndObstacle(fish, RoundedObstacle)``."""
+    fg, of = params.fish, jnp.asarray(radius).astype(F32)
+    gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - center))
+    return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - center))),
+            gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - center))))
+
+
+def _round_test(params: Params, center: jax.Array, radius: jax.Array):  # noqa: ANN202
+    def test(part_poly: jax.Array, part: int) -> tuple[Hit, jax.Array]:
+        if params.physics == "clean":  # the circle test (MTV obstacle -> fish), which never throws
+            return g.poly_circle(part_poly, PART_SIZES[part], center, radius, static=True), _NO_THROW
+        return poly_round_obstacle(part_poly, PART_SIZES[part], center, radius)
+    return test
+
+
+def detect_fish_round_obstacle(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array,
+                               center: jax.Array, radius: jax.Array, gpos: jax.Array | None = None,
+                               gth: jax.Array | None = None) -> tuple[jax.Array, Hit, jax.Array, jax.Array, jax.Array]:
+    """``DetectCollisionBetweenFishAndObstacle(ref fish, RoundedObstacle)`` for one fish.
+
+    Gates (root, then body and tail circles, all from the polygons the fish holds); the body group (body,
+    left and right pectoral, copied before any correction), then the tail group (tail 1-3, caudal fins,
+    copied after the body group's rebuild), each part by :func:`poly_round_obstacle` with ``fish += MTV``
+    at once; the tail-1 branch adds the running result's MTV instead of its own (unless clean). A part that
+    throws ends the call with the corrections made so far (``throws``).
+
+    Args: pos (2,), theta (), tail (3,) of the fish; center (2,) [mm], radius () int [mm] of the obstacle;
+      gpos (2,), gth () the pose of the fish's polygons (None: the current pose).
+    Returns: (fish pos, result, throws, gpos, gth).
+    """
+    gpos, gth = _geo(pos, theta, gpos, gth)
+    gates = _round_gates(params, _shape1(params, gpos, gth, tail), center, radius)
+    p, gp, gt, best, ab = _detect_groups(params, pos, theta, tail, gpos, gth, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)),
+                                         gates, _round_test(params, center, radius), True, jnp.zeros((), bool))
+    return p, best, ab, gp, gt
 
 
 def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, vel: jax.Array,
                     obst: Obstacles) -> _Pass:
-    """Fish f1 against rectangles (SAT, tail group then body group) and round obstacles; then response."""
+    """Fish f1 against rectangles (SAT, tail group then body group) and round obstacles, each detection
+    followed by its response; a round-obstacle detection that throws sets ``st.aborted`` (see
+    :func:`poly_round_obstacle`) and skips its response and everything after it."""
     clean = params.physics == "clean"
     fg = params.fish
     tail = fish.tail[f1]
@@ -670,63 +797,102 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
         return dataclasses.replace(st, theta=st.theta.at[f1].set(th), pos=st.pos.at[f1].set(p),
                                    vdir=st.vdir.at[f1].set(vd), f_obst=st.f_obst.at[f1].set(st.f_obst[f1] | h))
 
-    def groups(st: _Pass, order: tuple, gate_fn, test, tail1_bug: bool) -> _Pass:  # noqa: ANN001
-        pos, th = st.pos[f1], st.theta[f1]
-        gp, gt = st.gpos[f1], st.gth[f1]
-        shp = _shape1(params, gp, gt, tail)
-        gates = gate_fn(shp)
-        best, maxdis = Hit.none(), F32(0)
-        for group, gi in order:
-            parts = _shape1(params, gp, gt, tail).parts  # each group is copied when its gate opens
-            any_hit = jnp.zeros((), bool)
-            for part in group:
-                r = test(parts[part], part)
-                h = gates[gi] & r.hit
-                step = best.mtv if (part == TAIL1 and tail1_bug and not clean) else r.mtv
-                pos = jnp.where(h, pos + step, pos)
-                best, maxdis = _keep_longest(best, maxdis, r, gates[gi])
-                any_hit = any_hit | h
-            gp, gt = _rebuilt(any_hit, pos, th, gp, gt)
+    def detect(st: _Pass, order: tuple, gates: tuple, test, tail1_bug: bool) -> _Pass:  # noqa: ANN001
+        pos, gp, gt, best, ab = _detect_groups(params, st.pos[f1], st.theta[f1], tail, st.gpos[f1], st.gth[f1],
+                                               order, gates, test, tail1_bug, st.aborted)
         st = dataclasses.replace(st, pos=st.pos.at[f1].set(pos), gpos=st.gpos.at[f1].set(gp),
-                                 gth=st.gth.at[f1].set(gt))
+                                 gth=st.gth.at[f1].set(gt), aborted=ab)
         return apply(st, best)
 
-    tail_parts = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
-    body_parts = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
-    for n in range(obst.rect.shape[0]):
+    def rect(n: jax.Array | int, st: _Pass) -> _Pass:
         oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
         poly, pc = _pad5(obst.rect[n]), g.center(obst.rect[n], 4)
+        shp = _shape1(params, st.gpos[f1], st.gth[f1], tail)
+        gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
+        gates = (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
+                 gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
 
-        def gate_rect(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
-            return (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
-                    gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
-
-        def sat_rect(part_poly, part, poly=poly, pc=pc):  # noqa: ANN001, ANN202
+        def sat_rect(part_poly, part):  # noqa: ANN001, ANN202
             return g.sat(part_poly, poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
-                         g.center(part_poly, PART_SIZES[part]), pc, static=True)
-        st = groups(st, ((tail_parts, 0), (body_parts, 1)), gate_rect, sat_rect, False)
-    for n in range(obst.round_center.shape[0]):
+                         g.center(part_poly, PART_SIZES[part]), pc, static=True), _NO_THROW
+        return detect(st, ((_TAIL_GROUP, 0), (_BODY_GROUP, 1)), gates, sat_rect, False)
+
+    def round_(n: jax.Array | int, st: _Pass) -> _Pass:
         oc, orad = obst.round_center[n], obst.round_radius[n]
+        gates = _round_gates(params, _shape1(params, st.gpos[f1], st.gth[f1], tail), oc, orad)
+        return detect(st, ((_BODY_GROUP, 0), (_TAIL_GROUP, 1)), gates, _round_test(params, oc, orad), True)
 
-        def gate_round(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            of = orad.astype(F32)
-            gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - oc))
-            return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - oc))),
-                    gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - oc))))
-
-        def test_round(part_poly, part, oc=oc, orad=orad):  # noqa: ANN001, ANN202
-            # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
-            # the end and mutates the edge list; we use the circle test with the normal pointing obstacle ->
-            # fish. The original's tail-1 branch adds the running result's MTV (kept unless clean).
-            return _poly_round(part_poly, PART_SIZES[part], oc, orad)
-        st = groups(st, ((body_parts, 0), (tail_parts, 1)), gate_round, test_round, True)
-    return st
+    st = _loop(obst.rect.shape[0], rect, st)
+    return _loop(obst.round_center.shape[0], round_, st)
 
 
-def _poly_round(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> Hit:
-    """Polygon vs round obstacle (approximation, docs/physics.md): the circle test, MTV obstacle -> polygon."""
-    return g.poly_circle(poly, n, oc, orad, static=True)
+def poly_round_obstacle(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> tuple[Hit, jax.Array]:
+    """``CollisionBetweenPolygonAndRoundedObstacle(polygon, roundedObstacle)`` as shipped, quirks included.
+
+    Edge by edge (i = 0, 1, ...), with ``next = i + 1`` (never wrapped): the loop first negates edge ``next``
+    of the polygon's edge list **in place**, so from the second iteration on the edge read is the negated one;
+    then the vertex-region test at vertex ``next`` between the (normalised) current edge and the negated next
+    edge (angles by double ``acos`` of clamped float32 cosines). In the region with ``(int)dist <= R`` it is a
+    hit with the *unnormalised* normal obstacle - vertex and depth R - dist, and the loop stops. Out of the
+    region, a SAT test on the edge's normal: a gap stops the loop with no hit while no earlier edge overlapped;
+    once one overlapped, ``Intersect`` stays true and later gaps no longer stop it. A loop that is not stopped
+    reaches the last edge, whose ``next`` indexes one past the end of the edge list: the original throws an
+    ``ArgumentOutOfRangeException`` there (``throws``). A hit's normal is flipped to point obstacle ->
+    polygon, MTV = normal * depth (so |MTV| = dist * (R - dist)), action point = obstacle + MTV.
+
+    Args:
+      poly: (V, 2) float32 [mm] with V >= n (the first n vertices are the polygon).
+      n: vertex count (static). oc: (2,) float32 [mm] obstacle centre. orad: () int32 [mm] ``RadiusMm``.
+    Returns:
+      (Hit, throws () bool). When it throws the Hit is the default (no hit).
+    """
+    px, pz = poly[:n, 0], poly[:n, 1]
+    cx, cz = oc[0], oc[1]
+    rf = jnp.asarray(orad).astype(F32)
+    cur = [(px[(i + 1) % n] - px[i], pz[(i + 1) % n] - pz[i]) for i in range(n)]  # BuildEdges
+    done = jnp.zeros((), bool)
+    inter = jnp.zeros((), bool)
+    hit = jnp.zeros((), bool)
+    nx, nz, depth = F32(0), F32(0), F32(0)
+    for i in range(n - 1):
+        j = i + 1
+        ex, ez = g.normalize(*cur[i])
+        cur[j] = (-cur[j][0], -cur[j][1])  # polygon.Edges[next] = -polygon.Edges[next]
+        dx, dz = cx - px[j], cz - pz[j]
+        vx, vz = g.normalize(dx, dz)
+        tx, tz = g.normalize(*cur[j])
+        ang_a = g.acos_d(g.clamp_unit(g.dot(ex, ez, vx, vz)))
+        ang_b = g.acos_d(g.clamp_unit(g.dot(tx, tz, vx, vz)))
+        ang_s = g.acos_d(g.clamp_unit(g.dot(ex, ez, tx, tz)))
+        in_region = (ang_a <= ang_s) & (ang_b <= ang_s)
+        dist = g.length(dx, dz)
+        vhit = jnp.trunc(dist).astype(jnp.int32) <= orad  # (int)distance <= RadiusMm
+        axx, axz = g.normalize(-ez, ex)
+        da = axx * px + axz * pz
+        min_a, max_a = jnp.min(da), jnp.max(da)
+        b0 = g.dot(axx, axz, cx - axx * rf, cz - axz * rf)
+        b1 = g.dot(axx, axz, cx + axx * rf, cz + axz * rf)
+        min_b, max_b = jnp.minimum(b0, b1), jnp.maximum(b0, b1)
+        over = jnp.where(min_a < min_b, min_b - max_a <= 0, min_a - max_b <= 0)
+        live = ~done
+        v_sel = live & in_region & vhit
+        sat = live & ~in_region
+        stop_gap = sat & ~over & ~inter
+        nx, nz = jnp.where(v_sel, dx, nx), jnp.where(v_sel, dz, nz)
+        depth = jnp.where(v_sel, rf - dist, depth)
+        hit = hit | v_sel
+        inter = inter | (sat & over)
+        done = done | v_sel | stop_gap
+    throws = ~done
+    ctr = g.center(poly, n)
+    flip = g.dot(ctr[0] - cx, ctr[1] - cz, nx, nz) < 0
+    nx, nz = jnp.where(flip, -nx, nx), jnp.where(flip, -nz, nz)
+    zero = F32(0)
+    nx, nz = jnp.where(hit, nx, zero), jnp.where(hit, nz, zero)
+    mx, mz = nx * depth, nz * depth
+    res = Hit(hit=hit, normal=jnp.stack([nx, nz]), mtv=jnp.stack([mx, mz]),
+              action=jnp.where(hit, jnp.stack([cx + mx, cz + mz]), zero))
+    return res, throws
 
 
 def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f2: jax.Array,
@@ -768,7 +934,7 @@ def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f
         f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
 
 
-def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array,
+def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: jax.Array | int, v1: jax.Array,
                rb: int) -> _Pass:
     """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
@@ -799,21 +965,24 @@ def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int
         st, theta=st.theta.at[f1].set(th2), pos=st.pos.at[f1].set(pf), vdir=st.vdir.at[f1].set(vd),
         gpos=st.gpos.at[f1].set(gp), gth=st.gth.at[f1].set(gt),
         bpos=st.bpos.at[k].set(pb), bv=st.bv.at[k].set(sp), bvdir=st.bvdir.at[k].set(d),
-        f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag))
+        f_ball=st.f_ball.at[f1].set(st.f_ball[f1] | flag), b_fish=st.b_fish.at[k].set(st.b_fish[k] | flag),
+        b_obst=st.b_obst.at[k].set(st.b_obst[k] & ~flag))  # a hit sets Ball.Collision = FISH_BALL
 
 
 def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
+
+    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])
-        b, hit, n = detect_ball_border(params, st.bpos[k], radii[k])
+        b, hit, n = detect_ball_border(params, st.bpos[k], rb)
         v2 = response_ball_static(n, vel, 0.001)
         # The original takes the sign from velocityAfterCollisionB.Z, which is always 0 (spec 5.6).
         st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-        b2, _, _ = detect_ball_border(params, b, radii[k])
-        st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
-    return st
+        b2, _, _ = detect_ball_border(params, b, rb)
+        return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+
+    return _ball_loop(radii, one_ball, st)
 
 
 def ball_radii_of(params: Params, num_balls: int, ball_radii: tuple[int, ...] | None) -> tuple[int, ...]:
@@ -854,38 +1023,44 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
     pos, theta = fish.pos.astype(F32), fish.theta.astype(F32)
     st = _Pass(pos=pos, theta=theta, vdir=fish.vdir.astype(F32), gpos=pos, gth=theta,
                bpos=balls.pos.astype(F32), bv=balls.v.astype(F32), bvdir=balls.vdir.astype(F32),
-               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm)
+               f_ball=zn, f_fish=zn, f_pool=zn, f_obst=zn, b_fish=zm, b_obst=zm, aborted=jnp.zeros((), bool))
+    # Only the original's fish-round obstacle routine can throw (clean physics uses the circle test).
+    can_throw = obst.round_center.shape[0] > 0 and params.physics != "clean"
     st = _ball_obstacles(params, st, obst, radii)
     st = _ball_ball(params, st, radii)
     order = jnp.asarray(order, jnp.int32)
 
-    def per_fish(i: jax.Array, st: _Pass) -> _Pass:
+    def per_fish(i: jax.Array, st_in: _Pass) -> _Pass:
         f1 = order[g.unhoisted(i)]  # the fish and pair loops stay out of one-kernel compilation (compile time)
-        v1 = velocity_vector(fish.v[f1], st.vdir[f1])  # once per fish, before its obstacles
-        st = _fish_obstacles(params, st, fish, f1, v1, obst)
+        v1 = velocity_vector(fish.v[f1], st_in.vdir[f1])  # once per fish, before its obstacles
+        st = _fish_obstacles(params, st_in, fish, f1, v1, obst)
+        if not can_throw:
+            return _fish_rest(st, f1, v1, i)
+        # a throw skips the rest of the pass: this fish's later stages and every later fish
+        return _select(st_in.aborted, st_in, _select(st.aborted, st, _fish_rest(st, f1, v1, i)))
 
+    def _fish_rest(st: _Pass, f1: jax.Array, v1: jax.Array, i: jax.Array) -> _Pass:
         def pair(j: jax.Array, st: _Pass) -> _Pass:
             j = g.unhoisted(j)
             f2 = order[j]
             return jax.lax.cond(j > i, lambda s: _fish_fish_pair(params, s, fish, f1, f2, v1), lambda s: s, st)
 
         st = jax.lax.fori_loop(0, n, pair, st)
-        for k in range(m):
-            st = _fish_ball(params, st, fish, f1, k, v1, radii[k])
+        st = _ball_loop(radii, lambda k, rb, s: _fish_ball(params, s, fish, f1, k, v1, rb), st)
         p, flag, gp, gt = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1], st.gpos[f1],
                                              st.gth[f1])
         return dataclasses.replace(st, pos=st.pos.at[f1].set(p), gpos=st.gpos.at[f1].set(gp),
                                    gth=st.gth.at[f1].set(gt), f_pool=st.f_pool.at[f1].set(st.f_pool[f1] | flag))
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
-    st = _ball_border(params, st, radii)
-    st = _ball_obstacles(params, st, obst, radii)
+    end = _ball_obstacles(params, _ball_border(params, st, radii), obst, radii)
+    st = _select(st.aborted, st, end) if can_throw else end
     out_fish = fish.replace(pos=st.pos, theta=st.theta, vdir=st.vdir)
     balls = balls.replace(pos=st.bpos, v=st.bv, vdir=st.bvdir)
     return out_fish, balls, Contacts(fish_ball=st.f_ball, fish_fish=st.f_fish, fish_pool=st.f_pool,
                                      fish_obstacle=st.f_obst, ball_fish=st.b_fish, polygon_pos=st.gpos,
                                      polygon_theta=st.gth, polygon_tail=fish.tail.astype(F32),
-                                     aborted=jnp.zeros((), bool))
+                                     ball_obstacle=st.b_obst, aborted=st.aborted)
 
 
 def resolve_batch(params: Params, fish: FishState, balls: BallState, order: jax.Array,
