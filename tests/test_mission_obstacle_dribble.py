@@ -116,11 +116,12 @@ def test_rules__no_collision_throws_and_keeps_only_the_trip(rules_only):
 
 
 def test_rules__fish_foul_spot_by_count(rules_only):
-    """A first flag FISH_OBSTACLE: -50 cycles and the fish to its one-way start (speed kept, VDir 0)."""
+    """A first flag FISH_OBSTACLE: -50 cycles and the fish to its one-way start (speed kept, VDir 0).
+    The fish stands at x = -900, where no one-way trip completes in that cycle (the trip check runs first)."""
     m, apply = rules_only
     spots = {0: (-860, -468, 0.0), 1: (-170, -462, 0.0), 2: (790, 558, np.pi), 3: (-790, -462, np.pi)}
     for count, (x, z, th) in spots.items():
-        s = m.place(m.init(jax.random.key(0)), fish=[[0.0, 0.0, 1.0]])
+        s = m.place(m.init(jax.random.key(0)), fish=[[-900.0, 0.0, 1.0]])
         s = s.replace(rules=s.rules.replace(count=jnp.asarray(count, jnp.int32)),
                       fish=s.fish.replace(v=jnp.array([100.0], jnp.float32),
                                           vdir=jnp.array([1.0], jnp.float32)))
