@@ -376,9 +376,22 @@ def _rebuilt(hit: jax.Array, pos: jax.Array, theta: jax.Array, gpos: jax.Array, 
     return jnp.where(hit, pos, gpos), jnp.where(hit, theta, gth)
 
 
+def _ball_radius(params: Params, radius: int | jax.Array | None) -> int | jax.Array:
+    """A ball's ``RadiusMm``: ``params.ball_radius`` for None, a Python int as given, or a traced int32 (the
+    ball loops of :func:`resolve` index the radii)."""
+    if radius is None:
+        return int(params.ball_radius)
+    return radius if isinstance(radius, jax.Array) else int(radius)
+
+
+def _f32(v: int | jax.Array) -> jax.Array | np.float32:
+    """An integer sum [mm] as float32 (exact: |v| < 2^24), for a Python int or a traced int32."""
+    return v.astype(F32) if isinstance(v, jax.Array) else np.float32(v)
+
+
 def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array,
-                     gpos: jax.Array | None = None, gth: jax.Array | None = None, radius: int | None = None
-                     ) -> tuple[jax.Array, jax.Array, Hit, jax.Array, jax.Array]:
+                     gpos: jax.Array | None = None, gth: jax.Array | None = None,
+                     radius: int | jax.Array | None = None) -> tuple[jax.Array, jax.Array, Hit, jax.Array, jax.Array]:
     """``DetectCollisionBetweenFishAndBall`` for one fish and one ball: gates, 8 parts, in-place corrections.
 
     The fish's polygons are those it holds, built at the pose (gpos, gth), which the collision pass may have
@@ -388,12 +401,12 @@ def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax
       polygons (None: the current pose); radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
     Returns: (fish pos, ball pos, result, gpos, gth) with the polygon pose after the call.
     """
-    fg, rb = params.fish, params.ball_radius if radius is None else int(radius)
+    fg, rb = params.fish, _ball_radius(params, radius)
     gpos, gth = _geo(pos, theta, gpos, gth)
     shp = _shape1(params, gpos, gth, tail)
-    gate_root = F32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
-    gate_body = gate_root & (F32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
-    gate_tail = gate_root & (F32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
+    gate_root = _f32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
+    gate_body = gate_root & (_f32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
+    gate_tail = gate_root & (_f32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
     best, maxdis = Hit.none(), F32(0)
     any_hit = jnp.zeros((), bool)
     for part in BALL_BODY_PARTS:  # the three body polygons are copied before any correction; the ball moves
@@ -534,21 +547,21 @@ def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: j
             jnp.where(inside, gth, gt))
 
 
-def detect_ball_border(params: Params, bpos: jax.Array, radius: int | None = None
+def detect_ball_border(params: Params, bpos: jax.Array, radius: int | jax.Array | None = None
                        ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """``DetectCollisionBetweenBallAndBorder``: goal block (circle test, ball -= MTV), then wall clamps.
 
     Args: bpos (2,) [mm]; radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
     Returns (ball pos, hit, normal (2,)): the normal of the last test that hit (walls override the block).
     """
-    fd, rb = params.field, params.ball_radius if radius is None else int(radius)
+    fd, rb = params.field, _ball_radius(params, radius)
     block, q = _goal_block(params, bpos)
     r = g.poly_circle(block, 4, bpos, rb, static=True)
     b = jnp.where(r.hit, bpos - r.mtv, bpos)
     hit, n = r.hit, r.normal
     top_half, left_half = q % 2 == 0, q < 2
-    zt, zb = F32(fd.top + 10 + rb), F32(fd.bottom - 10 - rb)
-    xl, xr = F32(fd.left + 10 + rb), F32(fd.right - 10 - rb)
+    zt, zb = _f32(fd.top + 10 + rb), _f32(fd.bottom - 10 - rb)
+    xl, xr = _f32(fd.left + 10 + rb), _f32(fd.right - 10 - rb)
     h_top = top_half & (b[1] <= zt)
     h_bot = ~top_half & (b[1] >= zb)
     bz = jnp.where(h_top, zt, jnp.where(h_bot, zb, b[1]))
@@ -596,47 +609,73 @@ def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from:
 
 
 def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int, ...]) -> _Pass:
-    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again)."""
+    """Ball-rectangle then ball-round obstacles (response with restitution 0.1, detection again).
+
+    Balls, rectangles and round obstacles are ``fori_loop``s (one compiled instance each, whatever their
+    number; the same operations in the same order as written out)."""
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
-        rb = radii[k]
+    n_rect, n_round = obst.rect.shape[0], obst.round_center.shape[0]
+    if n_rect == 0 and n_round == 0:
+        return st
+    rad = _radii_array(radii)
+
+    def per_ball(k: jax.Array, st: _Pass) -> _Pass:
+        k = g.unhoisted(k)
+        rb = rad[k]
         vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
-        for n in range(obst.rect.shape[0]):
-            r = g.poly_circle(obst.rect[n], 4, st.bpos[k], rb, static=True)
+
+        def per_rect(n: jax.Array, st: _Pass) -> _Pass:
+            poly = obst.rect[g.unhoisted(n)]
+            r = g.poly_circle(poly, 4, st.bpos[k], rb, static=True)
             b = jnp.where(r.hit, st.bpos[k] - r.mtv, st.bpos[k])
             v2 = response_ball_static(r.normal, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), r.hit)
-            r2 = g.poly_circle(obst.rect[n], 4, b, rb, static=True)
+            r2 = g.poly_circle(poly, 4, b, rb, static=True)
             b = jnp.where(r.hit & r2.hit, b - r2.mtv, b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(b))
-        for n in range(obst.round_center.shape[0]):
-            def push(b: jax.Array, n: int = n) -> tuple[jax.Array, jax.Array, jax.Array]:
-                hit, nrm, dist = g.circle_circle(b, rb, obst.round_center[n], obst.round_radius[n])
-                depth = (rb + obst.round_radius[n]).astype(F32) - dist
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(b))
+
+        def per_round(n: jax.Array, st: _Pass) -> _Pass:
+            n = g.unhoisted(n)
+            oc, orad = obst.round_center[n], obst.round_radius[n]
+
+            def push(b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+                hit, nrm, dist = g.circle_circle(b, rb, oc, orad)
+                depth = (rb + orad).astype(F32) - dist
                 return jnp.where(hit, b + nrm * depth, b), hit, nrm
             b, hit, nrm = push(st.bpos[k])
             v2 = response_ball_static(nrm, vel, 0.1)
             st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
             b2, _, _ = push(b)
-            st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
-    return st
+            return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+
+        return _loop(0, n_round, per_round, _loop(0, n_rect, per_rect, st))
+
+    return _loop(0, st.bpos.shape[0], per_ball, st)
 
 
 def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
-    """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean)."""
+    """Ball-ball for k < m; the original writes ball m's new direction into ball k (fixed when clean).
+
+    Both ball loops are ``fori_loop``s (one compiled pair instance for any number of balls)."""
     clean = params.physics == "clean"
     m_balls = st.bpos.shape[0]
-    for k in range(m_balls):
+    if m_balls < 2:
+        return st
+    rad = _radii_array(radii)
+
+    def per_k(k: jax.Array, st: _Pass) -> _Pass:
+        k = g.unhoisted(k)
         vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
-        for m in range(k + 1, m_balls):
+        ra = rad[k]
+
+        def per_m(m: jax.Array, st: _Pass) -> _Pass:
+            m = g.unhoisted(m)
             vm = velocity_vector(st.bv[m], st.bvdir[m])
+            rm = rad[m]
 
-            ra, rm = radii[k], radii[m]
-
-            def sep(a: jax.Array, b: jax.Array, ra: int = ra, rm: int = rm
-                    ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+            def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
                 hit, nrm, dist = g.circle_circle(a, ra, b, rm)
-                s = (F32(ra + rm) - dist) / F32(2)
+                s = ((ra + rm).astype(F32) - dist) / F32(2)
                 return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
             a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
             va, vb = response_ball_ball(nrm, vk, vm)
@@ -650,8 +689,22 @@ def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
                 bvdir = bvdir.at[k].set(jnp.where(hit, db, bvdir[k]))
             a2, b2, _, _ = sep(a, b)
             bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
-            st = dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
-    return st
+            return dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
+
+        return jax.lax.fori_loop(k + 1, m_balls, per_m, st)
+
+    return jax.lax.fori_loop(0, m_balls - 1, per_k, st)
+
+
+def _loop(lo: int, n: int, body, st: _Pass) -> _Pass:  # noqa: ANN001
+    """``fori_loop(lo, n, body, st)``, or ``st`` when the (static) count n is 0 (an empty loop's body would
+    still be traced, indexing empty obstacle arrays)."""
+    return st if n <= lo else jax.lax.fori_loop(lo, n, body, st)
+
+
+def _radii_array(radii: tuple[int, ...]) -> jax.Array:
+    """(M,) int32 ``RadiusMm`` of each ball, indexed by the ball loops."""
+    return jnp.asarray(np.asarray(radii, np.int32).reshape(len(radii)))
 
 
 def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, vel: jax.Array,
@@ -694,35 +747,41 @@ def _fish_obstacles(params: Params, st: _Pass, fish: FishState, f1: jax.Array, v
 
     tail_parts = (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL)
     body_parts = (BODY, LEFT_PECTORAL, RIGHT_PECTORAL)
-    for n in range(obst.rect.shape[0]):
+    # One compiled instance per obstacle kind, looped over the obstacles in order (fori_loop).
+    def per_rect(n: jax.Array, st: _Pass) -> _Pass:
+        n = g.unhoisted(n)
         oc, orad = obst.rect_center[n], obst.rect_radius[n].astype(F32)
         poly, pc = _pad5(obst.rect[n]), g.center(obst.rect[n], 4)
 
-        def gate_rect(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+        def gate_rect(shp):  # noqa: ANN001, ANN202
             gate = (F32(fg.root_radius) + orad) >= g.length(*(shp.root_center - oc))
             return (gate & ((F32(fg.tail_radius) + orad) >= g.length(*(shp.tail_center - oc))),
                     gate & ((F32(fg.body_radius) + orad) >= g.length(*(shp.body_center - oc))))
 
-        def sat_rect(part_poly, part, poly=poly, pc=pc):  # noqa: ANN001, ANN202
+        def sat_rect(part_poly, part):  # noqa: ANN001, ANN202
             return g.sat(part_poly, poly, jnp.asarray(PART_EDGE_MASKS[part]), jnp.asarray(g.edge_mask(4)),
                          g.center(part_poly, PART_SIZES[part]), pc, static=True)
-        st = groups(st, ((tail_parts, 0), (body_parts, 1)), gate_rect, sat_rect, False)
-    for n in range(obst.round_center.shape[0]):
+        return groups(st, ((tail_parts, 0), (body_parts, 1)), gate_rect, sat_rect, False)
+
+    def per_round(n: jax.Array, st: _Pass) -> _Pass:
+        n = g.unhoisted(n)
         oc, orad = obst.round_center[n], obst.round_radius[n]
 
-        def gate_round(shp, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+        def gate_round(shp):  # noqa: ANN001, ANN202
             of = orad.astype(F32)
             gate = (F32(fg.root_radius) + of) >= g.length(*(shp.root_center - oc))
             return (gate & ((F32(fg.body_radius) + of) >= g.length(*(shp.body_center - oc))),
                     gate & ((F32(fg.tail_radius) + of) >= g.length(*(shp.tail_center - oc))))
 
-        def test_round(part_poly, part, oc=oc, orad=orad):  # noqa: ANN001, ANN202
+        def test_round(part_poly, part):  # noqa: ANN001, ANN202
             # Approximation (docs/physics.md): the original's polygon-vs-round routine indexes one edge past
             # the end and mutates the edge list; we use the circle test with the normal pointing obstacle ->
             # fish. The original's tail-1 branch adds the running result's MTV (kept unless clean).
             return _poly_round(part_poly, PART_SIZES[part], oc, orad)
-        st = groups(st, ((body_parts, 0), (tail_parts, 1)), gate_round, test_round, True)
-    return st
+        return groups(st, ((body_parts, 0), (tail_parts, 1)), gate_round, test_round, True)
+
+    st = _loop(0, obst.rect.shape[0], per_rect, st)
+    return _loop(0, obst.round_center.shape[0], per_round, st)
 
 
 def _poly_round(poly: jax.Array, n: int, oc: jax.Array, orad: jax.Array) -> Hit:
@@ -769,8 +828,8 @@ def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f
         f_fish=st.f_fish.at[f1].set(st.f_fish[f1] | flag).at[f2].set(st.f_fish[f2] | flag))
 
 
-def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int, v1: jax.Array,
-               rb: int) -> _Pass:
+def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int | jax.Array,
+               v1: jax.Array, rb: int | jax.Array) -> _Pass:
     """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
     tail = fish.tail[f1]
@@ -806,15 +865,19 @@ def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: int
 def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
     clean = params.physics == "clean"
-    for k in range(st.bpos.shape[0]):
+    rad = _radii_array(radii)
+
+    def per_ball(k: jax.Array, st: _Pass) -> _Pass:
+        k = g.unhoisted(k)
         vel = velocity_vector(st.bv[k], st.bvdir[k])
-        b, hit, n = detect_ball_border(params, st.bpos[k], radii[k])
+        b, hit, n = detect_ball_border(params, st.bpos[k], rad[k])
         v2 = response_ball_static(n, vel, 0.001)
         # The original takes the sign from velocityAfterCollisionB.Z, which is always 0 (spec 5.6).
         st = _set_ball_velocity(st, k, v2, v2[1] if clean else F32(0), hit)
-        b2, _, _ = detect_ball_border(params, b, radii[k])
-        st = dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
-    return st
+        b2, _, _ = detect_ball_border(params, b, rad[k])
+        return dataclasses.replace(st, bpos=st.bpos.at[k].set(jnp.where(hit, b2, b)))
+
+    return _loop(0, st.bpos.shape[0], per_ball, st)
 
 
 def ball_radii_of(params: Params, num_balls: int, ball_radii: tuple[int, ...] | None) -> tuple[int, ...]:
@@ -871,8 +934,13 @@ def resolve(params: Params, fish: FishState, balls: BallState, order: jax.Array,
             return jax.lax.cond(j > i, lambda s: _fish_fish_pair(params, s, fish, f1, f2, v1), lambda s: s, st)
 
         st = jax.lax.fori_loop(0, n, pair, st)
-        for k in range(m):
-            st = _fish_ball(params, st, fish, f1, k, v1, radii[k])
+        rad = _radii_array(radii)
+
+        def ball(k: jax.Array, st: _Pass) -> _Pass:
+            k = g.unhoisted(k)
+            return _fish_ball(params, st, fish, f1, k, v1, rad[k])
+
+        st = _loop(0, m, ball, st)
         p, flag, gp, gt = detect_fish_border(params, st.pos[f1], st.theta[f1], fish.tail[f1], st.gpos[f1],
                                              st.gth[f1])
         return dataclasses.replace(st, pos=st.pos.at[f1].set(p), gpos=st.gpos.at[f1].set(gp),
