@@ -11,14 +11,17 @@ import dataclasses
 from typing import Any
 
 from ..params import Params
+from .ball_race import BallRace
 from .base import MATCH_MINUTES, Mission, line_up
+from .rainbow_ball_race import RainbowBallRace
+from .rescue import Rescue
 from .match1v1 import Match1V1
 from .match3v3 import Match3V3
 from .match5v5 import Match5V5
 from .water_polo import WaterPoloMission
 
-__all__ = ["Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "WaterPoloMission", "info",
-           "line_up", "make", "names", "register", "resolve_name"]
+__all__ = ["BallRace", "Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "RainbowBallRace", "Rescue",
+           "WaterPoloMission", "info", "line_up", "make", "names", "register", "resolve_name"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,3 +129,6 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
 register("match1v1", Match1V1, fish_per_team=1, num_balls=1)
 register("match3v3", Match3V3, fish_per_team=3, num_balls=1)
 register("match5v5", Match5V5, fish_per_team=5, num_balls=1)
+register("ball_race", BallRace, fish_per_team=2, num_balls=9)
+register("rainbow_ball_race", RainbowBallRace, fish_per_team=2, num_balls=9)
+register("rescue", Rescue, fish_per_team=2, num_balls=2)
