@@ -43,7 +43,8 @@ class RolloutResult:
 
     Attributes:
       scores: (B, S) int32 score per strategy slot at the end (``Para.Score``).
-      winner: (B,) int32 slot with the higher score, -1 for a draw, an unfinished tie, or a one-team mission.
+      winner: (B,) int32 slot ahead at the end (``Mission.winner``: the higher score, or the mission's tie-break),
+        -1 for a draw, an unfinished tie, or a one-team mission.
       measure: (B, S) float32 the mission's own result per slot (``Mission.measure``; the score by default,
         e.g. balls in holes, catches, trips; higher is better).
       goal_cycles: (B, G) int32 cycle (1..T) of each scoring event in order, -1 padding (events beyond G are
@@ -169,10 +170,7 @@ def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles
         traj = jax.tree_util.tree_map(lambda a, t: jnp.concatenate([a[:, None], jnp.swapaxes(t, 0, 1)], axis=1),
                                       state0, outs[1])
     s = final.scores
-    if nt == 2:
-        winner = jnp.where(s[:, 0] > s[:, 1], 0, jnp.where(s[:, 1] > s[:, 0], 1, -1)).astype(I32)
-    else:
-        winner = jnp.full((b,), -1, I32)
+    winner = jax.vmap(mission.winner)(final).astype(I32)  # the higher score, or the mission's tie-break
     fouls = getattr(final.rules, "fouls", None)
     fouls = jnp.zeros((b, nt), I32) if fouls is None else fouls
     measure = jax.vmap(mission.measure)(final)

@@ -136,6 +136,15 @@ class Mission(abc.ABC):
         handed), so a JAX policy run as an IStrategy sees what it sees in a rollout."""
         return ()
 
+    def winner(self, state: MatchState) -> jax.Array:
+        """() int32 the slot the mission's rules put ahead in ``state`` (the winner once it is ``done``), -1 when
+        level or with one team. Default: the higher score; missions with a tie-break (抢球博弈, 急速救援)
+        override it."""
+        if self.num_teams != 2:
+            return jnp.asarray(-1, I32)
+        s = state.scores
+        return jnp.where(s[0] > s[1], 0, jnp.where(s[1] > s[0], 1, -1)).astype(I32)
+
     def measure(self, state: MatchState) -> jax.Array:
         """(T,) float32 the mission's own result per strategy slot, higher is better (default: the scores)."""
         return state.scores.astype(F32)

@@ -553,7 +553,10 @@ class Match:
         scores = tuple(int(x) for x in info["scores"])
         done = bool(info["done"])
         winner = None
-        if done and self.num_teams == 2 and scores[0] != scores[1]:
+        if done and self.num_teams == 2 and hasattr(self.sim, "winner"):  # the score, or the mission's tie-break
+            w = int(self.sim.winner(self.state))
+            winner = None if w < 0 else w
+        elif done and self.num_teams == 2 and scores[0] != scores[1]:
             winner = int(scores[1] > scores[0])
         return MatchResult(
             mission=str(self.sim.name), team_names=self.team_names, scores=scores, winner=winner, done=done,
