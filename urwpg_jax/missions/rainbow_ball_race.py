@@ -134,15 +134,15 @@ class RainbowBallRace(PocketMission):
         return state.remaining_cycles == state.total_seconds * 1000 // self.params.ms_per_cycle // 2
 
     def winner(self, state: MatchState) -> jax.Array:
-        """() int32 the winning slot of a finished match, -1 for a draw or an unfinished match.
+        """() int32 the slot ahead (the winner once ``done``), -1 when level at 0:0.
 
         Different scores decide; equal non-zero scores go to slot 0 iff ``countl > countr`` (the original's
-        first-goal tie-break, as it compares them), else slot 1.
+        first-goal tie-break, compared as it does, by half), else slot 1.
         """
         s, r = state.scores, state.rules
         tie_break = jnp.where(r.count_left > r.count_right, 0, 1)
         w = jnp.where(s[0] > s[1], 0, jnp.where(s[1] > s[0], 1, jnp.where(s[0] != 0, tie_break, -1)))
-        return jnp.where(state.done, w, -1).astype(I32)
+        return w.astype(I32)
 
     def mission_variables(self, state: MatchState) -> dict[str, str]:
         r = state.rules

@@ -185,14 +185,14 @@ class Rescue(Mission):
         return state.replace(fish=fish)
 
     def winner(self, state: MatchState) -> jax.Array:
-        """() int32 the winning slot of a finished match, -1 for a draw or an unfinished match (scores, then
-        the original's time comparison from the second rescue down to the first touch)."""
+        """() int32 the slot ahead (the winner once ``done``), -1 when level: the scores, then the original's
+        time comparison from the second rescue down to the first touch."""
         s, t = state.scores, state.rules.times
         w = jnp.asarray(-1, I32)
         for k in (0, 1, 2):  # the last decisive k of 2, 1, 0 wins: loop in reverse precedence
             w = jnp.where(t[0, k] < t[1, k], 0, jnp.where(t[0, k] > t[1, k], 1, w))
         w = jnp.where(s[0] > s[1], 0, jnp.where(s[1] > s[0], 1, w))
-        return jnp.where(state.done, w, -1).astype(I32)
+        return w.astype(I32)
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()
