@@ -7,8 +7,8 @@ it plays; per mission, ``demo`` is the official sample strategy and ``parametric
 Dribble baseline (:func:`demo_for`, :func:`parametric_for`).
 
 >>> import strategies
->>> strategies.names()
-('demo_1v1', 'demo_3v3', 'demo_5v5', 'striker')
+>>> strategies.names("match3v3")
+('demo_3v3', 'striker')
 >>> policy = strategies.get("striker")            # 3000x2000 pool
 >>> from urwpg_jax.params import FIELD_4500
 >>> policy5 = strategies.get("striker", field=FIELD_4500)   # 5v5 pool
@@ -24,7 +24,8 @@ from typing import Any
 from urwpg_jax.params import FieldGeometry
 from urwpg_jax.policy import Policy
 
-from . import demo_1v1, demo_3v3, demo_5v5, striker
+from . import (demo_1v1, demo_3v3, demo_5v5, demo_ball_race, demo_rainbow_ball_race, pocket_pusher, rescuer,
+               striker)
 
 WATER_POLO = ("match1v1", "match3v3", "match5v5")
 
@@ -132,6 +133,13 @@ register(demo_1v1.NAME, _constant(demo_1v1.POLICY), demo_1v1, missions=("match1v
 register(demo_3v3.NAME, _constant(demo_3v3.POLICY), demo_3v3, missions=("match3v3",), role="demo")
 register(demo_5v5.NAME, _constant(demo_5v5.POLICY), demo_5v5, missions=("match5v5",), role="demo")
 register(striker.NAME, _by_field(striker.make_policy), None, missions=WATER_POLO, role="parametric")
+register(demo_ball_race.NAME, _constant(demo_ball_race.POLICY), demo_ball_race, missions=("ball_race",), role="demo")
+register(demo_rainbow_ball_race.NAME, _constant(demo_rainbow_ball_race.POLICY), demo_rainbow_ball_race,
+         missions=("rainbow_ball_race",), role="demo")
+register(pocket_pusher.NAME, lambda mission, field: pocket_pusher.make_policy(mission), None,
+         missions=pocket_pusher.MISSIONS, role="parametric")
+register(rescuer.NAME, lambda mission, field: rescuer.make_policy(mission), None, missions=rescuer.MISSIONS,
+         role="parametric")
 
 
 def provider() -> Any:

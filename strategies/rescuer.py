@@ -1,0 +1,141 @@
+"""A parametric baseline for 急速救援: fetch each ball through the wall gates and push it into the zone.
+
+The team on the LEFT half rescues (both fish, fish j fetching ball j); on the RIGHT half the team has one
+active fish, which holds still (V0/T7) so it never frees a ball for the rescuers. The pool is cut into four
+bays by the walls: x < -550 | -550..0 | 0..550 | x > 550, with gates at x = -+550 (|z| < 400) and at
+x = 0 (|z| > 550). A ball is pushed (:func:`strategies.pushing.push_target`, the harness's HStrike) to the
+gate of its bay towards the zone, ``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1):
+(-550 + lead, s_j ``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then
+into the zone at (``zone_x_mm``, s_j ``zone_z_mm``). A fish in another bay than its ball swims through the
+gates first (to ``fish_gate_mm`` past each one). A ball already in the zone is left alone (its fish waits at
+(1300, s_j 300)). The gains (:class:`RescueGains`, :func:`bounds`) are the ``urwpg tune`` search space; the
+defaults are hand-set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from urwpg_jax.observe import Observation
+from urwpg_jax.policy import Policy
+from urwpg_jax.state import F32, I32
+
+from . import pushing
+from .striker import hull_pose
+
+NAME = "rescuer"
+MISSIONS = ("rescue",)
+GATES_X = (-550.0, 0.0, 550.0)
+ZONE = (1850.0, 2250.0, -500.0, 500.0)
+
+_GAINS: dict[str, tuple[float, float, float]] = {
+    "behind_mm": (170.0, 80.0, 400.0),  # approach point this far behind the ball on its route
+    "lead_mm": (60.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
+    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + 25 mm
+    "push_vcode": (8.0, 3.0, 14.0),
+    "approach_vcode": (10.0, 3.0, 14.0),
+    "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
+    "slow_deg": (60.0, 20.0, 120.0),  # V1 (turn nearly in place) above this heading error
+    "turn_scale": (1.0, 0.4, 4.0),
+    "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
+    "fish_gate_mm": (150.0, 50.0, 400.0),  # a fish changing bays aims this far past the gate
+    "low_gate_z_mm": (150.0, 0.0, 300.0),  # |z| of the route through the x = -+550 gates
+    "mid_gate_z_mm": (950.0, 700.0, 1300.0),  # |z| of the route through the x = 0 gate
+    "zone_x_mm": (2050.0, 1900.0, 2150.0),  # the ball's goal in the zone ...
+    "zone_z_mm": (150.0, 0.0, 400.0),
+}
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class RescueGains:
+    """The tunable gains, () float32 each (meaning and bounds: ``_GAINS`` in the source)."""
+
+    behind_mm: jax.Array
+    lead_mm: jax.Array
+    cone: jax.Array
+    push_vcode: jax.Array
+    approach_vcode: jax.Array
+    near_vcode: jax.Array
+    slow_deg: jax.Array
+    turn_scale: jax.Array
+    gate_lead_mm: jax.Array
+    fish_gate_mm: jax.Array
+    low_gate_z_mm: jax.Array
+    mid_gate_z_mm: jax.Array
+    zone_x_mm: jax.Array
+    zone_z_mm: jax.Array
+
+    @staticmethod
+    def from_values(values: dict[str, float]) -> RescueGains:
+        """Gains from a name -> value dict (missing names keep their defaults; unknown names are refused)."""
+        unknown = set(values) - set(_GAINS)
+        if unknown:
+            raise ValueError(f"unknown rescuer gains {sorted(unknown)}; known: {sorted(_GAINS)}")
+        return RescueGains(**{k: jnp.asarray(values.get(k, d), F32) for k, (d, _, _) in _GAINS.items()})
+
+
+def default_gains() -> RescueGains:
+    return RescueGains.from_values({})
+
+
+def bounds() -> tuple[RescueGains, RescueGains]:
+    """(lower, upper) gains: the box of the search space."""
+    lo = RescueGains(**{k: jnp.asarray(v[1], F32) for k, v in _GAINS.items()})
+    hi = RescueGains(**{k: jnp.asarray(v[2], F32) for k, v in _GAINS.items()})
+    return lo, hi
+
+
+def bay(x: jax.Array) -> jax.Array:
+    """(...,) int32 bay index 0..3 of x [mm] (walls at -550, 0, 550)."""
+    return (x >= F32(GATES_X[0])).astype(I32) + (x >= F32(GATES_X[1])).astype(I32) + (x >= F32(GATES_X[2]))
+
+
+def gate_point(g: RescueGains, k: jax.Array, side: jax.Array, past: jax.Array) -> jax.Array:
+    """(F, 2) the point ``past`` mm beyond (towards +x, or -x for past < 0) the gate between bays k, k + 1."""
+    gx = jnp.asarray(GATES_X, F32)[jnp.clip(k, 0, 2)]
+    gz = jnp.where(k == 1, g.mid_gate_z_mm, g.low_gate_z_mm)
+    return jnp.stack([gx + past, side * gz], -1)
+
+
+def in_zone(ball: jax.Array) -> jax.Array:
+    x0, x1, z0, z1 = ZONE
+    return (ball[:, 0] >= F32(x0)) & (ball[:, 0] <= F32(x1)) & (ball[:, 1] >= F32(z0)) & (ball[:, 1] <= F32(z1))
+
+
+def make_policy(mission: Any = None) -> Policy:
+    """The rescuer (the mission only picks the policy: 急速救援's layout is fixed)."""
+    return _make()
+
+
+@functools.cache
+def _make() -> Policy:
+    def decide(g: RescueGains, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Array, Any]:
+        """(F, 2) int32: the rescuers' decisions on the left half, V0/T7 on the right half."""
+        pos, theta = hull_pose(obs.own)
+        f = pos.shape[0]
+        ball = obs.ball_pos[:f]  # fish j fetches ball j
+        side = jnp.where(jnp.arange(f) == 0, F32(1), F32(-1))
+        bf, bb = bay(pos[:, 0]), bay(ball[:, 0])
+        # the ball's next point: past the gate of its bay, or into the zone
+        ball_dest = jnp.where((bb == 3)[:, None],
+                              jnp.stack([jnp.broadcast_to(g.zone_x_mm, (f,)), side * g.zone_z_mm], -1),
+                              gate_point(g, bb, side, g.gate_lead_mm))
+        dest, pushing_now, near = pushing.push_target(pos, ball, ball_dest, g.behind_mm, g.lead_mm, g.cone)
+        # a fish in another bay swims through the gates towards its ball first
+        to_ball = jnp.where((bf < bb)[:, None], gate_point(g, bf, side, g.fish_gate_mm),
+                            gate_point(g, bf - 1, side, -g.fish_gate_mm))
+        dest = jnp.where((bf != bb)[:, None], to_ball, dest)
+        done = in_zone(ball)
+        dest = jnp.where(done[:, None], jnp.stack([jnp.full((f,), F32(1300)), side * F32(300)], -1), dest)
+        v = jnp.where(pushing_now & (bf == bb), g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
+        dec = pushing.codes(pos, theta, dest, v, g.slow_deg, g.turn_scale)
+        still = jnp.broadcast_to(jnp.array([0, 7], I32), dec.shape)
+        return jnp.where(obs.is_left, dec, still), state
+
+    return Policy(name=NAME, decide=decide, default_params=default_gains())
