@@ -28,12 +28,16 @@ from . import (
     demo_1v1,
     demo_3v3,
     demo_5v5,
+    demo_ball_race,
+    demo_rainbow_ball_race,
     demo_relay,
     demo_snooker,
     dribbler,
     obstacle_racer,
+    pocket_pusher,
     pocketer,
     relay_runner,
+    rescuer,
     striker,
 )
 
@@ -143,6 +147,13 @@ register(demo_1v1.NAME, _constant(demo_1v1.POLICY), demo_1v1, missions=("match1v
 register(demo_3v3.NAME, _constant(demo_3v3.POLICY), demo_3v3, missions=("match3v3",), role="demo")
 register(demo_5v5.NAME, _constant(demo_5v5.POLICY), demo_5v5, missions=("match5v5",), role="demo")
 register(striker.NAME, _by_field(striker.make_policy), None, missions=WATER_POLO, role="parametric")
+register(demo_ball_race.NAME, _constant(demo_ball_race.POLICY), demo_ball_race, missions=("ball_race",), role="demo")
+register(demo_rainbow_ball_race.NAME, _constant(demo_rainbow_ball_race.POLICY), demo_rainbow_ball_race,
+         missions=("rainbow_ball_race",), role="demo")
+register(pocket_pusher.NAME, lambda mission, field: pocket_pusher.make_policy(mission), None,
+         missions=pocket_pusher.MISSIONS, role="parametric")
+register(rescuer.NAME, lambda mission, field: rescuer.make_policy(mission), None, missions=rescuer.MISSIONS,
+         role="parametric")
 
 
 def _made(make: Callable[[], Policy]) -> Callable[[Any, FieldGeometry | None], Policy]:
