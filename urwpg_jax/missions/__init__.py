@@ -13,13 +13,15 @@ from typing import Any
 from ..params import Params
 from .ball_moving import Match1V1Moving
 from .base import MATCH_MINUTES, Mission, line_up
+from .channel_push import TwoFishPushBallViaChannel
 from .match1v1 import Match1V1
 from .match3v3 import Match3V3
 from .match5v5 import Match5V5
+from .survival import MatchTransfer
 from .synchronised_swimming import MatchSynchronisedSwimming
 from .water_polo import WaterPoloMission
 
-__all__ = ["Match1V1", "Match1V1Moving", "Match3V3", "Match5V5", "MatchSynchronisedSwimming", "Mission", "MissionInfo", "WaterPoloMission", "info",
+__all__ = ["Match1V1", "Match1V1Moving", "Match3V3", "Match5V5", "MatchSynchronisedSwimming", "MatchTransfer", "Mission", "TwoFishPushBallViaChannel", "MissionInfo", "WaterPoloMission", "info",
            "line_up", "make", "names", "register", "resolve_name"]
 
 
@@ -128,6 +130,8 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
 register("match1v1", Match1V1, fish_per_team=1, num_balls=1)
 register("match3v3", Match3V3, fish_per_team=3, num_balls=1)
 register("match5v5", Match5V5, fish_per_team=5, num_balls=1)
+register("survival", MatchTransfer, fish_per_team=4, num_balls=0)  # 生存挑战
 register("ball_moving", Match1V1Moving, fish_per_team=2, num_balls=6, num_teams=1)  # 水中搬运
+register("channel_push", TwoFishPushBallViaChannel, fish_per_team=2, num_balls=1, num_teams=1)  # 协作过孔
 register("synchronised_swimming", MatchSynchronisedSwimming, fish_per_team=10, num_balls=0,  # 花样游泳
          num_teams=1)
