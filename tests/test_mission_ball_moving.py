@@ -1,0 +1,159 @@
+"""水中搬运 (``ball_moving``, Match1V1Moving): recorded runs of the original replayed bit for bit, the hole rule on
+hand-built scenes, the conformance checker, and its strategies.
+
+Pool (3000 x 2000, +Z down), balls at kick-off and their holes (ball k scores in hole k only)::
+
+     hole 3 (-480,-320)                                ball 3 (960,-232)
+              hole 1 (-240,-160)             ball 1 (800,-116)
+     hole 4 (-480,0)   hole 0 (0,0)   ball 0 (640,0)       ball 4 (960,0)
+              hole 2 (-240,160)              ball 2 (800,116)
+     hole 5 (-480,320)                                 ball 5 (960,232)
+   fish 0 (-1020, 135), fish 1 (-1020, -135), facing +x
+"""
+
+from __future__ import annotations
+
+import _m2_replay as R
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+from urwpg_jax.engine import no_collisions
+from urwpg_jax.missions.ball_moving import Match1V1Moving, hole_positions
+from urwpg_jax.testing import check_mission
+
+RECORDINGS = ("ball_moving_scripted_600", "ball_moving_six_130")
+
+
+@pytest.fixture(scope="module")
+def mission() -> Match1V1Moving:
+    return urwpg_jax.make("ball_moving", noise=False, total_seconds=60)
+
+
+@pytest.fixture(scope="module")
+def replays(mission):
+    recs = [R.load(n) for n in RECORDINGS]
+    gs = [R.arrays(r) for r in recs]
+    decs = [np.asarray(g["dec"][: len(r["trace"]) - 1]) for g, r in zip(gs, recs, strict=True)]
+    return recs, gs, R.replay_batch(mission, recs, decs)
+
+
+def _private(st) -> list:
+    r = st.rules
+    return [np.asarray(hole_positions()).tolist() + [[0, 0]] * 4, 80, np.asarray(r.in_hole).tolist(),
+            np.asarray(r.in_hole_remaining).tolist(), int(r.last_remaining)]
+
+
+def test_ball_moving__names_and_layout(mission):
+    """make() by registry, class and menu name; SetMission's layout is the recorded one (row 0)."""
+    for name in ("ball_moving", "Match1V1Moving", "水中搬运", "ball_moving-v0"):
+        assert urwpg_jax.make(name).name == "ball_moving"
+    rec = R.load(RECORDINGS[0])
+    s = mission.init(jax.random.key(3))
+    ini = R.initial(rec)
+    np.testing.assert_array_equal(np.asarray(s.fish.pos), np.float32(ini["fish"])[:, :2])
+    np.testing.assert_array_equal(np.asarray(s.fish.theta), np.float32(ini["fish"])[:, 2])
+    np.testing.assert_array_equal(np.asarray(s.balls.pos), np.float32(ini["balls"]))
+    np.testing.assert_array_equal(np.asarray(s.fish.init_phase), [f["InitPhase"] for f in rec["inputs"]["fish"]])
+    assert [b["RadiusMm"] for b in rec["inputs"]["balls"]] == list(mission.ball_radii)
+    assert mission.field.goal_blocks == tuple(tuple(tuple(float(v) for v in p) for p in blk)
+                                              for blk in rec["inputs"]["field"]["goal_block_vertices_LT_LB_RT_RB"])
+    assert mission.mission_variables(s) == rec["trace"][0]["ht"]
+    assert _private(s) == rec["trace"][0]["pv"][:5]
+
+
+@pytest.mark.parametrize("i", range(len(RECORDINGS)))
+def test_ball_moving__recorded_run_replays_bit_exact(mission, replays, i):
+    """Every cycle: fish, balls, collision bits, tails, score, clock, HtMissionVariables, private fields."""
+    recs, gs, trajs = replays
+    bad = R.compare(mission, trajs[i], recs[i], gs[i], private=_private)
+    assert not bad, bad[:6]
+
+
+def test_ball_moving__six_balls_end_the_match(mission, replays):
+    """The recorded six-ball run: 4 balls in at cycle 1, ball 0 at 42, ball 4 (pushed by ball 0) at 130, which
+    sets the clock to 0 and ends the match with straight tails; the time-out run ends at cycle 600."""
+    recs, gs, trajs = replays
+    six = trajs[1]
+    assert np.flatnonzero(np.diff(six.scores[:, 0])).tolist() == [0, 41, 129]
+    assert np.asarray(six.done).tolist() == [False] * 130 + [True]
+    assert int(six.remaining_cycles[-1]) == 0 and np.all(six.fish.tail[-1] == 0)
+    assert np.asarray(trajs[0].done).tolist() == [False] * 600 + [True]
+    m = mission.measure(jax.tree_util.tree_map(lambda a: a[-1], six))
+    np.testing.assert_allclose(np.asarray(m), [6 + 470 / 601], rtol=1e-6)  # ball 4 went in at RemainingCycles 470
+
+
+# ------------------------------------------------------------------------------------------- rule scenes
+@pytest.fixture(scope="module")
+def bare() -> Match1V1Moving:
+    """The mission with the collision pass off (the hole rule only reads ball positions)."""
+    return urwpg_jax.make("ball_moving", noise=False, collide=no_collisions, total_seconds=60)
+
+
+@pytest.fixture(scope="module")
+def run(bare):
+    rest = jnp.tile(jnp.array([0, 7], jnp.int32), (1, 2, 1))
+
+    @jax.jit
+    def _run(state, n):
+        return jax.lax.fori_loop(0, n, lambda i, s: bare.step(jax.random.key(0), s, rest), state)
+
+    return lambda state, n=1: _run(state, jnp.asarray(n, jnp.int32))
+
+
+def _with_balls(state, moves: dict[int, tuple[float, float]]):
+    pos = np.asarray(state.balls.pos).copy()
+    for k, p in moves.items():
+        pos[k] = p
+    return state.replace(balls=state.balls.replace(pos=jnp.asarray(pos, jnp.float32)))
+
+
+def test_hole__22_mm_is_outside_and_counts_once(bare, run):
+    """dx^2 + dz^2 = 484 is not in; 483.9 is, scores once (score, flag, clock stamp, message box)."""
+    s0 = bare.init(jax.random.key(0))
+    s = run(_with_balls(s0, {0: (22.0, 0.0), 1: (-240.0 + 0.0, -160.0 + 21.99)}))
+    assert np.asarray(s.rules.in_hole).tolist() == [0, 1, 0, 0, 0, 0]
+    assert int(s.scores[0]) == 1 and np.asarray(s.rules.in_hole_remaining).tolist() == [0, 599, 0, 0, 0, 0]
+    assert np.all(np.asarray(s.fish.tail) == 0)  # the message box straightens the tails
+    assert bare.mission_variables(s)["Ball1InHole"] == "1" and bare.mission_variables(s)["Ball0InHole"] == "0"
+    s = run(s, 5)
+    assert int(s.scores[0]) == 1 and int(s.rules.last_remaining) == 599
+
+
+def test_hole__only_its_own_ball_counts(bare, run):
+    """Ball 0 resting on hole 4 and ball 4 on hole 0 score nothing."""
+    s0 = bare.init(jax.random.key(0))
+    s = run(_with_balls(s0, {0: tuple(hole_positions()[4]), 4: (0.0, 0.0)}), 3)
+    assert int(s.scores[0]) == 0
+
+
+def test_hole__six_balls_end_the_match_at_once(bare, run):
+    """All six balls in their holes in cycle 1: score 6, the clock goes to 0, done, measure 6 + 599/601."""
+    s0 = bare.init(jax.random.key(0))
+    s = run(_with_balls(s0, {k: tuple(p) for k, p in enumerate(hole_positions())}))
+    assert (int(s.scores[0]), int(s.remaining_cycles), bool(s.done)) == (6, 0, True)
+    np.testing.assert_allclose(np.asarray(bare.measure(s)), [6 + 599 / 601], rtol=1e-6)
+    s2 = run(s, 4)
+    assert int(s2.remaining_cycles) == 0 and int(s2.scores[0]) == 6  # absorbing
+
+
+def test_ball_moving__variables_round_trip(bare, run):
+    """public_info equals info_from_variables(mission_variables) ("0"/"1" strings)."""
+    s = run(_with_balls(bare.init(jax.random.key(0)), {2: tuple(hole_positions()[2])}))
+    np.testing.assert_array_equal(np.asarray(bare.info_from_variables(bare.mission_variables(s))),
+                                  np.asarray(bare.public_info(s)))
+    assert np.asarray(bare.public_info(s)).tolist() == [0, 0, 1, 0, 0, 0]
+
+
+def test_ball_moving__conformance(bare):
+    """ball_moving passes the conformance checker."""
+    check_mission(bare)
+
+
+def test_ball_moving__scene_draws_the_holes(mission):
+    """scene(): six pink balls of radius 58 and six 22-mm hole circles."""
+    sc = mission.scene()
+    assert [b["radius"] for b in sc["balls"]] == [58] * 6
+    assert [z["center"] for z in sc["zones"]] == hole_positions().tolist()
