@@ -202,7 +202,7 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
       strategy: a strategy file, a built-in name, or a strategy class (then give ``policy``).
       policy: the twin (a Policy, a function returning one, or a ``module:attr`` spec); None: see the module
       doc. mission: a mission name or object. opponent / opponent_policy: the other team (default: the same
-      pair). seeds: match seeds. cycles: N cycles compared per seed. noise, physics: as ``Match``.
+      pair; ignored in a one-team mission). seeds: match seeds. cycles: N cycles compared per seed. noise, physics: as ``Match``.
       atol: tolerance on float fields [their units]; integers, flags and decisions compare exactly.
     Returns: a :class:`CompatReport` (``.identical``, ``.difference``).
     """
@@ -222,11 +222,14 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
         opponent if opponent is not None else strategy,
         resolve_twin(opponent if opponent is not None else strategy, opponent_policy, sim.params.field))
     keys = jnp.stack([jax.random.key(int(s)) for s in seeds])
-    res = rollout(sim, (twin, opp_twin), keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
+    one_team = sim.num_teams == 1  # one strategy slot: no opponent
+    pairs = (twin,) if one_team else (twin, opp_twin)
+    res = rollout(sim, pairs, keys=keys, num_cycles=cycles, record=True, initial_decisions="rest")
     traj = jax.device_get(res.trajectory)
     played = []
     for b, seed in enumerate(seeds):
-        match = Match(sim, [strategy, opp], seed=int(seed))  # a file or name loads a new object per match
+        # a file or name loads a new object per match
+        match = Match(sim, [strategy] if one_team else [strategy, opp], seed=int(seed))
         error: StrategyError | None = None
         try:
             match.run(cycles)
