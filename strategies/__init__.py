@@ -7,8 +7,8 @@ it plays; per mission, ``demo`` is the official sample strategy and ``parametric
 Dribble baseline (:func:`demo_for`, :func:`parametric_for`).
 
 >>> import strategies
->>> strategies.names()
-('demo_1v1', 'demo_3v3', 'demo_5v5', 'striker')
+>>> strategies.names("match3v3")
+('demo_3v3', 'striker')
 >>> policy = strategies.get("striker")            # 3000x2000 pool
 >>> from urwpg_jax.params import FIELD_4500
 >>> policy5 = strategies.get("striker", field=FIELD_4500)   # 5v5 pool
@@ -24,7 +24,20 @@ from typing import Any
 from urwpg_jax.params import FieldGeometry
 from urwpg_jax.policy import Policy
 
-from . import demo_1v1, demo_3v3, demo_5v5, striker
+from . import (
+    channel_pusher,
+    demo_1v1,
+    demo_3v3,
+    demo_5v5,
+    demo_ball_moving,
+    demo_channel_push,
+    demo_survival,
+    demo_synchronised_swimming,
+    hole_pusher,
+    striker,
+    survival_hunter,
+    synchro_formation,
+)
 
 WATER_POLO = ("match1v1", "match3v3", "match5v5")
 
@@ -132,6 +145,22 @@ register(demo_1v1.NAME, _constant(demo_1v1.POLICY), demo_1v1, missions=("match1v
 register(demo_3v3.NAME, _constant(demo_3v3.POLICY), demo_3v3, missions=("match3v3",), role="demo")
 register(demo_5v5.NAME, _constant(demo_5v5.POLICY), demo_5v5, missions=("match5v5",), role="demo")
 register(striker.NAME, _by_field(striker.make_policy), None, missions=WATER_POLO, role="parametric")
+# 生存挑战, 水中搬运, 协作过孔, 花样游泳 (their official samples are the bare template: every fish V0/T0)
+register(demo_survival.NAME, _constant(demo_survival.POLICY), demo_survival, missions=("survival",), role="demo")
+register(survival_hunter.NAME, lambda mission, field: survival_hunter.make_policy(field), None,
+         missions=("survival",), role="parametric")
+register(demo_ball_moving.NAME, _constant(demo_ball_moving.POLICY), demo_ball_moving, missions=("ball_moving",),
+         role="demo")
+register(hole_pusher.NAME, lambda mission, field: hole_pusher.make_policy(mission), None, missions=("ball_moving",),
+         role="parametric")
+register(demo_channel_push.NAME, _constant(demo_channel_push.POLICY), demo_channel_push,
+         missions=("channel_push",), role="demo")
+register(channel_pusher.NAME, lambda mission, field: channel_pusher.make_policy(mission), None,
+         missions=("channel_push",), role="parametric")
+register(demo_synchronised_swimming.NAME, _constant(demo_synchronised_swimming.POLICY), demo_synchronised_swimming,
+         missions=("synchronised_swimming",), role="demo")
+register(synchro_formation.NAME, lambda mission, field: synchro_formation.make_policy(mission), None,
+         missions=("synchronised_swimming",), role="parametric")
 
 
 def provider() -> Any:

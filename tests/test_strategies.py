@@ -54,7 +54,8 @@ def _mirror(pos: list, theta: list) -> tuple[list, list]:
 
 def test_registry__names_get_and_istrategy() -> None:
     """The registry lists the built-ins, returns one Policy object per (name, field) and the twins."""
-    assert strategies.names() == ("demo_1v1", "demo_3v3", "demo_5v5", "striker")
+    assert {"demo_1v1", "demo_3v3", "demo_5v5", "striker"} <= set(strategies.names())
+    assert strategies.names("match3v3") == ("demo_3v3", "striker")
     assert strategies.get("striker") is strategies.get("striker")
     assert strategies.get("striker", field=FIELD_4500) is not strategies.get("striker")
     assert strategies.get("demo_3v3").name == "demo_3v3"
@@ -64,7 +65,7 @@ def test_registry__names_get_and_istrategy() -> None:
 
 def test_registry__unknown_name_lists_the_known_ones() -> None:
     """An unknown name is refused with the list of built-in names."""
-    with pytest.raises(KeyError, match="demo_1v1, demo_3v3, demo_5v5, striker"):
+    with pytest.raises(KeyError, match="demo_1v1, demo_3v3, demo_5v5, .*striker"):
         strategies.get("demo_7v7")
 
 
