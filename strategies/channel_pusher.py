@@ -10,7 +10,8 @@ the obs2 gap at (``exit_x``/2, +``gate_z``), through it, diagonally to the obs3 
 Who pushes: a fish that has not touched the ball yet in the current stage (``obs.info``: the flags and
 ``ExecutingTaskNo``), fish 0 first; once both have, the one nearer to the ball. The pusher uses
 :func:`strategies.hole_pusher.push_plan` (approach behind the ball, push through it over-correcting by
-``push_gain``); the other follows ``follow_mm`` behind the ball on its line, ``side_mm`` aside. A fish in
+``push_gain``), or, when the ball lies against a wall, slides along the wall between the two
+(:func:`wedge_dest`); the other follows ``follow_mm`` behind the ball on its line, ``side_mm`` aside. A fish in
 another compartment than the ball first swims through the gap between them (to the gap's mouth, then through).
 
 Geometry by closure (the 3000 x 2000 pool's walls); the gains are the search space (:func:`bounds`).
@@ -52,6 +53,8 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "approach_vcode": (9.0, 0.0, 14.0),  # VCode of the approach and of the gap transfers
     "follow_mm": (450.0, 200.0, 900.0),  # the other fish follows this far behind the ball ...
     "side_mm": (200.0, 0.0, 500.0),  # ... this far aside
+    "wedge_mm": (110.0, 60.0, 250.0),  # a ball this close to a wall is first pried off it
+    "hug_mm": (30.0, 15.0, 80.0),  # ... by a fish sliding along the wall this far from it, between the two
     "slow_deg": (50.0, 15.0, 120.0),  # heading error above which a fish turns at V1
     "turn_scale": (0.6, 0.3, 3.0),  # scales steer_codes' turn thresholds
 }
@@ -76,6 +79,8 @@ class ChannelGains:
     approach_vcode: jax.Array
     follow_mm: jax.Array
     side_mm: jax.Array
+    wedge_mm: jax.Array
+    hug_mm: jax.Array
     slow_deg: jax.Array
     turn_scale: jax.Array
 
@@ -144,6 +149,28 @@ def gap_point(fish: jax.Array, ball_x: jax.Array) -> jax.Array:
     return jnp.stack([wx + jnp.where(aligned, step, -step), wz])
 
 
+def wedge_dest(g: ChannelGains, pos: jax.Array, ball: jax.Array, wp: jax.Array, field_x: float, field_z: float
+               ) -> tuple[jax.Array, jax.Array]:
+    """A ball against a wall cannot be pushed off it head-on; a fish swimming along the wall past it slips
+    between the two and shoves it off. Returns ((2,) where the pusher steers, () bool the ball is at a wall).
+
+    The nearest wall; the fish slides along it towards the waypoint's side: first to the point 350 mm before the
+    ball on the wall line (``hug_mm`` from the wall), then to the point 300 mm beyond it.
+    """
+    lx, lz = F32(field_x), F32(field_z)
+    gaps = jnp.stack([ball[0] + lx, lx - ball[0], ball[1] + lz, lz - ball[1]])  # left, right, top, bottom
+    w = jnp.argmin(gaps)
+    inward = jnp.asarray([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]], F32)[w]
+    tangent = jnp.stack([-inward[1], inward[0]])
+    s = jnp.where(((wp - ball) * tangent).sum() >= 0, F32(1), F32(-1))
+    wall_pt = ball - inward * (gaps[w] - g.hug_mm - F32(5))  # on the hugging line, level with the ball
+    before = wall_pt - s * F32(350) * tangent
+    after = wall_pt + s * F32(300) * tangent
+    progress = ((pos - ball) * tangent).sum() * s  # > 0: past the ball
+    started = (progress > F32(-220)) & (jnp.abs(((pos - wall_pt) * inward).sum()) < F32(80))
+    return jnp.where(started, after, before), gaps[w] < g.wedge_mm
+
+
 @functools.cache
 def _make() -> Policy:
     def decide(g: ChannelGains, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Array, Any]:
@@ -160,6 +187,9 @@ def _make() -> Policy:
         pusher = jnp.where(~mine[0], 0, jnp.where(~mine[1], 1, near))
         is_p = jnp.arange(f) == pusher
         dest_p, v_p, _ = jax.vmap(lambda p, t, h: push_plan(g, p, t, h, ball, wp))(pos, theta, head)
+        wedge, at_wall = jax.vmap(lambda p: wedge_dest(g, p, ball, wp, 1500.0, 1000.0))(pos)
+        dest_p = jnp.where(at_wall[:, None], wedge, dest_p)
+        v_p = jnp.where(at_wall, g.approach_vcode, v_p)
         u = _unit(wp - ball)
         n = jnp.stack([-u[1], u[0]])
         follow = ball - g.follow_mm * u + g.side_mm * n

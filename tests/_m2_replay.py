@@ -99,41 +99,35 @@ def start_state(mission: Any, rec: dict[str, Any]) -> Any:
                       remaining_cycles=jnp.asarray(row["rem"], jnp.int32))
 
 
-def replay_fn(mission: Any) -> Any:
-    """A jitted ``(state, decisions (C, T, F, 2)) -> trajectory (C+1 rows)`` of ``mission.step`` (key 0)."""
-    return jax.jit(_scan(mission))
+@functools.cache
+def stepper(mission: Any) -> Any:
+    """``jax.jit(mission.step)``, one per mission object: the module's replays and closed-loop plays share it,
+    so the collision pass (most of the compile time) compiles once per test module. Not vmapped and not
+    inside a scan: the pass's ``lax.cond`` branches stay real branches (cheaper to compile and run than the
+    selects ``vmap`` makes of them)."""
+    return jax.jit(mission.step)
 
 
-def _scan(mission: Any) -> Any:
-    def run(state: Any, decisions: jax.Array) -> Any:
-        def body(s: Any, d: jax.Array) -> tuple[Any, Any]:
-            s2 = mission.step(jax.random.key(0), s, d)
-            return s2, s2
+def _stack(rows: list[Any]) -> Any:
+    return jax.device_get(jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *rows))
 
-        _, traj = jax.lax.scan(body, state, decisions)
-        return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), state, traj)
 
-    return run
+def replay(mission: Any, rec: dict[str, Any], dec: np.ndarray) -> Any:
+    """The trajectory (C + 1 rows, numpy leaves) of one recording replayed open-loop with decisions
+    ``dec`` (C, T, F, 2) (row k's applied in cycle k + 1), from row 0's placement and clock."""
+    step = stepper(mission)
+    key = jax.random.key(0)
+    s = start_state(mission, rec)
+    rows = [s]
+    for d in jnp.asarray(dec, jnp.int32):
+        s = step(key, s, d)
+        rows.append(s)
+    return _stack(rows)
 
 
 def replay_batch(mission: Any, recs: list[dict[str, Any]], decs: list[np.ndarray]) -> list[Any]:
-    """Replay several recordings of one mission with one compiled scan (one compile: every recording is
-    padded to the longest; a finished match absorbs the padding).
-
-    Not vmapped: the collision pass's ``lax.cond`` branches then stay real branches, which compiles and runs
-    far faster than their vmapped selects.
-
-    Args: recs: the recordings; decs: for each, (C_i, T, F, 2) decisions (row k's applied in cycle k+1).
-    Returns: per recording its trajectory (C_i + 1 rows, numpy leaves).
-    """
-    c = max(d.shape[0] for d in decs)
-    run = replay_fn(mission)
-    out = []
-    for r, d in zip(recs, decs, strict=True):
-        pad = np.concatenate([d, np.zeros((c - d.shape[0],) + d.shape[1:], d.dtype)])
-        traj = jax.device_get(run(start_state(mission, r), jnp.asarray(pad, jnp.int32)))
-        out.append(jax.tree_util.tree_map(lambda a, n=d.shape[0]: a[: n + 1], traj))
-    return out
+    """:func:`replay` of each recording (one compiled step for all)."""
+    return [replay(mission, r, d) for r, d in zip(recs, decs, strict=True)]
 
 
 def decisions(g: dict[str, np.ndarray], cycles: int) -> jax.Array:
@@ -192,16 +186,13 @@ def compare(mission: Any, traj: Any, rec: dict[str, Any], g: dict[str, np.ndarra
     return []
 
 
-def play_fn(mission: Any, policies: tuple[Any, ...], cycles: int) -> Any:
-    """A jitted ``(policy_params tuple, key) -> (final state, per-cycle scores (cycles, T))`` of one match
-    played closed-loop by ``policies`` (one per slot), on the single-match step (not vmapped, see
-    :func:`replay_batch`), with the timing of :func:`urwpg_jax.rollout.rollout`: V0/T7 in cycle 1, then each
-    cycle's decisions from the observations after the previous one. Different params share the compile.
-    """
+@functools.cache
+def _decider(mission: Any, policies: tuple[Any, ...]) -> Any:
     from urwpg_jax.observe import observe
 
-    t, f = mission.num_teams, mission.fish_per_team
+    t = mission.num_teams
 
+    @jax.jit
     def decide(state: Any, key: jax.Array, pparams: tuple, pstate: tuple) -> tuple[jax.Array, tuple]:
         keys = jax.random.split(key, 2 * t)
         info = mission.public_info(state)
@@ -213,21 +204,28 @@ def play_fn(mission: Any, policies: tuple[Any, ...], cycles: int) -> Any:
             new.append(ps)
         return jnp.stack(out), tuple(new)
 
-    @jax.jit
-    def play(pparams: tuple, key: jax.Array) -> tuple[Any, jax.Array]:
-        k_init, k_run = jax.random.split(key)
-        state = mission.init(k_init)
-        pstate = tuple(p.init_state(f) for p in policies)
-        dec = jnp.tile(jnp.array([0, 7], jnp.int32), (t, f, 1))
+    return decide
 
-        def body(carry: tuple, k: jax.Array) -> tuple:
-            s, d, ps = carry
-            k1, k2 = jax.random.split(k)
-            s = mission.step(k1, s, d)
-            d, ps = decide(s, k2, pparams, ps)
-            return (s, d, ps), s.scores
 
-        (final, _, _), scores = jax.lax.scan(body, (state, dec, pstate), jax.random.split(k_run, cycles))
-        return final, scores
+def play(mission: Any, policies: tuple[Any, ...], pparams: tuple[Any, ...], key: jax.Array, cycles: int,
+         state: Any = None) -> Any:
+    """The trajectory (cycles + 1 rows, numpy leaves) of one match played closed-loop by ``policies`` (one per
+    slot) with the timing of :func:`urwpg_jax.rollout.rollout`: V0/T7 in cycle 1, then each cycle's decisions
+    from the observations after the previous one. Uses :func:`stepper`'s compiled step; the policies' decide
+    compiles once per (mission, policies), whatever the params.
 
-    return play
+    Args: state: the initial state (default ``mission.init`` of the key's first split).
+    """
+    t, f = mission.num_teams, mission.fish_per_team
+    step, decide = stepper(mission), _decider(mission, tuple(policies))
+    k_init, k_run = jax.random.split(key)
+    s = mission.init(k_init) if state is None else state
+    ps = tuple(p.init_state(f) for p in policies)
+    d = jnp.tile(jnp.array([0, 7], jnp.int32), (t, f, 1))
+    rows = [s]
+    for k in jax.random.split(k_run, cycles):
+        k1, k2 = jax.random.split(k)
+        s = step(k1, s, d)
+        d, ps = decide(s, k2, tuple(pparams), ps)
+        rows.append(s)
+    return _stack(rows)
