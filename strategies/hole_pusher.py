@@ -173,7 +173,8 @@ def _make(holes: tuple[tuple[float, float], ...]) -> Policy:
         has = target >= 0
         tb = ball[jnp.maximum(target, 0)]
         th = holes_j[jnp.maximum(target, 0)]
-        dest, v, pushing = jax.vmap(lambda p, t, hd, b, h: push_plan(g, p, t, hd, b, h))(pos, theta, head, tb, th)
+        plan = jax.vmap(lambda p, t, hd, b, h: push_plan(g, p, t, hd, b, h))
+        dest, v, pushing = plan(pos, theta, head, tb, th)
         near = _len(tb - th) < g.slow_mm
         v = jnp.where(pushing & near, g.slow_vcode, v)
         dest = jnp.where(has[:, None], dest, park[:f])

@@ -124,7 +124,8 @@ def _make(field: FieldGeometry) -> Policy:
         opp_caught = caught[1 - slot] == 1
         # hunter: nearest free prey, led by its velocity
         prey = opp[1:]
-        vel = jnp.stack([obs.opp.v[1:] * jnp.cos(obs.opp.vdir[1:]), obs.opp.v[1:] * jnp.sin(obs.opp.vdir[1:])], -1)
+        ov, od = obs.opp.v[1:], obs.opp.vdir[1:]
+        vel = jnp.stack([ov * jnp.cos(od), ov * jnp.sin(od)], -1)
         free = ~opp_caught & (prey[:, 1] < F32(PARKED_Z))
         d = _len(prey - pos[0])
         k = jnp.argmin(jnp.where(free, d, F32(jnp.inf)))

@@ -102,7 +102,8 @@ def _make() -> Policy:
         lag = ((slot - pos[1:]) * tangent).sum(-1)  # > 0: behind the slot
         v = g.base_vcode + jnp.clip(g.along_gain * lag / F32(100), -3, 3)
         v = jnp.where(g.base_vcode <= 0, F32(0), jnp.maximum(v, F32(1)))
-        vc, tc = steer_codes(pos[1:], theta[1:], dest, v, jnp.broadcast_to(g.slow_deg, (f - 1,)), g.turn_scale)
+        slow = jnp.broadcast_to(g.slow_deg, (f - 1,))
+        vc, tc = steer_codes(pos[1:], theta[1:], dest, v, slow, g.turn_scale)
         vc = jnp.where(v <= 0, 0, vc)  # a zero speed gain: stay put (the idle baseline)
         dec = jnp.concatenate([jnp.array([[0, 7]], I32), jnp.stack([vc, tc], -1).astype(I32)], 0)
         return dec, (phase0, jnp.asarray(True))

@@ -109,7 +109,9 @@ def stepper(mission: Any) -> Any:
 
 
 def _stack(rows: list[Any]) -> Any:
-    return jax.device_get(jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *rows))
+    """Rows of states stacked on the host (a device-side stack of thousands of operands compiles slowly)."""
+    rows = jax.device_get(rows)
+    return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *rows)
 
 
 def replay(mission: Any, rec: dict[str, Any], dec: np.ndarray) -> Any:

@@ -31,6 +31,9 @@ Rules (``ProcessControlRules``: ``ScoreCalculationHandler``, ``GameOverHandler``
 HtMissionVariables: ``"Ball0InHole"`` .. ``"Ball5InHole"``, C# ints boxed in the Hashtable, so a strategy sees
 "0" / "1". :meth:`Match1V1Moving.public_info` gives them as a (6,) int32 array.
 
+Exceptions: none of the original's step throws in this mission (no ``can_abort``; no exception in the
+recorded runs).
+
 Measure: balls in holes (0..6), plus a tie-break in [0, 1): the fraction of the match left when the last ball
 went in (``lasttime``, the original's "Last Goal time"), so a faster team ranks higher at the same count.
 """
@@ -61,7 +64,8 @@ def hole_positions(radius: int = MOVING_CIRCLE_RADIUS) -> np.ndarray:
     out = np.zeros((NUM_BALLS, 2), np.float32)
     for i in range(1, 4):
         for j in range(1, i + 1):
-            out[i * (i - 1) // 2 + j - 1] = (-(i * 3 - 3) * radius, -(i - 1) * 2 * radius + 4 * (j - 1) * radius)
+            out[i * (i - 1) // 2 + j - 1] = (-(i * 3 - 3) * radius,
+                                             -(i - 1) * 2 * radius + 4 * (j - 1) * radius)
     return out
 
 
@@ -71,7 +75,8 @@ def ball_start_positions(ball_radius: int) -> np.ndarray:
     r = ball_radius
     for i in range(1, 4):
         for j in range(1, i + 1):
-            out[(i - 1) * i // 2 + j - 1] = (np.float32(160) * np.float32(i + 3), -r * (i - 1) * 2 + (j - 1) * r * 4)
+            out[(i - 1) * i // 2 + j - 1] = (np.float32(160) * np.float32(i + 3),
+                                             -r * (i - 1) * 2 + (j - 1) * r * 4)
     return out
 
 
@@ -171,7 +176,8 @@ class Match1V1Moving(Mission):
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()
-        s["balls"] = [{"radius": r, "color": "#ffc0cb", "label": f"ball {k}"} for k, r in enumerate(self.ball_radii)]
+        s["balls"] = [{"radius": r, "color": "#ffc0cb", "label": f"ball {k}"}
+                      for k, r in enumerate(self.ball_radii)]
         s["zones"] = [{"kind": "circle", "center": [float(x), float(z)], "radius": 22.0, "label": f"hole {k}",
                        "color": "#9fc5e8"} for k, (x, z) in enumerate(self.holes)]
         return s

@@ -31,8 +31,8 @@ Rules (``ProcessControlRules``: ``CooperationHandler``, ``GameOverHandler``, ``U
   4, and the mission is completed. A ball pushed back to the right goes back to the task of its compartment
   (never to task 1); a stage that was passed without both flags can still score later, when the ball is left of
   its wall with both flags set.
-- ``Para.Score`` = the sum of the stage scores; ``RemainingMsWhenScored{Score}`` = RemainingCycles * ms every
-  cycle at that score.
+- ``Para.Score`` = the sum of the stage scores; ``RemainingMsWhenScored{Score}`` = RemainingCycles * ms, refreshed
+  every cycle at that score (so it ends as the time left when the match ended at that score).
 - Game over at ``RemainingCycles <= 0`` or once completed: ``IsRunning`` false. Its ``MessageBox.Show`` is a
   plain dialog, not ``MissionMessageBox``: no ``IsPauseNeeded``, the tails keep their angles.
 
@@ -41,8 +41,12 @@ they read "false" (lower case, strings set by ``ResetInternalVariables``) and "1
 ``bool.ToString()``, "False" / "True", and the task number. :meth:`TwoFishPushBallViaChannel.public_info` gives
 the flags as (4, 2) bool [stage, fish] and the task as an int32.
 
-Measure: the score (stages, 0..4) plus a tie-break in [0, 1): the fraction of the match left when that score
-was reached (``RemainingMsWhenScored``, what the original's final message reports).
+Exceptions: none of the original's step throws in this mission (no ``can_abort``; no exception in the
+recorded runs).
+
+Measure: the score (stages, 0..4) plus a tie-break in [0, 1) when it is above 0: the fraction of the match left
+at the end (``RemainingMsWhenScored{Score}``, what the original's final message reports; 0 at a time-out), so
+finishing early ranks higher.
 """
 
 from __future__ import annotations
@@ -133,7 +137,8 @@ class TwoFishPushBallViaChannel(Mission):
         pos = np.array([[x, fd.bottom - 16 * g.body_width], [x, fd.bottom - 6 * g.body_width]], np.float32)
         theta = jax.random.randint(key, (2,), 0, 360, I32).astype(F32) * DEG_TO_RAD_F
         ball = np.array([[fd.right - self.params.ball_radius, 0]], np.float32)
-        return self.initial_state(pos, theta, ChannelRules.start(), ball, init_phase=np.array(INIT_PHASE, np.float32))
+        return self.initial_state(pos, theta, ChannelRules.start(), ball,
+                                  init_phase=np.array(INIT_PHASE, np.float32))
 
     def apply_rules(self, state: MatchState) -> MatchState:
         """``CooperationHandler`` then ``GameOverHandler`` (see the module docstring)."""
@@ -154,8 +159,8 @@ class TwoFishPushBallViaChannel(Mission):
         scored = r.remaining_ms_scored
         scored = where((jnp.arange(STAGES) == total - 1) & (total >= 1), rem_ms, scored).astype(I32)
         completed = completed | (state.remaining_cycles <= 0)
-        r = r.replace(touched=touched, task=task.astype(I32), stage_score=score.astype(I32), completed=completed,
-                      remaining_ms_scored=scored, updated=jnp.ones((), bool))
+        r = r.replace(touched=touched, task=task.astype(I32), stage_score=score.astype(I32),
+                      completed=completed, remaining_ms_scored=scored, updated=jnp.ones((), bool))
         return state.replace(rules=r, scores=total[None], done=state.done | completed)
 
     # ---------------------------------------------------------------------------------- what others read
@@ -178,7 +183,7 @@ class TwoFishPushBallViaChannel(Mission):
         return jnp.asarray(t, bool), jnp.asarray(int(variables["ExecutingTaskNo"]), I32)
 
     def measure(self, state: MatchState) -> jax.Array:
-        """(1,) float32 stages scored + the fraction of the match left when that score was reached."""
+        """(1,) float32 stages scored + the fraction of the match left at the end (``RemainingMsWhenScored``)."""
         r = state.rules
         total = jnp.sum(r.stage_score)
         ms = r.remaining_ms_scored[jnp.clip(total - 1, 0, STAGES - 1)]

@@ -48,6 +48,9 @@ HtMissionVariables: ``"IsYellowFish2Caught"``, ``"IsYellowFish3Caught"``, ``"IsY
 1-3) and ``"IsRedFish2Caught"`` .. ``"IsRedFish4Caught"`` (slot 0's), C# ints: "0" / "1".
 :meth:`MatchTransfer.public_info` gives them as a (2, 3) int32 array by slot.
 
+Exceptions: none of the original's step throws in this mission (no ``can_abort``; no exception in the
+recorded runs).
+
 Measure per slot: catches (its score), plus a tie-break in [0, 0.5) when it caught any: 0.5 x the fraction of a
 half left at its last catch, so equal catches rank by the original's ``ltime``/``rtime`` rule.
 """
@@ -172,8 +175,8 @@ class MatchTransfer(Mission):
             return pos, gpos, gth, ffl, caught, scores, catch_ms, shown | new
 
         r = state.rules
-        init = (state.fish.pos, c.polygon_pos, c.polygon_theta, c.fish_fish, r.caught, state.scores, r.catch_ms,
-                jnp.zeros((), bool))
+        init = (state.fish.pos, c.polygon_pos, c.polygon_theta, c.fish_fish, r.caught, state.scores,
+                r.catch_ms, jnp.zeros((), bool))
         pos, gpos, gth, ffl, caught, scores, catch_ms, shown = jax.lax.fori_loop(1, PREY + 1, body, init)
         half = state.total_seconds * 1000 // ms // 2
         rem = where(~ex & (scores[0] == PREY), half,

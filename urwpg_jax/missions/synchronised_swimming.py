@@ -28,6 +28,9 @@ The original never sets ``IsRunning`` false (its server stops once the clock is 
 (``done``) when the clock reaches 0, with the tails straightened as the original's ``Draw`` does under the
 message box (recorded in mission_synchro_600). ``Para.Score`` is -1 (not shown). No HtMissionVariables.
 
+Exceptions: none of the original's step throws in this mission (no ``can_abort``; no exception in the
+recorded runs).
+
 Measure (ours; the original's routine is judged by referees): "clean swimming", the fraction of the fish-cycles
 of fish 1-9 in which the fish swam (``VelocityMmPs`` >= 50 mm/s) without touching another fish or the wall
 (no ``FISH_FISH``/``FISH_POOL`` this cycle). A team that holds a formation in motion scores near 1, an idle or
@@ -124,8 +127,8 @@ class MatchSynchronisedSwimming(Mission):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not isinstance(self.server_drive, bool):
-            raise ValueError(f"{self.name}: server_drive={self.server_drive!r} must be True (the server drives "
-                             "fish 0 at random, as the original) or False (fish 0 follows its strategy)")
+            raise ValueError(f"{self.name}: server_drive={self.server_drive!r} must be True (the server "
+                             "drives fish 0 at random, as the original) or False (fish 0 follows its strategy)")
 
     def placement_bounds(self) -> tuple[int, int, int, int]:
         """(minX, maxX, minZ, maxZ) [mm] of the random placement (maxima exclusive)."""
