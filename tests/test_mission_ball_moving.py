@@ -13,13 +13,15 @@ Pool (3000 x 2000, +Z down), balls at kick-off and their holes (ball k scores in
 
 from __future__ import annotations
 
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+
 import _m2_replay as R
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import urwpg_jax  # noqa: F401  (XLA flags before jax)
+import strategies
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.ball_moving import Match1V1Moving, hole_positions
 from urwpg_jax.testing import check_mission
@@ -157,3 +159,31 @@ def test_ball_moving__scene_draws_the_holes(mission):
     sc = mission.scene()
     assert [b["radius"] for b in sc["balls"]] == [58] * 6
     assert [z["center"] for z in sc["zones"]] == hole_positions().tolist()
+
+
+# ------------------------------------------------------------------------------------------- strategies
+def test_demo__twin_and_policy_play_the_same_match(bare):
+    """The official sample (the bare template: every fish V0/T0): IStrategy twin and JAX policy agree."""
+    from urwpg_jax.commands import compat
+
+    assert strategies.demo_for("ball_moving") == "demo_ball_moving"
+    assert strategies.istrategy("demo_ball_moving")().GetTeamName() == "水中搬运 Test Team"
+    report = compat.check("demo_ball_moving", mission=bare, seeds=(0,), cycles=30)
+    assert report.identical, str(report)
+
+
+def test_parametric__puts_balls_in_holes(mission):
+    """hole_pusher with its default gains gets balls into holes in a 60-s match (noise off); the same policy
+    with every speed gain 0 (doing nothing) gets none."""
+    from strategies import hole_pusher
+
+    assert strategies.parametric_for("ball_moving") == "hole_pusher"
+    pol = strategies.get("hole_pusher", mission=mission)
+    lo, hi = hole_pusher.bounds()
+    assert all(bool(a <= d <= b) for a, d, b in zip(jax.tree_util.tree_leaves(lo), jax.tree_util.tree_leaves(
+        pol.default_params), jax.tree_util.tree_leaves(hi), strict=True))
+    key = jax.random.key(0)
+    act = R.play(mission, (pol,), (pol.default_params,), key, 600)
+    idle = R.play(mission, (pol,), (hole_pusher.idle_gains(),), key, 600)
+    got = [float(mission.measure(jax.tree_util.tree_map(lambda a: a[-1], t))[0]) for t in (act, idle)]
+    assert got[1] == 0 and got[0] >= 1, got

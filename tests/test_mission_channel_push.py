@@ -14,13 +14,14 @@ right edge must pass x = 600 (stage 1), -75 (stage 2), -750 (stage 3) and -1350 
 
 from __future__ import annotations
 
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+
 import _m2_replay as R
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import urwpg_jax  # noqa: F401  (XLA flags before jax)
 import strategies
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.channel_push import DEG_TO_RAD_F, TwoFishPushBallViaChannel

@@ -11,13 +11,14 @@ Pool 4500 x 3000 (+Z down); three 400 x 400 squares at x = 0; first half (slot 0
 
 from __future__ import annotations
 
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+
 import _m2_replay as R
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import urwpg_jax  # noqa: F401  (XLA flags before jax)
 import strategies
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.survival import MatchTransfer
