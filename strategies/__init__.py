@@ -25,20 +25,28 @@ from urwpg_jax.params import FieldGeometry
 from urwpg_jax.policy import Policy
 
 from . import (
+    channel_pusher,
     demo_1v1,
     demo_3v3,
     demo_5v5,
+    demo_ball_moving,
     demo_ball_race,
+    demo_channel_push,
     demo_rainbow_ball_race,
     demo_relay,
     demo_snooker,
+    demo_survival,
+    demo_synchronised_swimming,
     dribbler,
+    hole_pusher,
     obstacle_racer,
     pocket_pusher,
     pocketer,
     relay_runner,
     rescuer,
     striker,
+    survival_hunter,
+    synchro_formation,
 )
 
 WATER_POLO = ("match1v1", "match3v3", "match5v5")
@@ -168,6 +176,22 @@ register(pocketer.NAME, _made(pocketer.make_policy), None, missions=("snooker",)
 register(demo_relay.NAME, _constant(demo_relay.POLICY), demo_relay, missions=("relay",), role="demo")
 register(relay_runner.NAME, _made(relay_runner.make_policy), None, missions=("relay",), role="parametric")
 register(dribbler.NAME, _made(dribbler.make_policy), None, missions=("obstacle_dribble",), role="parametric")
+# 生存挑战, 水中搬运, 协作过孔, 花样游泳 (their official samples are the bare template: every fish V0/T0)
+register(demo_survival.NAME, _constant(demo_survival.POLICY), demo_survival, missions=("survival",), role="demo")
+register(survival_hunter.NAME, lambda mission, field: survival_hunter.make_policy(field), None,
+         missions=("survival",), role="parametric")
+register(demo_ball_moving.NAME, _constant(demo_ball_moving.POLICY), demo_ball_moving, missions=("ball_moving",),
+         role="demo")
+register(hole_pusher.NAME, lambda mission, field: hole_pusher.make_policy(mission), None, missions=("ball_moving",),
+         role="parametric")
+register(demo_channel_push.NAME, _constant(demo_channel_push.POLICY), demo_channel_push,
+         missions=("channel_push",), role="demo")
+register(channel_pusher.NAME, lambda mission, field: channel_pusher.make_policy(mission), None,
+         missions=("channel_push",), role="parametric")
+register(demo_synchronised_swimming.NAME, _constant(demo_synchronised_swimming.POLICY), demo_synchronised_swimming,
+         missions=("synchronised_swimming",), role="demo")
+register(synchro_formation.NAME, lambda mission, field: synchro_formation.make_policy(mission), None,
+         missions=("synchronised_swimming",), role="parametric")
 
 
 def provider() -> Any:

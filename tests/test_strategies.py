@@ -65,7 +65,7 @@ def test_registry__names_get_and_istrategy() -> None:
 
 def test_registry__unknown_name_lists_the_known_ones() -> None:
     """An unknown name is refused with the list of built-in names."""
-    with pytest.raises(KeyError, match="demo_1v1, demo_3v3, demo_5v5"):
+    with pytest.raises(KeyError, match="demo_1v1, demo_3v3, demo_5v5, .*striker"):
         strategies.get("demo_7v7")
 
 

@@ -210,7 +210,8 @@ def check(strategy: Any, policy: Any = None, *, mission: Any = "match3v3", oppon
       strategy: a strategy file, a built-in name, or a strategy class (then give ``policy``).
       policy: the twin (a Policy, a function returning one, or a ``module:attr`` spec); None: see the module
       doc. mission: a mission name or object. opponent / opponent_policy: the other team (default: the same
-      pair). seeds: match seeds. cycles: N cycles compared per seed. noise, physics: as ``Match``.
+      pair; a one-team mission has none). seeds: match seeds. cycles: N cycles compared per seed. noise, physics:
+      as ``Match``.
       atol: tolerance on float fields [their units]; integers, flags and decisions compare exactly.
       cycle_timeout: seconds a C# strategy's GetDecision may take (None: 10 s).
     Returns: a :class:`CompatReport` (``.identical``, ``.difference``).

@@ -11,22 +11,27 @@ import dataclasses
 from typing import Any
 
 from ..params import Params
+from .ball_moving import Match1V1Moving
 from .ball_race import BallRace
 from .base import MATCH_MINUTES, Mission, line_up
-from .rainbow_ball_race import RainbowBallRace
-from .rescue import Rescue
+from .channel_push import TwoFishPushBallViaChannel
 from .match1v1 import Match1V1
 from .match3v3 import Match3V3
 from .match5v5 import Match5V5
 from .obstacle_dribble import ObstacleDribble
 from .obstacle_race import ObstacleRace
+from .rainbow_ball_race import RainbowBallRace
 from .relay import Relay
+from .rescue import Rescue
 from .snooker import Snooker
+from .survival import MatchTransfer
+from .synchronised_swimming import MatchSynchronisedSwimming
 from .water_polo import WaterPoloMission
 
-__all__ = ["BallRace", "Match1V1", "Match3V3", "Match5V5", "Mission", "MissionInfo", "ObstacleDribble",
-           "ObstacleRace", "RainbowBallRace", "Relay", "Rescue", "Snooker", "WaterPoloMission", "info", "line_up",
-           "make", "names", "register", "resolve_name"]
+__all__ = ["BallRace", "Match1V1", "Match1V1Moving", "Match3V3", "Match5V5", "MatchSynchronisedSwimming",
+           "MatchTransfer", "Mission", "MissionInfo", "ObstacleDribble", "ObstacleRace", "RainbowBallRace", "Relay",
+           "Rescue", "Snooker", "TwoFishPushBallViaChannel", "WaterPoloMission", "info", "line_up", "make", "names",
+           "register", "resolve_name"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,10 +139,16 @@ def make(name: str, *, params: Params | None = None, noise: bool | None = None, 
 register("match1v1", Match1V1, fish_per_team=1, num_balls=1)
 register("match3v3", Match3V3, fish_per_team=3, num_balls=1)
 register("match5v5", Match5V5, fish_per_team=5, num_balls=1)
-register("ball_race", BallRace, fish_per_team=2, num_balls=9)
-register("rainbow_ball_race", RainbowBallRace, fish_per_team=2, num_balls=9)
-register("rescue", Rescue, fish_per_team=2, num_balls=2)
-register("obstacle_race", ObstacleRace, fish_per_team=1, num_balls=2, num_teams=1)
-register("snooker", Snooker, fish_per_team=1, num_balls=10, num_teams=1)
-register("relay", Relay, fish_per_team=2, num_balls=1, num_teams=1)
-register("obstacle_dribble", ObstacleDribble, fish_per_team=1, num_balls=1, num_teams=1)
+register("ball_race", BallRace, fish_per_team=2, num_balls=9)  # 抢球大作战
+register("rainbow_ball_race", RainbowBallRace, fish_per_team=2, num_balls=9)  # 抢球博弈
+register("survival", MatchTransfer, fish_per_team=4, num_balls=0)  # 生存挑战
+register("rescue", Rescue, fish_per_team=2, num_balls=2)  # 急速救援
+register("obstacle_race", ObstacleRace, fish_per_team=1, num_balls=2, num_teams=1)  # 障碍越野
+register("ball_moving", Match1V1Moving, fish_per_team=2, num_balls=6, num_teams=1)  # 水中搬运
+register("snooker", Snooker, fish_per_team=1, num_balls=10, num_teams=1)  # 水球斯诺克
+register("channel_push", TwoFishPushBallViaChannel, fish_per_team=2, num_balls=1, num_teams=1)  # 协作过孔
+register("synchronised_swimming", MatchSynchronisedSwimming, fish_per_team=10, num_balls=0,  # 花样游泳
+         num_teams=1)
+register("relay", Relay, fish_per_team=2, num_balls=1, num_teams=1)  # 带球接力
+register("obstacle_dribble", ObstacleDribble, fish_per_team=1, num_balls=1, num_teams=1)  # 带球避障
+

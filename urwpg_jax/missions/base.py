@@ -32,6 +32,9 @@ from ..state import F32, I32, BallState, Contacts, FishState
 
 MATCH_MINUTES: tuple[int, ...] = (10, 5, 3, 1)  # the original's UI choices (cmbCompetitionTime)
 
+# Team colours of the original (ResetColorFishAndId): TeamsRef[0] red, TeamsRef[1] yellow.
+TEAM_COLORS: tuple[str, str] = ("#ff0000", "#ffff00")
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Mission(abc.ABC):
     """A mission (``IMission``): static description plus pure ``init``/``step``/``apply_rules``.
