@@ -9,8 +9,9 @@ What a plug-in provides (see each method): :meth:`Mission.init` (``SetMission``)
 (``ProcessControlRules``), and where the mission departs from the defaults :meth:`Mission.set_decisions`
 (``SetDecisionsToFishes``), :attr:`Mission.obstacles`, :attr:`Mission.ball_radii`,
 :meth:`Mission.mission_variables` (``HtMissionVariables``), :meth:`Mission.public_info` (the same for JAX
-policies), :meth:`Mission.measure` (its result), :meth:`Mission.scene` (what to draw) and
-:meth:`Mission.place` (start from a given placement).
+policies), :meth:`Mission.measure` (its result), :meth:`Mission.scene` (what to draw),
+:meth:`Mission.place` (start from a given placement), and for learned policies :meth:`Mission.policy_targets`
+and :meth:`Mission.policy_features` (with ``feature_version``).
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ class Mission(abc.ABC):
     menu_name: ClassVar[str] = ""
     default_field: ClassVar[FieldGeometry] = FIELD_3000
     measure_name: ClassVar[str] = "score"
+    feature_version: ClassVar[int] = 0  # of this mission's policy_targets / policy_features overrides
     can_abort: ClassVar[bool] = False  # the original's step can throw in this mission (engine docstring)
 
     def __post_init__(self) -> None:
@@ -144,6 +146,24 @@ class Mission(abc.ABC):
         """(T,) float32 in [-1, 1]: a dense sign of progress per slot in this state, for shaped search losses
         (averaged over a match; e.g. the ball's advance towards the goal a team attacks). Default: 0."""
         return jnp.zeros((self.num_teams,), F32)
+
+    def policy_targets(self, obs: Any) -> jax.Array:
+        """(K, 2) float32 [mm] world points of interest for learned policies, from one team's observation
+        (``obs``: :class:`urwpg_jax.observe.Observation`): goals, holes, gates. Default
+        (:func:`urwpg_jax.features.default_targets`): the attacked and the own goal mouth when the pool has
+        goals, then the scene's zone and obstacle centres. Override it (and bump ``feature_version``) to give
+        policies the mission's real targets."""
+        from ..features import default_targets  # noqa: PLC0415
+
+        return default_targets(self, obs)
+
+    def policy_features(self, obs: Any) -> Any:
+        """The :class:`urwpg_jax.features.PolicyFeatures` learned policies see (per-fish egocentric columns
+        and aim anchors), from one team's observation. Default: the generic columns of
+        :mod:`urwpg_jax.features` with :meth:`policy_targets`; bump ``feature_version`` when overriding."""
+        from ..features import default_policy_features  # noqa: PLC0415
+
+        return default_policy_features(self, obs)
 
     def scene(self) -> dict[str, Any]:
         """Static drawing description (field, goal blocks, balls by radius and colour, obstacles, zones,

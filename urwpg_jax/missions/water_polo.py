@@ -25,6 +25,8 @@ class WaterPoloMission(Mission):
     """
 
     rule_config: RuleConfig = RuleConfig()
+    feature_version = 1  # policy_targets: the attacked goal's centre and posts, the own goal's centre
+
 
     @abc.abstractmethod
     def layouts(self) -> Layouts:
@@ -44,6 +46,20 @@ class WaterPoloMission(Mission):
 
     def mission_variables(self, state: MatchState) -> dict[str, str]:
         return {"CompetitionPeriod": str(int(state.period))}
+
+    def policy_targets(self, obs: Any) -> jax.Array:
+        """(4, 2) [mm] for learned policies: the centre of the goal line the team attacks, that goal's two
+        posts (the goal blocks' inner mouth corners, upper then lower), the centre of the own goal line."""
+        fd = self.field
+        blocks = fd.goal_blocks_array()  # left-top, left-bottom, right-top, right-bottom; [1]: mouth corner
+        lx = jnp.float32(fd.length_x / 2)
+        right = obs.is_left  # the LEFT team attacks the right goal
+        top = jnp.where(right, blocks[2, 1], blocks[0, 1])
+        bottom = jnp.where(right, blocks[3, 1], blocks[1, 1])
+        side = jnp.where(right, jnp.float32(1), jnp.float32(-1))
+        zero = jnp.float32(0)
+        return jnp.stack([jnp.stack([side * lx, zero]), top, bottom, jnp.stack([-side * lx, zero])]).astype(
+            jnp.float32)
 
     def progress(self, state: MatchState) -> jax.Array:
         """Ball advance per slot: ball 0's x towards the goal the slot attacks over half the pool length, in
