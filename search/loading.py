@@ -6,6 +6,10 @@ Specs:
   ``striker@runs/x/best.json``  the same with the base strategy given explicitly;
   aliases: ``demo`` is the mission's official sample strategy (``demo_3v3`` for match3v3), ``parametric`` its
   tunable baseline (``striker`` in water polo);
+  ``runs/r1/policy.npz``         a learned policy written by ``urwpg train`` (``strategies.learned``);
+  ``mlp@runs/r1/best.npz``      the same with its family given explicitly (checked against the file);
+  ``mlp``, ``mlp-pose``         an untrained network of that family (seed-0 initial weights, the default
+                                architecture; a baseline and the start of training);
   ``tuned=runs/x/mean.json``    any of the above with a display label (for tournament tables).
 """
 
@@ -128,6 +132,9 @@ def gain_bounds(name: str, policy: Any) -> tuple[Any, Any]:
 
 def gain_space(name: str, field: Any = None, mission: Any = None) -> GainSpace:
     """The :class:`GainSpace` of registered strategy ``name`` (defaults and bounds from the strategy)."""
+    if name in learned_families():
+        raise ValueError(f"'{name}' is a learned policy: train it with urwpg train (tune searches the gains "
+                         "of a parametric strategy)")
     policy = get_policy(name, field, mission=mission)
     lower, upper = gain_bounds(resolve_name(name, mission=mission), policy)
     return GainSpace.from_pytrees(policy.default_params, lower, upper)
@@ -163,10 +170,12 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     base, path = None, None
     if "@" in rest:
         base, path = rest.split("@", 1)
-    elif rest.endswith(".json") or os.path.sep in rest or os.path.isfile(rest):
+    elif rest.endswith((".json", ".npz")) or os.path.sep in rest or os.path.isfile(rest):
         path = rest
     else:
         base = rest
+    if (path is not None and path.endswith(".npz")) or (path is None and base in learned_families()):
+        return _load_learned(spec, label, base, path, mission)
     if path is None:
         base = resolve_name(base, fish_per_team, mission)
         policy = get_policy(base, field, mission=mission)
@@ -183,6 +192,33 @@ def load_strategy(spec: str, field: Any = None, fish_per_team: int | None = None
     policy = get_policy(base, field, mission=mission)
     params = load_params(base, doc["gains"], what=f"tuned gains file {path}", field=field, mission=mission)
     return Contestant(label=label or f"{base}@{path}", base=base, policy=policy, params=params, spec=spec)
+
+
+def learned_families() -> tuple[str, ...]:
+    """The learned policy families (``strategies.learned.FAMILIES``)."""
+    from strategies.learned import FAMILIES
+
+    return FAMILIES
+
+
+def _load_learned(spec: str, label: str | None, family: str | None, path: str | None,
+                  mission: Any) -> Contestant:
+    """A learned policy: from a policy file, or an untrained network of ``family`` when ``path`` is None."""
+    from strategies.learned import Architecture, learned, load_policy
+
+    if mission is None:
+        raise ValueError(f"strategy spec '{spec}': a learned policy needs its mission (its features come "
+                         "from it)")
+    if path is None:
+        ls = learned(Architecture(family=family), mission)
+        return Contestant(label=label or family, base=family, policy=ls.policy,
+                          params=ls.policy.default_params, spec=spec)
+    if family is not None and family not in learned_families():
+        raise ValueError(f"strategy spec '{spec}': {family!r} is not a learned policy family "
+                         f"({', '.join(learned_families())}); a .npz file is a learned policy")
+    ls, flat, _ = load_policy(path, mission, family=family)
+    return Contestant(label=label or f"{ls.arch.family}@{path}", base=ls.arch.family, policy=ls.policy,
+                      params=ls.params(flat), spec=spec)
 
 
 def policy_from_file(path: str, field: Any = None) -> Any:

@@ -1,21 +1,23 @@
 """The search's strategy specs as a :class:`urwpg_jax.plugins.StrategyProvider`: any spec
 :func:`search.loading.load_strategy` resolves (built-in names, the aliases ``demo``/``parametric``, tuned
-gains files ``runs/x/mean.json`` or ``striker@runs/x/best.json``) plays in the reference adapter as its
-JAX policy (:class:`urwpg_jax.reference.policy_strategy.PolicyStrategy`), bound to the mission it is handed."""
+gains files ``runs/x/mean.json`` or ``striker@runs/x/best.json``, learned policies ``runs/r1/policy.npz``)
+plays in the reference adapter as its JAX policy
+(:class:`urwpg_jax.reference.policy_strategy.PolicyStrategy`), bound to the mission it is handed."""
 
 from __future__ import annotations
 
 import os
 from typing import Any
 
-from .loading import ALIASES, load_strategy, strategy_names
+from .loading import ALIASES, learned_families, load_strategy, strategy_names
 
 
 def _is_search_spec(spec: str) -> bool:
     s = spec.strip()
     if "=" in s and not os.path.exists(s):  # label=spec
         s = s.split("=", 1)[1]
-    return s.endswith(".json") or "@" in s or s in ALIASES or s in strategy_names()
+    return (s.endswith((".json", ".npz")) or "@" in s or s in ALIASES or s in strategy_names()
+            or s in learned_families())
 
 
 class SearchProvider:

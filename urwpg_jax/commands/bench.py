@@ -53,7 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         nargs=2,
         default=["striker", "striker"],
         metavar=("SLOT0", "SLOT1"),
-        help="built-in strategy names (strategies.names())",
+        help="built-in strategy names (strategies.names()) or learned policies (mlp, mlp-pose, a .npz)",
     )
     p.add_argument("--batch", type=int, nargs="+", default=list(DEFAULT_BATCHES), help="batch sizes B")
     p.add_argument("--cycles", type=int, default=200, help="cycles T per rollout (from kick-off)")
@@ -168,15 +168,29 @@ def _mission(args: argparse.Namespace) -> Any:
 
 
 def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
+    """The two slots' policies: built-in names, or any strategy spec the search loads (a learned policy family
+    such as ``mlp`` or a policy / tuned gains file), whose parameters become the policy's defaults."""
+    import dataclasses
+
     import strategies
 
     known = strategies.names()
+    out = []
     for n in names:
-        if n not in known:
-            raise ValueError(f"--strategies: unknown strategy {n!r}; built-in strategies: {', '.join(known)}")
-    return strategies.get(names[0], field=mission.params.field), strategies.get(
-        names[1], field=mission.params.field
-    )
+        if n in known:
+            out.append(strategies.get(n, field=mission.params.field))
+            continue
+        try:
+            from search.loading import load_strategy
+
+            c = load_strategy(n, mission=mission)
+        except (ImportError, ValueError, FileNotFoundError) as exc:
+            raise ValueError(f"--strategies: unknown strategy {n!r} ({exc}); built-in strategies: "
+                             f"{', '.join(known)}, or a learned policy (mlp, mlp-pose, runs/NAME/policy.npz)"
+                             ) from exc
+        out.append(c.policy if c.params is c.policy.default_params else
+                   dataclasses.replace(c.policy, default_params=c.params))
+    return out[0], out[1]
 
 
 def _cpu_seconds() -> float:

@@ -8,7 +8,9 @@ first cycle and field that differ are reported (exit code 1), else "identical fo
 
 The twin: ``--policy module:attr`` or ``--policy path/to/file.py:attr``, where ``attr`` is a
 :class:`~urwpg_jax.policy.Policy` or a function returning one. Without ``--policy``: for a built-in strategy
-name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``.
+name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``;
+for a tuned gains file or a learned policy file (``runs/t1/mean.json``, ``runs/r1/policy.npz``,
+``BASE@FILE``), the policy with the file's parameters, as the installed strategy providers load it.
 """
 
 from __future__ import annotations
@@ -131,6 +133,13 @@ def resolve_twin(strategy: Any, policy: Any, field: Any, mission: Any = None) ->
         return _load_policy_spec(policy) if isinstance(policy, str) else _as_policy(policy, "policy")
     if isinstance(strategy, (str, os.PathLike)):
         s = os.fspath(strategy)
+        if s.endswith((".json", ".npz")) or "@" in s:  # a tuned or learned file: the policy with its params
+            from ..reference.loader import load_strategy
+
+            obj = load_strategy(s)
+            if callable(getattr(obj, "bind", None)):
+                pol, params = obj.bind(mission)
+                return dataclasses.replace(pol, default_params=params)
         if s.endswith(".py") or os.sep in s:
             from ..reference.loader import load_module
 

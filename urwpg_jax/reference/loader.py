@@ -133,7 +133,7 @@ def load_strategy(spec: Any) -> IStrategy:
         return instantiate(spec)
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
-        if s.endswith(".py") or (not s.endswith(".json") and "@" not in s
+        if s.endswith(".py") or (not s.endswith((".json", ".npz")) and "@" not in s
                                  and (os.sep in s or Path(s).is_file())):
             return load_file(s)
         obj = _provided(s)
@@ -143,7 +143,7 @@ def load_strategy(spec: Any) -> IStrategy:
         raise StrategyLoadError(
             f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy) nor a strategy the "
             f"installed packages know (built-in names: {', '.join(names) if names else 'none available'}; tuned "
-            "gains: runs/NAME/mean.json or striker@runs/NAME/best.json)"
+            "gains: runs/NAME/mean.json or striker@runs/NAME/best.json; learned: runs/NAME/policy.npz)"
         )
     raise StrategyLoadError(f"cannot use a {type(spec).__name__} as a strategy; give an IStrategy object, a "
                             "strategy class, a .py path or a built-in name")

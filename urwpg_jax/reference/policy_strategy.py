@@ -111,6 +111,16 @@ class PolicyStrategy:
         self.params = policy.default_params if params is None else params
         self._decide = jax.jit(lambda p, o, k, s: policy.decide(p, o, k, s))
 
+    def bind(self, sim_mission: Any) -> tuple[Policy, Any]:
+        """(policy, params) this strategy plays in ``sim_mission`` (binding it now if it has a binder): what a
+        batch rollout needs to play the same strategy (``urwpg compat``, for tuned and learned files)."""
+        if self.policy is None:
+            assert self._binder is not None
+            policy, params, _ = self._binder(sim_mission)
+            self._bind(policy, params)
+        assert self.policy is not None
+        return self.policy, self.params
+
     def GetTeamName(self) -> str:  # noqa: N802 (the original's name)
         return self.name
 
