@@ -147,3 +147,52 @@ def tournament_heatmap(labels: list[str], score_share: np.ndarray, goal_diff: np
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def train_plots(history: list[dict[str, Any]], labels: list[str], path: str, solo: bool = False,
+                measure_name: str = "score") -> None:
+    """Learning curves of ``urwpg train`` (one PNG): the population's fitness (mean, and the band between min
+    and max), then per fixed opponent the centre's held-out win rate and goal difference (with its 95 %
+    interval); in a one-team mission the held-out measure. Curriculum promotions are marked."""
+    if not history:
+        return
+    plt = _pyplot()
+    gens = np.array([h["generation"] for h in history])
+    n_panels = 2 if solo else 3
+    fig, axes = plt.subplots(n_panels, 1, figsize=(8, 2.6 * n_panels), sharex=True)
+    ax = axes[0]
+    ax.fill_between(gens, [h["fitness_min"] for h in history], [h["fitness_max"] for h in history], alpha=0.2,
+                    label="population min..max")
+    ax.plot(gens, [h["fitness_mean"] for h in history], label="population mean")
+    ev_g = [h for h in history if h.get("eval")]
+    if ev_g:
+        ax.plot([h["generation"] for h in ev_g], [h["eval_fitness"] for h in ev_g], "k.-", ms=3,
+                label="centre, held-out")
+    ax.set_ylabel("fitness")
+    ax.legend(fontsize=7, loc="best")
+    for h in history:
+        if "promoted_to" in h:
+            for a in axes:
+                a.axvline(h["generation"], color="grey", ls=":", lw=0.8)
+    keys = ("goal_diff",) if solo else ("win_rate", "goal_diff")
+    names = {"win_rate": "held-out win rate", "goal_diff": f"held-out {measure_name}" if solo else
+             "held-out goal diff / match"}
+    for ax, key in zip(axes[1:], keys, strict=True):
+        for lab in labels:
+            pts = [(h["generation"], h["eval"][lab]) for h in ev_g if lab in h["eval"]]
+            if not pts:
+                continue
+            g = np.array([p[0] for p in pts])
+            v = np.array([p[1][key] for p in pts])
+            ax.plot(g, v, ".-", ms=3, label=lab)
+            if key == "goal_diff":
+                se = np.array([p[1].get("goal_diff_se", np.nan) for p in pts], np.float64)
+                ax.fill_between(g, v - 1.96 * se, v + 1.96 * se, alpha=0.15)
+        if key == "goal_diff" and not solo:
+            ax.axhline(0, color="grey", lw=0.6)
+        ax.set_ylabel(names[key])
+        ax.legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("generation")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
