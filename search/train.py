@@ -51,7 +51,7 @@ import numpy as np
 
 from .es import ESSettings, Optimizer, candidates, centered_ranks, es_gradient, perturbations, sigma_at
 from .evaluate import match_keys
-from .gains import _atomic_write_text
+from .gains import _atomic_write_text, unique_labels
 from .train_eval import Evaluator, GenerationOutcome, GenerationPlan, Opponent
 from .tune import _append_jsonl, _json_default, _read_jsonl, _write_jsonl
 
@@ -117,6 +117,8 @@ class TrainSettings:
             raise ValueError("train: give at least one --opponent, or --league N for pure self-play")
         if self.curriculum and num_fixed < 1:
             raise ValueError("train: --curriculum needs the fixed opponents (--opponent, easiest first)")
+        if self.curriculum and self.eval_seeds < 1:
+            raise ValueError("train: --curriculum promotes on the held-out matches; give --eval-seeds >= 1")
 
     def as_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -265,7 +267,7 @@ def run_training(
             os.remove(paths["gens"])
     _atomic_write_text(paths["config"], json.dumps(config, indent=2, default=_json_default) + "\n")
 
-    labels = [c.label for c in opponents]
+    labels = unique_labels([c.label for c in opponents])
     bar = None
     if progress:
         from tqdm.auto import tqdm

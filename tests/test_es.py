@@ -58,6 +58,8 @@ def test_settings__bad_values_are_refused():
         TrainSettings(generations=1).validate(1, True)
     with pytest.raises(ValueError, match="at least one --opponent"):
         TrainSettings(generations=1).validate(0, False)
+    with pytest.raises(ValueError, match="eval-seeds"):
+        TrainSettings(generations=1, curriculum=True, eval_seeds=0).validate(2, False)
 
 
 # ------------------------------------------------------------------------------------------ a fake world
