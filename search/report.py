@@ -190,6 +190,8 @@ def train_plots(history: list[dict[str, Any]], labels: list[str], path: str, sol
                 ax.fill_between(g, v - 1.96 * se, v + 1.96 * se, alpha=0.15)
         if key == "goal_diff" and not solo:
             ax.axhline(0, color="grey", lw=0.6)
+        if key == "win_rate":
+            ax.set_ylim(-0.02, 1.02)
         ax.set_ylabel(names[key])
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("generation")

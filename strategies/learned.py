@@ -222,6 +222,8 @@ def _pose_decide(arch: Architecture, mission: Any) -> Any:
         direction = to_radians(get_angle_degree(dvec))
         mode = _argmax_first(out[:, a + 4 : a + 4 + len(MODES)])
         vcode = nn.to_code(out[:, a + 4 + len(MODES)])
+        # computed once for the three executors below (XLA would fuse a copy into each)
+        target, direction, mode, vcode = jax.lax.optimization_barrier((target, direction, mode, vcode))
         moved = jnp.sqrt((target[:, 0] - last[:, 0]) ** 2 + (target[:, 1] - last[:, 1]) ** 2) > F32(RESET_MM)
         times_in = jnp.where((mode != 0) | moved, I32(0), times)
         pv, pt, times_out = jax.vmap(

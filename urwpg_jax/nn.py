@@ -71,10 +71,13 @@ def mlp(params: dict[str, jax.Array], x: jax.Array, activation: str = "relu") ->
     n = len(params) // 2
     h = jnp.asarray(x, F32)
     for i in range(n):
-        h = dense(h, params[f"w{i}"], params[f"b{i}"])
+        # The barrier makes XLA compute each layer's input once: a dense layer reads every column of it in
+        # an elementwise chain, and XLA's fusion would otherwise recompute the previous layer inside each
+        # reader (measured: up to 10x the cost). Values are unchanged.
+        h = dense(jax.lax.optimization_barrier(h), params[f"w{i}"], params[f"b{i}"])
         if i < n - 1:
             h = activate(h, activation)
-    return h
+    return jax.lax.optimization_barrier(h)
 
 
 def to_code(o: jax.Array) -> jax.Array:
