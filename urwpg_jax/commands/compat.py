@@ -8,7 +8,9 @@ first cycle and field that differ are reported (exit code 1), else "identical fo
 
 The twin: ``--policy module:attr`` or ``--policy path/to/file.py:attr``, where ``attr`` is a
 :class:`~urwpg_jax.policy.Policy` or a function returning one. Without ``--policy``: for a built-in strategy
-name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``.
+name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``;
+for a tuned gains file or a learned policy file (``runs/t1/mean.json``, ``runs/r1/policy.npz``,
+``BASE@FILE``), the policy with the file's parameters, as the installed strategy providers load it.
 A C# strategy (a ``.cs`` file or a folder of them, run in Mono as in ``urwpg play``) needs ``--policy``.
 """
 
@@ -138,6 +140,13 @@ def resolve_twin(strategy: Any, policy: Any, field: Any, mission: Any = None) ->
         if is_csharp_spec(s):
             raise ValueError(f"{s} is a C# strategy, which holds no JAX twin; give its twin with --policy "
                              "module:attr (e.g. --policy strategies.demo_3v3:POLICY)")
+        if s.endswith((".json", ".npz")) or "@" in s:  # a tuned or learned file: the policy with its params
+            from ..reference.loader import load_strategy
+
+            obj = load_strategy(s)
+            if callable(getattr(obj, "bind", None)):
+                pol, params = obj.bind(mission)
+                return dataclasses.replace(pol, default_params=params)
         if s.endswith(".py") or os.sep in s:
             from ..reference.loader import load_module
 

@@ -145,7 +145,7 @@ def load_strategy(spec: Any, *, cycle_timeout: float | None = None) -> IStrategy
             from ..csharp.bridge import CSharpStrategy  # noqa: PLC0415
 
             return CSharpStrategy(s, cycle_timeout=cycle_timeout)
-        if s.endswith(".py") or (not s.endswith(".json") and "@" not in s
+        if s.endswith(".py") or (not s.endswith((".json", ".npz")) and "@" not in s
                                  and (os.sep in s or Path(s).is_file())):
             return load_file(s)
         obj = _provided(s)
@@ -156,7 +156,7 @@ def load_strategy(spec: Any, *, cycle_timeout: float | None = None) -> IStrategy
             f"{s!r} is neither a strategy file (path/to/strategy.py holding a class Strategy, or a C# "
             f"strategy: a .cs file or a folder of them) nor a strategy the installed packages know (built-in "
             f"names: {', '.join(names) if names else 'none available'}; tuned gains: runs/NAME/mean.json or "
-            "striker@runs/NAME/best.json)"
+            "striker@runs/NAME/best.json; learned: runs/NAME/policy.npz)"
         )
     raise StrategyLoadError(f"cannot use a {type(spec).__name__} as a strategy; give an IStrategy object, a "
                             "strategy class, a .py or .cs path or a built-in name")
