@@ -137,6 +137,45 @@ def rollout_scores(
     return np.concatenate([out.astype(np.float64), np.asarray(res.progress, np.float64)], axis=1)
 
 
+def play_chunk(mission: Any, contestants: Sequence[Contestant], slots: Sequence[np.ndarray], keys: Any,
+               num_cycles: int, ball_advance: bool = False) -> np.ndarray:
+    """One batched rollout call, the unit of work a backend runs (:mod:`search.backend`): match m plays
+    ``contestants[slots[s][m]]`` in strategy slot s.
+
+    Args: slots: one (B,) int array per slot (two in two-team missions, one in one-team missions). keys: (B,).
+    Returns: :func:`rollout_scores`' (B, S) results, (B, 2 S) with ``ball_advance``.
+    """
+    inputs = [slot_inputs(contestants, s) for s in slots]
+    pols, params = tuple(p for p, _ in inputs), tuple(x for _, x in inputs)
+    if ball_advance:
+        return rollout_scores(mission, pols, params, keys, num_cycles, ball_advance=True)
+    return rollout_scores(mission, pols, params, keys, num_cycles)
+
+
+# A chunk: (slots, keys, size) = one (B,) contestant index array per slot, (B,) keys, and how many of the B
+# matches count (the rest pad the last chunk to the common batch size).
+Chunk = tuple[tuple[np.ndarray, ...], Any, int]
+
+
+def run_chunks(mission: Any, contestants: Sequence[Contestant], chunks: Sequence[Chunk], num_cycles: int,
+               ball_advance: bool = False, progress: ProgressFn | None = None, backend: Any = None
+               ) -> list[np.ndarray]:
+    """Play every chunk (:func:`play_chunk`) and return their results in order.
+
+    ``backend`` None plays them here one after the other; a backend (:mod:`search.backend`, e.g. a Ray
+    cluster) may play them anywhere and in any order but returns the same arrays in the same order.
+    ``progress`` is called with each chunk's ``size`` when its result is in.
+    """
+    if backend is not None:
+        return backend.run_chunks(mission, contestants, chunks, num_cycles, ball_advance, progress)
+    out = []
+    for slots, keys, size in chunks:
+        out.append(play_chunk(mission, contestants, slots, keys, num_cycles, ball_advance))
+        if progress is not None:
+            progress(size)
+    return out
+
+
 def play(
     mission: Any,
     contestants: Sequence[Contestant],
@@ -147,6 +186,7 @@ def play(
     chunk: int | None = None,
     progress: ProgressFn | None = None,
     ball_advance: bool = False,
+    backend: Any = None,
 ) -> np.ndarray:
     """Play match m between ``contestants[a[m]]`` (slot 0) and ``contestants[b[m]]`` (slot 1).
 
@@ -154,6 +194,8 @@ def play(
       a, b: (B,) int contestant indices. keys: (B,) PRNG keys. num_cycles: cycles per match (100 ms each).
       chunk: matches per rollout call (None: all at once). The last chunk is padded to the same size so one
         compiled function serves every call. progress: called with the number of matches after each chunk.
+      backend: where the chunks run (:mod:`search.backend`; None: here, one after the other); with a
+        backend and no ``chunk``, the backend cuts the matches (``backend.default_chunk``).
     Returns:
       (B, 2) int goals by slot; with ``ball_advance`` (B, 4) float: goals, then the slots' mean ball advance
       (see :func:`rollout_scores`).
@@ -162,24 +204,18 @@ def play(
     n = a.shape[0]
     if n == 0:
         return np.zeros((0, 4 if ball_advance else 2), np.float64 if ball_advance else np.int64)
+    if not chunk and backend is not None:
+        chunk = backend.default_chunk(n)
     chunk = n if not chunk or chunk >= n else int(chunk)
     pad = (-n) % chunk
     if pad:  # repeat the last match; its result is dropped
         a, b = np.concatenate([a, np.repeat(a[-1:], pad)]), np.concatenate([b, np.repeat(b[-1:], pad)])
         keys = np.concatenate([np.asarray(keys), np.repeat(np.asarray(keys)[-1:], pad, axis=0)])
     keys = np.asarray(keys)
-    out = []
-    for start in range(0, n + pad, chunk):
-        sl = slice(start, start + chunk)
-        p0, x0 = slot_inputs(contestants, a[sl])
-        p1, x1 = slot_inputs(contestants, b[sl])
-        if ball_advance:
-            out.append(rollout_scores(mission, (p0, p1), (x0, x1), keys[sl], num_cycles, ball_advance=True))
-        else:
-            out.append(rollout_scores(mission, (p0, p1), (x0, x1), keys[sl], num_cycles))
-        if progress is not None:
-            progress(min(chunk, n - start))
-    return np.concatenate(out)[:n]
+    chunks = [((a[s:s + chunk], b[s:s + chunk]), keys[s:s + chunk], min(chunk, n - s))
+              for s in range(0, n + pad, chunk)]
+    return np.concatenate(run_chunks(mission, contestants, chunks, num_cycles, ball_advance, progress,
+                                     backend))[:n]
 
 
 # --------------------------------------------------------------------------------------------------- stats
@@ -265,6 +301,7 @@ class MatchEvaluator:
       num_cycles: cycles per match. seed: base seed of the match keys. chunk: matches per rollout call.
       progress: called with the number of matches played after each chunk.
       ball_advance: also measure the ball advance (records the trajectory; for a shaped loss).
+      backend: where the matches run (:mod:`search.backend`; None: in this process).
     """
 
     def __init__(
@@ -278,6 +315,7 @@ class MatchEvaluator:
         chunk: int | None = None,
         progress: ProgressFn | None = None,
         ball_advance: bool = False,
+        backend: Any = None,
     ) -> None:
         if not opponents:
             raise ValueError("tune: give at least one opponent (--opponent)")
@@ -288,6 +326,7 @@ class MatchEvaluator:
         self.mission, self.strategy, self.space = mission, strategy, space
         self.opponents, self.num_cycles, self.seed = list(opponents), int(num_cycles), int(seed)
         self.chunk, self.progress, self.ball_advance = chunk, progress, bool(ball_advance)
+        self.backend = backend
 
     def matches_per_candidate(self, num_seeds: int) -> int:
         return len(self.opponents) * num_seeds * 2
@@ -316,6 +355,7 @@ class MatchEvaluator:
             self.chunk,
             self.progress,
             ball_advance=self.ball_advance,
+            backend=self.backend,
         )
         own = np.where(side == 0, res[:, 0], res[:, 1]).reshape(p, -1)
         opp = np.where(side == 0, res[:, 1], res[:, 0]).reshape(p, -1)

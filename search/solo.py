@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .evaluate import EvalStats, ProgressFn, _take, match_keys, rollout_scores, slot_inputs
+from .evaluate import EvalStats, ProgressFn, _take, match_keys, run_chunks
 from .gains import GainSpace, _atomic_write_text, unique_labels
 from .loading import Contestant
 from .ratings import Ratings, counts_from_results, rate
@@ -31,11 +31,13 @@ SoloPlayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def play_solo(mission: Any, contestants: Sequence[Contestant], idx: np.ndarray, keys: Any, num_cycles: int,
-              chunk: int | None = None, progress: ProgressFn | None = None, shaping: bool = False) -> np.ndarray:
+              chunk: int | None = None, progress: ProgressFn | None = None, shaping: bool = False,
+              backend: Any = None) -> np.ndarray:
     """Run m plays ``contestants[idx[m]]`` alone on key ``keys[m]``.
 
     Returns: (B,) float64 measure of each run; with ``shaping`` (B, 2): the measure and the mean
     ``Mission.progress``. ``chunk``: runs per rollout call (the last one padded so one compile serves all).
+    ``backend``: where the chunks run (:mod:`search.backend`; None: here; with no ``chunk`` it cuts them).
     """
     if mission.num_teams != 1:
         raise ValueError(f"{mission.name} has {mission.num_teams} teams; play_solo is for one-team missions")
@@ -43,21 +45,18 @@ def play_solo(mission: Any, contestants: Sequence[Contestant], idx: np.ndarray, 
     n = idx.shape[0]
     if n == 0:
         return np.zeros((0, 2) if shaping else (0,), np.float64)
+    if not chunk and backend is not None:
+        chunk = backend.default_chunk(n)
     chunk = n if not chunk or chunk >= n else int(chunk)
     pad = (-n) % chunk
     keys = np.asarray(keys)
     if pad:
         idx = np.concatenate([idx, np.repeat(idx[-1:], pad)])
         keys = np.concatenate([keys, np.repeat(keys[-1:], pad, axis=0)])
-    out = []
-    for start in range(0, n + pad, chunk):
-        sl = slice(start, start + chunk)
-        pol, params = slot_inputs(contestants, idx[sl])
-        res = np.asarray(rollout_scores(mission, (pol,), (params,), keys[sl], num_cycles, ball_advance=shaping))
-        out.append(res if shaping else res[:, 0])
-        if progress is not None:
-            progress(min(chunk, n - start))
-    return np.concatenate(out)[:n]
+    chunks = [((idx[s:s + chunk],), keys[s:s + chunk], min(chunk, n - s)) for s in range(0, n + pad, chunk)]
+    out = [np.asarray(r)
+           for r in run_chunks(mission, contestants, chunks, num_cycles, shaping, progress, backend)]
+    return np.concatenate([r if shaping else r[:, 0] for r in out])[:n]
 
 
 class SoloEvaluator:
@@ -71,12 +70,12 @@ class SoloEvaluator:
 
     def __init__(self, mission: Any, strategy: Contestant, space: GainSpace, num_cycles: int, seed: int = 0,
                  chunk: int | None = None, progress: ProgressFn | None = None,
-                 ball_advance: bool = False) -> None:
+                 ball_advance: bool = False, backend: Any = None) -> None:
         if num_cycles < 1:
             raise ValueError(f"tune: match length must be at least 1 cycle (got {num_cycles}); raise --seconds")
         self.mission, self.strategy, self.space = mission, strategy, space
         self.num_cycles, self.seed, self.chunk, self.progress = int(num_cycles), int(seed), chunk, progress
-        self.ball_advance = bool(ball_advance)
+        self.ball_advance, self.backend = bool(ball_advance), backend
 
     def matches_per_candidate(self, num_seeds: int) -> int:
         return int(num_seeds)
@@ -90,7 +89,7 @@ class SoloEvaluator:
         ci, si = (a.ravel() for a in np.meshgrid(np.arange(p), np.arange(s), indexing="ij"))
         keys = np.asarray(match_keys(self.seed, stream, s))[si]
         res = play_solo(self.mission, cands, ci, keys, self.num_cycles, self.chunk, self.progress,
-                        shaping=self.ball_advance)
+                        shaping=self.ball_advance, backend=self.backend)
         own = (res[:, 0] if self.ball_advance else res).reshape(p, s)
         adv = res[:, 1].reshape(p, s) if self.ball_advance else None
         return EvalStats.from_goals(own, np.zeros_like(own), adv, measure_name=self.mission.measure_name)
@@ -211,8 +210,10 @@ def run_ranking(labels: Sequence[str], play_fn: SoloPlayFn, seeds: int, *, specs
 
 
 def simulator_solo_play_fn(mission: Any, contestants: Sequence[Contestant], seeds: int, num_cycles: int,
-                           seed: int = 0, chunk: int | None = None, progress: bool = True) -> SoloPlayFn:
-    """A :data:`SoloPlayFn` playing real runs in batched rollouts, the same keys for every entrant."""
+                           seed: int = 0, chunk: int | None = None, progress: bool = True,
+                           backend: Any = None) -> SoloPlayFn:
+    """A :data:`SoloPlayFn` playing real runs in batched rollouts, the same keys for every entrant (on
+    ``backend``, :mod:`search.backend`; None: in this process)."""
     keys = np.asarray(match_keys(seed, RANKING_STREAM, seeds))
 
     def play_fn(idx: np.ndarray, seed_index: np.ndarray) -> np.ndarray:
@@ -223,7 +224,7 @@ def simulator_solo_play_fn(mission: Any, contestants: Sequence[Contestant], seed
             bar = tqdm(total=idx.size, desc="runs", unit="run")
         try:
             return play_solo(mission, contestants, idx, keys[seed_index], num_cycles, chunk,
-                             bar.update if bar is not None else None)
+                             bar.update if bar is not None else None, backend=backend)
         finally:
             if bar is not None:
                 bar.close()

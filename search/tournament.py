@@ -273,9 +273,11 @@ def simulator_play_fn(
     seed: int = 0,
     chunk: int | None = None,
     progress: bool = True,
+    backend: Any = None,
 ) -> PlayFn:
     """A :data:`PlayFn` that plays real matches of ``contestants`` with batched rollouts (see
-    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches."""
+    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches;
+    ``backend`` says where the rollouts run (:mod:`search.backend`; None: in this process)."""
     from .evaluate import match_keys, play
 
     keys = np.asarray(match_keys(seed, TOURNAMENT_STREAM, seeds))
@@ -296,6 +298,7 @@ def simulator_play_fn(
                 num_cycles,
                 chunk,
                 bar.update if bar is not None else None,
+                backend=backend,
             )
         finally:
             if bar is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 
 def add_mission(p: argparse.ArgumentParser) -> None:
@@ -28,3 +29,30 @@ def add_search_outputs(p: argparse.ArgumentParser, plots: str) -> None:
     """``--no-progress`` and ``--no-plots`` of the search commands (plots: the files it skips)."""
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     p.add_argument("--no-plots", action="store_true", help=f"skip {plots}")
+
+
+def add_backend(p: argparse.ArgumentParser) -> None:
+    """``--backend {local,ray}``, ``--address`` and ``--workers`` of the commands that play batches of matches
+    (:mod:`search.backend`)."""
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where the batched rollouts run: this machine, or the workers of a Ray cluster (same "
+                        "results; needs pip install 'urwpg-jax[cluster]'; see docs/cluster.md)")
+    p.add_argument("--address", default=None, metavar="auto|HOST:PORT",
+                   help="--backend ray: the cluster's head (auto: the one started here with `ray start`); "
+                        "default: $RAY_ADDRESS, else a new local Ray instance on this machine's cores")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="--backend ray: worker processes, one CPU each (default: every CPU of the cluster)")
+
+
+def open_backend(args: argparse.Namespace) -> Any:
+    """The backend the ``--backend`` options name: a context manager, started lazily (a Ray backend connects
+    at its first batch of matches and says on stderr how many workers it has)."""
+    import sys
+
+    from search.backend import make_backend
+
+    def announce(line: str) -> None:
+        print(f"urwpg {args.command}: {line}", file=sys.stderr)
+
+    opts = {} if args.backend == "local" else {"announce": announce}
+    return make_backend(args.backend, address=args.address, workers=args.workers, **opts)

@@ -4,8 +4,9 @@ mission a ranking on the mission's measure, every entrant on the same seeds (:mo
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from ._options import add_mission, add_no_noise, add_search_outputs
+from ._options import add_backend, add_mission, add_no_noise, add_search_outputs, open_backend
 
 NAME = "tournament"
 HELP = (
@@ -53,13 +54,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="results folder: tournament.json, matches.csv, crosstable.csv, report.txt, heatmap.png",
     )
     p.add_argument(
-        "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
+        "--chunk", type=int, default=0,
+        help="matches per batched rollout call (0: all in one call, or with --backend ray an equal share per "
+        "worker)",
     )
+    add_backend(p)
     add_no_noise(p, seeded_pairings=True)
     add_search_outputs(p, plots="heatmap.png")
 
 
 def run(args: argparse.Namespace) -> int:
+    with open_backend(args) as backend:  # Ray starts at the first batch of matches
+        return _run(args, backend)
+
+
+def _run(args: argparse.Namespace, backend: Any) -> int:
     import urwpg_jax
     from search.gains import unique_labels
     from search.loading import load_strategy
@@ -78,16 +87,17 @@ def run(args: argparse.Namespace) -> int:
     field_ = [load_strategy(s, mission=mission) for s in specs]
     labels = unique_labels([c.label for c in field_])
     if mission.num_teams == 1:
-        return _ranking(args, mission, field_, labels, specs)
-    schedule(labels, getattr(args, "anchor", None))  # validate the field and anchors before any compile
+        return _ranking(args, mission, field_, labels, specs, backend)
+    pairs = schedule(labels, getattr(args, "anchor", None))  # check the field and anchors before any compile
     play_fn = simulator_play_fn(
         mission,
         field_,
         args.seeds,
         mission.total_cycles,
         seed=args.seed,
-        chunk=args.chunk or None,
+        chunk=args.chunk or backend.default_chunk(len(pairs) * 2 * args.seeds),
         progress=not args.no_progress,
+        backend=backend,
     )
     result = run_tournament(
         labels,
@@ -114,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: list[str], specs: list[str]) -> int:
+def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: list[str], specs: list[str],
+             backend: Any) -> int:
     """A one-team mission: rank the strategies on the mission's measure over the same seeds."""
     from search.solo import run_ranking, simulator_solo_play_fn
 
@@ -122,7 +133,8 @@ def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: li
         raise ValueError(f"tournament: --anchor does not apply to {mission.name}, a one-team mission (every "
                          "strategy plays alone on the same seeds)")
     play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.total_cycles, seed=args.seed,
-                                     chunk=args.chunk or None, progress=not args.no_progress)
+                                     chunk=args.chunk or backend.default_chunk(len(field_) * args.seeds),
+                                     progress=not args.no_progress, backend=backend)
     result = run_ranking(labels, play_fn, args.seeds, specs=specs, measure_name=mission.measure_name,
                          bootstrap=args.bootstrap, level=args.level,
                          settings={"mission": args.mission, "seconds": args.seconds, "seed": args.seed,

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from ._options import add_mission, add_no_noise, add_search_outputs
+from ._options import add_backend, add_mission, add_no_noise, add_search_outputs, open_backend
 
 NAME = "tune"
 HELP = (
@@ -77,14 +78,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--chunk",
         type=int,
         default=0,
-        help="matches per batched rollout call (0: a whole generation in one call; the final "
-        "re-evaluation is padded to the same size so nothing recompiles)",
+        help="matches per batched rollout call (0: a whole generation in one call, or with --backend ray an "
+        "equal share per worker; the final re-evaluation is padded to the same size so nothing recompiles)",
     )
+    add_backend(p)
     add_no_noise(p, seeded_pairings=True)
     add_search_outputs(p, plots="fitness.png and gains.png")
 
 
 def run(args: argparse.Namespace) -> int:
+    with open_backend(args) as backend:  # Ray starts at the first batch of matches
+        return _run(args, backend)
+
+
+def _run(args: argparse.Namespace, backend: Any) -> int:
     import dataclasses
     import os
 
@@ -129,10 +136,11 @@ def run(args: argparse.Namespace) -> int:
             position=1,
             leave=False,
         )
-    # One batch shape for every call (generations and the final re-evaluation): one compile.
-    chunk = args.chunk or (args.popsize + 1) * args.seeds * (1 if solo else len(opponents) * 2)
+    # One batch shape for every call (generations and the final re-evaluation): one compile (per worker).
+    per_generation = (args.popsize + 1) * args.seeds * (1 if solo else len(opponents) * 2)
+    chunk = args.chunk or backend.default_chunk(per_generation) or per_generation
     common = dict(seed=args.seed, chunk=chunk, progress=bar.update if bar is not None else None,
-                  ball_advance=args.shaping > 0)
+                  ball_advance=args.shaping > 0, backend=backend)
     evaluator = (SoloEvaluator(mission, strat, space, mission.total_cycles, **common) if solo else
                  MatchEvaluator(mission, strat, space, opponents, mission.total_cycles, **common))
     run_info = {
