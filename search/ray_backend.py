@@ -47,6 +47,7 @@ from ray import exceptions as rex
 from .evaluate import Chunk, ProgressFn, play_chunk
 from .loading import Contestant, get_policy, policy_from_file
 
+NICENESS_VAR = "RAY_worker_niceness"  # Ray's setting of its worker processes' niceness (default 15)
 START_TIMEOUT_S = 600.0  # for all workers to import JAX and report (pending actors mean too few CPUs)
 _LOST = (rex.RayActorError, rex.WorkerCrashedError, rex.ObjectLostError, rex.OwnerDiedError)
 
@@ -167,7 +168,7 @@ class Worker:
     def run(self, field: FieldSpec, job: ChunkJob) -> dict[str, Any]:
         """Play one chunk; returns its id, the result array and where it ran."""
         self._running = (job.run, job.index)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), os.times()
         try:
             mission, contestants = self._field(field)
             res = np.asarray(play_chunk(mission, contestants, job.slots, job.keys, job.num_cycles,
@@ -175,8 +176,10 @@ class Worker:
         finally:
             self._running = None
         self._done += 1
+        c1 = os.times()
         return {"run": job.run, "index": job.index, "result": res, "pid": os.getpid(),
-                "host": socket.gethostname(), "seconds": time.perf_counter() - t0}
+                "host": socket.gethostname(), "seconds": time.perf_counter() - t0,
+                "cpu_seconds": (c1.user - c0.user) + (c1.system - c0.system)}
 
     def _field(self, field: FieldSpec) -> tuple[Any, list[Contestant]]:
         hit = self._fields.get(field.digest)
@@ -236,8 +239,13 @@ class RayBackend:
         self.cpus_per_worker, self.chunks_per_worker = cpus_per_worker, chunks_per_worker
         self.inflight, self.max_resubmits = inflight, max_resubmits
         self.max_restarts, self.max_task_retries = max_restarts, max_task_retries
-        env_cache = os.environ.get("URWPG_CACHE_DIR")
-        self.cache_dir = cache_dir if cache_dir is not None else env_cache
+        from urwpg_jax.compile_cache import OFF_VALUES
+
+        cache = cache_dir if cache_dir is not None else os.environ.get("URWPG_CACHE_DIR")
+        if cache is not None:  # "off" (any of the cache's off words), or a folder the workers can reach
+            off = cache.strip().lower() in OFF_VALUES
+            cache = "off" if off else os.path.abspath(os.path.expanduser(cache))
+        self.cache_dir = cache
         self._owns_ray = False
         self._actors: list[Any] = []
         self._alive: list[bool] = []
@@ -300,14 +308,21 @@ class RayBackend:
             return
         address = self.address or os.environ.get("RAY_ADDRESS") or "local"
         kw: dict[str, Any] = {"logging_level": "warning"}
+        saved = os.environ.get(NICENESS_VAR)
         if address == "local":  # a throwaway instance on this machine (ended by close())
             kw["include_dashboard"] = False
+            # Ray lowers its workers' priority by 15 niceness levels; here they are the computation, so they
+            # keep the driver's (on a shared machine the lowered ones get almost no CPU). Read by the raylet.
+            os.environ.setdefault(NICENESS_VAR, "0")
         try:
             ray.init(address=address, **kw)
         except ConnectionError as exc:
             raise ValueError(f"ray backend: cannot connect to a Ray cluster at {address!r} ({exc}); start "
                              "one with `ray start --head` (see docs/cluster.md) or give --address HOST:PORT"
                              ) from exc
+        finally:
+            if saved is None:
+                os.environ.pop(NICENESS_VAR, None)
         self._owns_ray = True
 
     def close(self) -> None:
@@ -402,8 +417,8 @@ class RayBackend:
                    ) -> list[np.ndarray]:
         """Play every chunk on the workers; the results in chunk order (:func:`search.evaluate.run_chunks`).
 
-        ``last_run`` records the jobs, where each ran (pid), how many were queued again and how many
-        duplicate results were dropped.
+        ``last_run`` records the jobs, where each ran (pid), how many were queued again, how many duplicate
+        results were dropped, the wall time and the CPU time the workers spent on the counted chunks.
         """
         self.start()
         field_ref = ray.put(self.field_spec(mission, contestants))
@@ -415,6 +430,7 @@ class RayBackend:
         pending = collections.deque(range(len(jobs)))
         results: dict[int, np.ndarray] = {}
         ran_on: dict[int, int] = {}
+        cpu = 0.0
         inflight: dict[Any, tuple[int, int]] = {}
         load = [0] * len(self._actors)
         resubmits = collections.Counter()
@@ -458,9 +474,10 @@ class RayBackend:
                     duplicates += 1
                     continue
                 results[j], ran_on[j] = out["result"], out["pid"]
+                cpu += out["cpu_seconds"]
                 if progress is not None:
                     progress(sizes[j])
         self.last_run = {"run": run_id, "jobs": len(jobs), "ran_on": ran_on,
                          "resubmitted": int(sum(resubmits.values())), "duplicates": duplicates,
-                         "seconds": time.perf_counter() - t0}
+                         "seconds": time.perf_counter() - t0, "worker_cpu_seconds": cpu}
         return [results[j] for j in range(len(jobs))]

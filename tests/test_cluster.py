@@ -73,7 +73,11 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def cluster(cache_dir: Path) -> str:
     """A local Ray instance with 2 CPUs on 127.0.0.1; its address. Ended by the last test (and here)."""
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
+    os.environ["RAY_worker_niceness"] = "0"  # the workers at this process's priority (Ray's default: +15)
+    try:
+        ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
+    finally:
+        del os.environ["RAY_worker_niceness"]
     address = ray.get_runtime_context().gcs_address
     assert address.startswith("127.0.0.1:"), address
     yield address
