@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from search.evaluate import match_keys, play
     from search.loading import load_strategy
-    from search.ray_backend import RayBackend
+    from search.ray_backend import NICENESS_VAR, RayBackend
     from urwpg_jax.commands.bench import machine
 
     cache = tempfile.mkdtemp(prefix="urwpg-bench-cluster-")
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     _, _, reference = run(None)  # compiles here, into the cache the workers read
     print(f"compile + first local run: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     # One logical CPU per worker of every backend: they stay up side by side (idle ones use no CPU).
-    os.environ.setdefault("RAY_worker_niceness", "0")  # workers at this process's priority (Ray: +15)
+    os.environ.setdefault(NICENESS_VAR, "0")  # workers at this process's priority (Ray's default: +15)
     ray.init(num_cpus=sum(args.workers), include_dashboard=False, logging_level="warning")
     backends = {}
     try:

@@ -20,6 +20,9 @@ chunking, :func:`search.evaluate.run_chunks`. The interface a backend provides:
 
 * ``run_chunks(mission, contestants, chunks, num_cycles, ball_advance, progress) -> list[np.ndarray]``:
   :func:`search.evaluate.play_chunk` of every chunk, in order (``progress(size)`` as each is in);
+* ``run_rollouts(mission, calls, num_cycles, ball_advance, progress) -> list[np.ndarray]``: the same for
+  plain :func:`search.evaluate.rollout_scores` calls ``(policies, batched params, keys, size)``, for code
+  that batches its own matches (the ES trainer's candidates x opponents x seeds);
 * ``default_chunk(n) -> int | None``: matches per chunk when the caller gives none (None: all in one);
 * ``describe() -> dict`` (for run records) and ``close()`` (also a context manager).
 """
@@ -31,10 +34,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from . import evaluate
 from .evaluate import Chunk, ProgressFn, run_chunks
 from .loading import Contestant
 
 BACKENDS = ("local", "ray")
+# A rollout call: (policies, params, keys, size) = one policy per slot, its per-match params with a leading B
+# axis, (B,) keys, and how many of the B matches count (for progress).
+RolloutCall = tuple[tuple[Any, ...], tuple[Any, ...], Any, int]
 INSTALL_HINT = "pip install 'urwpg-jax[cluster]' (or pip install ray)"
 
 
@@ -48,6 +55,9 @@ class Backend(Protocol):
     def run_chunks(self, mission: Any, contestants: Sequence[Contestant], chunks: Sequence[Chunk],
                    num_cycles: int, ball_advance: bool = False, progress: ProgressFn | None = None
                    ) -> list[np.ndarray]: ...
+
+    def run_rollouts(self, mission: Any, calls: Sequence[RolloutCall], num_cycles: int,
+                     ball_advance: bool = False, progress: ProgressFn | None = None) -> list[np.ndarray]: ...
 
     def describe(self) -> dict[str, Any]: ...
 
@@ -70,6 +80,19 @@ class LocalBackend:
                    num_cycles: int, ball_advance: bool = False, progress: ProgressFn | None = None
                    ) -> list[np.ndarray]:
         return run_chunks(mission, contestants, chunks, num_cycles, ball_advance, progress, backend=None)
+
+    def run_rollouts(self, mission: Any, calls: Sequence[RolloutCall], num_cycles: int,
+                     ball_advance: bool = False, progress: ProgressFn | None = None) -> list[np.ndarray]:
+        out = []
+        for policies, params, keys, size in calls:
+            if ball_advance:
+                out.append(evaluate.rollout_scores(mission, tuple(policies), tuple(params), keys, num_cycles,
+                                                   ball_advance=True))
+            else:
+                out.append(evaluate.rollout_scores(mission, tuple(policies), tuple(params), keys, num_cycles))
+            if progress is not None:
+                progress(size)
+        return out
 
     def describe(self) -> dict[str, Any]:
         return {"backend": "local"}

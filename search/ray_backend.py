@@ -7,9 +7,13 @@ whole search. The driver sends each worker self-describing, picklable jobs:
 
 * the field, once per :meth:`RayBackend.run_chunks` call through the object store: the mission pickled by
   value (with a digest, the worker's cache key), each distinct policy by the name of its registered strategy
-  or its ``.py`` file (rebuilt on the worker; nothing compiled travels), each contestant's parameters as
-  numpy arrays and the index of its policy;
+  or its ``.py`` file (rebuilt with the worker's code), or else pickled by value (cloudpickle: a learned or
+  home-made policy), each contestant's parameters as numpy arrays and the index of its policy; nothing
+  compiled travels;
 * per chunk: the contestant index per slot, the keys, the match length and flags, and an id (run, index).
+
+:meth:`RayBackend.run_rollouts` takes plain :func:`search.evaluate.rollout_scores` calls instead (a policy
+and its batched parameters per slot, the keys), for callers that batch their own matches (ES training).
 
 Why the results are exactly the local ones: every match has its own key, matches never interact, and the
 worker plays a chunk with the same code as the driver would (:func:`search.evaluate.play_chunk`) under the
@@ -44,7 +48,7 @@ import ray
 from ray import cloudpickle
 from ray import exceptions as rex
 
-from .evaluate import Chunk, ProgressFn, play_chunk
+from .evaluate import Chunk, ProgressFn, play_chunk, rollout_scores
 from .loading import Contestant, get_policy, policy_from_file
 
 NICENESS_VAR = "RAY_worker_niceness"  # Ray's setting of its worker processes' niceness (default 15)
@@ -53,38 +57,65 @@ _LOST = (rex.RayActorError, rex.WorkerCrashedError, rex.ObjectLostError, rex.Own
 
 
 # ------------------------------------------------------------------------------------------------ job format
+# A policy as a worker rebuilds it: ("name", base, None), a registered strategy name or an absolute .py path
+# rebuilt with the worker's installed code, or ("value", sha256, blob), the Policy pickled by value
+# (cloudpickle: its decide function and whatever it closes over). Workers cache one object per reference.
+PolicyRef = tuple[str, str, "bytes | None"]
+
+
+@dataclasses.dataclass(frozen=True)
+class MissionRef:
+    """A mission pickled by value (cloudpickle) and the sha256 of the pickle (the worker's cache key)."""
+
+    digest: str
+    blob: bytes
+
+
 @dataclasses.dataclass(frozen=True)
 class FieldSpec:
-    """The mission and contestants of a batch of jobs, in a form a worker can rebuild (picklable, no JAX).
+    """The mission and contestants of a batch of chunks, in a form a worker can rebuild (picklable, no JAX).
 
     Attributes:
-      digest: of everything below (the worker caches the rebuilt field under it).
-      mission_blob, mission_digest: the mission pickled by value (cloudpickle) and its sha256.
-      bases: one per distinct policy of the field, in the order of first appearance: a registered strategy
-        name or an absolute ``.py`` path, from which the worker rebuilds the policy.
-      groups: (K,) per contestant, the index of its policy in ``bases``.
-      params: (K,) per contestant, its parameter pytree as numpy arrays.
-      labels, specs: (K,) per contestant (for messages).
+      digest: of the mission, policies, groups and params (the worker caches the rebuilt field under it).
+      mission: the mission. policies: one reference per distinct policy of the field, in the order of first
+        appearance. groups: (K,) per contestant, the index of its policy. params: (K,) per contestant, its
+        parameter pytree as numpy arrays. labels, bases, specs: (K,) per contestant.
     """
 
     digest: str
-    mission_blob: bytes
-    mission_digest: str
-    bases: tuple[str, ...]
+    mission: MissionRef
+    policies: tuple[PolicyRef, ...]
     groups: tuple[int, ...]
     params: tuple[Any, ...]
     labels: tuple[str, ...]
+    bases: tuple[str, ...]
     specs: tuple[str, ...]
 
 
 @dataclasses.dataclass(frozen=True)
 class ChunkJob:
-    """One batched rollout call: ``run`` id and ``index`` (its idempotent job id), (B,) contestant indices per
-    slot, (B, 2) uint32 keys, cycles and whether to measure the ball advance."""
+    """One chunk of a field (:func:`search.evaluate.play_chunk`): ``run`` id and ``index`` (its idempotent job
+    id), (B,) contestant indices per slot, (B, 2) uint32 keys, cycles and whether to measure the ball
+    advance."""
 
     run: str
     index: int
     slots: tuple[np.ndarray, ...]
+    keys: np.ndarray
+    num_cycles: int
+    ball_advance: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutJob:
+    """One :func:`search.evaluate.rollout_scores` call: a policy per slot, its per-match (batched) params as
+    numpy arrays, (B, 2) uint32 keys; ``run``/``index`` as in :class:`ChunkJob`."""
+
+    run: str
+    index: int
+    mission: MissionRef
+    policies: tuple[PolicyRef, ...]
+    params: tuple[Any, ...]
     keys: np.ndarray
     num_cycles: int
     ball_advance: bool
@@ -107,6 +138,47 @@ def _sha(blob: bytes) -> str:
     return hashlib.sha256(blob).hexdigest()
 
 
+class Rebuilder:
+    """A worker's caches: one mission object per mission digest and one policy object per (mission, policy
+    reference), so the worker traces and compiles each (mission, policies, shape) once; and the last
+    fields."""
+
+    def __init__(self) -> None:
+        self._missions: dict[str, Any] = {}
+        self._policies: dict[tuple[str, str, str], Any] = {}
+        self._fields: collections.OrderedDict[str, tuple[Any, list[Contestant]]] = collections.OrderedDict()
+
+    def mission(self, ref: MissionRef) -> Any:
+        m = self._missions.get(ref.digest)
+        if m is None:
+            m = self._missions[ref.digest] = cloudpickle.loads(ref.blob)
+        return m
+
+    def policy(self, mission_ref: MissionRef, ref: PolicyRef) -> Any:
+        kind, key, blob = ref
+        hit = self._policies.get((mission_ref.digest, kind, key))
+        if hit is None:
+            mission = self.mission(mission_ref)
+            hit = rebuild_policy(key, mission) if kind == "name" else cloudpickle.loads(blob)
+            self._policies[(mission_ref.digest, kind, key)] = hit
+        return hit
+
+    def field(self, spec: FieldSpec) -> tuple[Any, list[Contestant]]:
+        hit = self._fields.get(spec.digest)
+        if hit is not None:
+            self._fields.move_to_end(spec.digest)
+            return hit
+        mission = self.mission(spec.mission)
+        pols = [self.policy(spec.mission, r) for r in spec.policies]
+        rows = zip(spec.labels, spec.bases, spec.groups, spec.params, spec.specs, strict=True)
+        contestants = [Contestant(label=lab, base=base, policy=pols[g], params=p, spec=s)
+                       for lab, base, g, p, s in rows]
+        self._fields[spec.digest] = (mission, contestants)
+        while len(self._fields) > 8:  # a tuning run makes a new field (new candidates) every generation
+            self._fields.popitem(last=False)
+        return mission, contestants
+
+
 # ------------------------------------------------------------------------------------------------ the worker
 def _with_device_count(flags: str, n: int) -> str:
     """``XLA_FLAGS`` with the host device count set to ``n`` (replacing one inherited from the driver)."""
@@ -117,7 +189,8 @@ def _with_device_count(flags: str, n: int) -> str:
 
 @ray.remote(concurrency_groups={"control": 1})
 class Worker:
-    """A Ray actor that plays chunks (:meth:`run`, one at a time) and keeps everything it compiled.
+    """A Ray actor that plays chunks (:meth:`run`) and rollouts (:meth:`rollout`), one at a time, and keeps
+    everything it compiled.
 
     Args (settings dict): ``cpus`` host devices to split each batch across (the actor's CPUs), ``platform``
     the JAX platform of the driver, ``cache_dir`` the persistent compile cache folder (None: the worker's
@@ -139,9 +212,7 @@ class Worker:
 
         cache = settings.get("cache_dir")
         self._cache = None if cache == "off" else compile_cache.enable(cache)
-        self._missions: dict[str, Any] = {}
-        self._policies: dict[tuple[str, tuple[str, ...]], tuple[Any, ...]] = {}
-        self._fields: collections.OrderedDict[str, tuple[Any, list[Contestant]]] = collections.OrderedDict()
+        self._rebuild = Rebuilder()
         self._running: tuple[str, int] | None = None
         self._done = 0
 
@@ -166,40 +237,38 @@ class Worker:
         return {"pid": os.getpid(), "running": self._running, "done": self._done}
 
     def run(self, field: FieldSpec, job: ChunkJob) -> dict[str, Any]:
-        """Play one chunk; returns its id, the result array and where it ran."""
-        self._running = (job.run, job.index)
+        """Play one chunk of ``field``; its id, the result array and where it ran."""
+
+        def play() -> np.ndarray:
+            mission, contestants = self._rebuild.field(field)
+            return play_chunk(mission, contestants, job.slots, job.keys, job.num_cycles, job.ball_advance)
+
+        return self._timed(job.run, job.index, play)
+
+    def rollout(self, job: RolloutJob) -> dict[str, Any]:
+        """Play one :func:`search.evaluate.rollout_scores` call; as :meth:`run`."""
+
+        def play() -> np.ndarray:
+            mission = self._rebuild.mission(job.mission)
+            pols = tuple(self._rebuild.policy(job.mission, r) for r in job.policies)
+            if job.ball_advance:
+                return rollout_scores(mission, pols, job.params, job.keys, job.num_cycles, ball_advance=True)
+            return rollout_scores(mission, pols, job.params, job.keys, job.num_cycles)
+
+        return self._timed(job.run, job.index, play)
+
+    def _timed(self, run: str, index: int, play: Callable[[], Any]) -> dict[str, Any]:
+        self._running = (run, index)
         t0, c0 = time.perf_counter(), os.times()
         try:
-            mission, contestants = self._field(field)
-            res = np.asarray(play_chunk(mission, contestants, job.slots, job.keys, job.num_cycles,
-                                        job.ball_advance))
+            res = np.asarray(play())
         finally:
             self._running = None
         self._done += 1
         c1 = os.times()
-        return {"run": job.run, "index": job.index, "result": res, "pid": os.getpid(),
-                "host": socket.gethostname(), "seconds": time.perf_counter() - t0,
+        return {"run": run, "index": index, "result": res, "pid": os.getpid(), "host": socket.gethostname(),
+                "seconds": time.perf_counter() - t0,
                 "cpu_seconds": (c1.user - c0.user) + (c1.system - c0.system)}
-
-    def _field(self, field: FieldSpec) -> tuple[Any, list[Contestant]]:
-        hit = self._fields.get(field.digest)
-        if hit is not None:
-            self._fields.move_to_end(field.digest)
-            return hit
-        mission = self._missions.get(field.mission_digest)
-        if mission is None:  # one object per mission: the compiled rollouts are cached on its identity
-            mission = self._missions[field.mission_digest] = cloudpickle.loads(field.mission_blob)
-        key = (field.mission_digest, field.bases)
-        pols = self._policies.get(key)
-        if pols is None:  # one object per policy, as on the driver, so multi-policies and compiles are reused
-            pols = self._policies[key] = tuple(rebuild_policy(b, mission) for b in field.bases)
-        rows = zip(field.labels, field.groups, field.params, field.specs, strict=True)
-        contestants = [Contestant(label=lab, base=field.bases[g], policy=pols[g], params=p, spec=s)
-                       for lab, g, p, s in rows]
-        self._fields[field.digest] = (mission, contestants)
-        while len(self._fields) > 8:  # a tuning run makes a new field (new candidates) every generation
-            self._fields.popitem(last=False)
-        return mission, contestants
 
 
 # ------------------------------------------------------------------------------------------------ the driver
@@ -250,8 +319,8 @@ class RayBackend:
         self._actors: list[Any] = []
         self._alive: list[bool] = []
         self._info: list[dict[str, Any]] = []
-        self._missions: dict[int, tuple[Any, bytes, str]] = {}
-        self._checked: set[tuple[int, tuple[str, ...]]] = set()
+        self._missions: dict[int, tuple[Any, MissionRef]] = {}
+        self._policy_refs: dict[tuple[int, int, str | None], tuple[Any, PolicyRef]] = {}
         self.last_run: dict[str, Any] = {}
         self._announce = announce
 
@@ -366,51 +435,65 @@ class RayBackend:
         return max(1, math.ceil(n / (self.num_workers * self.chunks_per_worker)))
 
     # -------------------------------------------------------------------------------------------- jobs
-    def field_spec(self, mission: Any, contestants: Sequence[Contestant]) -> FieldSpec:
-        """The picklable form of a field (see :class:`FieldSpec`).
+    def mission_ref(self, mission: Any) -> MissionRef:
+        """The mission pickled by value (once per mission object)."""
+        hit = self._missions.get(id(mission))
+        if hit is None or hit[0] is not mission:  # the object is kept, so its id is not reused
+            blob = cloudpickle.dumps(mission)
+            hit = self._missions[id(mission)] = (mission, MissionRef(digest=_sha(blob), blob=blob))
+        return hit[1]
+
+    def policy_ref(self, mission: Any, policy: Any, base: str | None = None) -> PolicyRef:
+        """How a worker rebuilds ``policy``: by name when ``base`` (a registered strategy or a ``.py`` file)
+        gives this very policy here (a file: one of the same name), else by value.
 
         Raises:
-          ValueError: a contestant whose policy a worker could not rebuild from its base.
+          ValueError: a policy that cannot be pickled (the message says what to do).
         """
-        hit = self._missions.get(id(mission))
-        if hit is None or hit[0] is not mission:
-            blob = cloudpickle.dumps(mission)
-            hit = self._missions[id(mission)] = (mission, blob, _sha(blob))
-        _, blob, m_digest = hit
+        key = (id(mission), id(policy), base)
+        hit = self._policy_refs.get(key)
+        if hit is not None and hit[0] is policy:
+            return hit[1]
+        ref: PolicyRef | None = None
+        if base:
+            path = base.endswith(".py")
+            name = os.path.abspath(base) if path else base
+            try:
+                again = rebuild_policy(name, mission)
+            except (ValueError, KeyError, FileNotFoundError):
+                again = None
+            if again is policy or (path and again is not None and again.name == policy.name):
+                ref = ("name", name, None)
+        if ref is None:
+            try:
+                blob = cloudpickle.dumps(policy)
+            except Exception as exc:
+                raise ValueError(f"ray backend: policy {getattr(policy, 'name', policy)!r} can be sent to "
+                                 f"the workers neither by name (base {base!r}) nor pickled ({exc}); register "
+                                 "it as a strategy or give it as a .py strategy file every worker can read"
+                                 ) from exc
+            ref = ("value", _sha(blob), blob)
+        self._policy_refs[key] = (policy, ref)
+        return ref
+
+    def field_spec(self, mission: Any, contestants: Sequence[Contestant]) -> FieldSpec:
+        """The picklable form of a field (see :class:`FieldSpec`); each distinct policy is referenced once."""
         pols: list[Any] = []
-        bases: list[str] = []
+        refs: list[PolicyRef] = []
         groups: list[int] = []
         for c in contestants:
             k = next((i for i, p in enumerate(pols) if p is c.policy), len(pols))
             if k == len(pols):
                 pols.append(c.policy)
-                bases.append(os.path.abspath(c.base) if c.base.endswith(".py") else c.base)
+                refs.append(self.policy_ref(mission, c.policy, c.base))
             groups.append(k)
-        self._check_rebuild(mission, contestants, pols, bases, groups)
+        mref = self.mission_ref(mission)
         params = tuple(_numpy_tree(c.params) for c in contestants)
-        rest = (m_digest, tuple(bases), tuple(groups), params)
-        return FieldSpec(digest=_sha(pickle.dumps(rest)), mission_blob=blob, mission_digest=m_digest,
-                         bases=tuple(bases), groups=tuple(groups), params=params,
-                         labels=tuple(c.label for c in contestants), specs=tuple(c.spec for c in contestants))
-
-    def _check_rebuild(self, mission: Any, contestants: Sequence[Contestant], pols: list[Any],
-                       bases: list[str], groups: list[int]) -> None:
-        key = (id(mission), tuple(bases))
-        if key in self._checked:
-            return
-        for k, (pol, base) in enumerate(zip(pols, bases, strict=True)):
-            who = contestants[groups.index(k)]
-            try:
-                again = rebuild_policy(base, mission)
-            except (ValueError, KeyError, FileNotFoundError) as exc:
-                raise ValueError(f"ray backend: contestant {who.label!r}: a worker rebuilds its policy from "
-                                 f"{base!r}, which fails ({exc}); on Ray play registered strategies, tuned "
-                                 "gains files or .py strategy files every worker can read") from exc
-            if again is not pol and getattr(again, "name", None) != getattr(pol, "name", None):
-                raise ValueError(f"ray backend: contestant {who.label!r}: its policy {pol.name!r} is not "
-                                 f"the one {base!r} names ({again.name!r}), so a worker would play another "
-                                 "policy")
-        self._checked.add(key)
+        digest = _sha(pickle.dumps((mref.digest, [r[:2] for r in refs], groups, params)))
+        return FieldSpec(digest=digest, mission=mref, policies=tuple(refs), groups=tuple(groups),
+                         params=params,
+                         labels=tuple(c.label for c in contestants), bases=tuple(c.base for c in contestants),
+                         specs=tuple(c.spec for c in contestants))
 
     def run_chunks(self, mission: Any, contestants: Sequence[Contestant], chunks: Sequence[Chunk],
                    num_cycles: int, ball_advance: bool = False, progress: ProgressFn | None = None
@@ -421,22 +504,47 @@ class RayBackend:
         results were dropped, the wall time and the CPU time the workers spent on the counted chunks.
         """
         self.start()
-        field_ref = ray.put(self.field_spec(mission, contestants))
+        field_ref = ray.put(self.field_spec(mission, contestants))  # once per batch, not per chunk
         run_id = uuid.uuid4().hex
         jobs = [ChunkJob(run=run_id, index=i, slots=tuple(np.asarray(s, np.int64) for s in slots),
                          keys=np.asarray(keys), num_cycles=int(num_cycles), ball_advance=bool(ball_advance))
                 for i, (slots, keys, _) in enumerate(chunks)]
-        sizes = [size for _, _, size in chunks]
-        pending = collections.deque(range(len(jobs)))
+        return self._dispatch(run_id, lambda actor, j: actor.run.remote(field_ref, jobs[j]),
+                              [size for _, _, size in chunks], progress)
+
+    def run_rollouts(self, mission: Any, calls: Sequence[tuple[tuple[Any, ...], tuple[Any, ...], Any, int]],
+                     num_cycles: int, ball_advance: bool = False, progress: ProgressFn | None = None
+                     ) -> list[np.ndarray]:
+        """:func:`search.evaluate.rollout_scores` of every call ``(policies, batched params, keys, size)`` on
+        the workers (one policy and its (B, ...) params per slot, (B,) keys, ``size`` the matches that count,
+        for ``progress``); the results in call order. For callers with their own batching (ES training)."""
+        self.start()
+        mref = self.mission_ref(mission)
+        run_id = uuid.uuid4().hex
+        jobs = [RolloutJob(run=run_id, index=i, mission=mref,
+                           policies=tuple(self.policy_ref(mission, p) for p in pols),
+                           params=tuple(_numpy_tree(x) for x in params), keys=np.asarray(keys),
+                           num_cycles=int(num_cycles), ball_advance=bool(ball_advance))
+                for i, (pols, params, keys, _) in enumerate(calls)]
+        return self._dispatch(run_id, lambda actor, j: actor.rollout.remote(jobs[j]),
+                              [size for *_, size in calls], progress)
+
+    def _dispatch(self, run_id: str, submit: Callable[[Any, int], Any], sizes: Sequence[int],
+                  progress: ProgressFn | None) -> list[np.ndarray]:
+        """Run jobs 0..len(sizes)-1 (``submit(actor, j)`` starts job j on a worker) on the live workers, a few
+        queued on each; gather their results in order, each counted once, and requeue the jobs of lost
+        workers."""
+        n_jobs = len(sizes)
+        pending = collections.deque(range(n_jobs))
         results: dict[int, np.ndarray] = {}
         ran_on: dict[int, int] = {}
         cpu = 0.0
         inflight: dict[Any, tuple[int, int]] = {}
         load = [0] * len(self._actors)
-        resubmits = collections.Counter()
+        resubmits: collections.Counter[int] = collections.Counter()
         duplicates = 0
         t0 = time.perf_counter()
-        while len(results) < len(jobs):
+        while len(results) < n_jobs:
             while pending:  # keep every live worker fed, least loaded first
                 live = [w for w in range(len(self._actors)) if self._alive[w] and load[w] < self.inflight]
                 if not live:
@@ -445,10 +553,10 @@ class RayBackend:
                 j = pending.popleft()
                 if j in results:
                     continue
-                inflight[self._actors[w].run.remote(field_ref, jobs[j])] = (j, w)
+                inflight[submit(self._actors[w], j)] = (j, w)
                 load[w] += 1
             if not inflight:
-                raise RuntimeError(f"ray backend: every worker is gone with {len(jobs) - len(results)} "
+                raise RuntimeError(f"ray backend: every worker is gone with {n_jobs - len(results)} "
                                    "chunks left; see `ray status` and the worker logs")
             done, _ = ray.wait(list(inflight), num_returns=1)
             for ref in done:
@@ -477,7 +585,7 @@ class RayBackend:
                 cpu += out["cpu_seconds"]
                 if progress is not None:
                     progress(sizes[j])
-        self.last_run = {"run": run_id, "jobs": len(jobs), "ran_on": ran_on,
+        self.last_run = {"run": run_id, "jobs": n_jobs, "ran_on": ran_on,
                          "resubmitted": int(sum(resubmits.values())), "duplicates": duplicates,
                          "seconds": time.perf_counter() - t0, "worker_cpu_seconds": cpu}
-        return [results[j] for j in range(len(jobs))]
+        return [results[j] for j in range(n_jobs)]

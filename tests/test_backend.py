@@ -99,6 +99,15 @@ def test_play__without_a_chunk_the_backend_cuts_the_matches(fake_rollout) -> Non
     assert LocalBackend().default_chunk(5) is None  # local: everything in one call, as without a backend
 
 
+def test_local_backend__rollout_calls_in_order(fake_rollout) -> None:  # noqa: ANN001
+    """run_rollouts (an ES trainer's own batches): each call's rollout_scores, in order, progress by size."""
+    calls = [((GEAR, GEAR), ({"gear": np.array([1, 2])}, {"gear": np.array([3, 4])}), KEYS[:2], 2),
+             ((GEAR, GEAR), ({"gear": np.array([5, 6])}, {"gear": np.array([7, 8])}), KEYS[2:4], 1)]
+    seen = []
+    out = LocalBackend().run_rollouts(None, calls, 10, progress=seen.append)
+    assert [o.tolist() for o in out] == [[[1, 3], [2, 4]], [[5, 7], [6, 8]]] and seen == [2, 1]
+
+
 def test_play_solo__backend_gets_one_slot_per_chunk(fake_rollout) -> None:  # noqa: ANN001
     class Solo:
         num_teams = 1

@@ -26,9 +26,9 @@ os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 ray = pytest.importorskip("ray", reason="Ray is the [cluster] extra: pip install -e '.[cluster]'")
 
 import urwpg_jax  # noqa: E402  (XLA flags before jax)
-from search.evaluate import match_keys, play  # noqa: E402
+from search.evaluate import match_keys, play, slot_inputs  # noqa: E402
 from search.loading import Contestant, gain_space, load_strategy  # noqa: E402
-from search.ray_backend import RayBackend  # noqa: E402
+from search.ray_backend import NICENESS_VAR, RayBackend  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")  # Ray starts its processes (exec)
 
@@ -73,11 +73,11 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def cluster(cache_dir: Path) -> str:
     """A local Ray instance with 2 CPUs on 127.0.0.1; its address. Ended by the last test (and here)."""
-    os.environ["RAY_worker_niceness"] = "0"  # the workers at this process's priority (Ray's default: +15)
+    os.environ[NICENESS_VAR] = "0"  # the workers at this process's priority (Ray's default: +15)
     try:
         ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
     finally:
-        del os.environ["RAY_worker_niceness"]
+        del os.environ[NICENESS_VAR]
     address = ray.get_runtime_context().gcs_address
     assert address.startswith("127.0.0.1:"), address
     yield address
@@ -100,11 +100,19 @@ def test_ray_backend__same_scores_as_the_local_backend(cluster: str, cache_dir: 
         got = play(MISSION, FIELD, A8, B8, keys, CYCLES, ball_advance=True, backend=backend,
                    progress=seen.append)
         run = backend.last_run
+        # The same matches as plain rollout calls (run_rollouts, an ES trainer's way): the multi-policies
+        # travel pickled by value.
+        calls = []
+        for half in (slice(0, 4), slice(4, 8)):
+            (p0, x0), (p1, x1) = slot_inputs(FIELD, A8[half]), slot_inputs(FIELD, B8[half])
+            calls.append(((p0, p1), (x0, x1), keys[half], 4))
+        again = np.concatenate(backend.run_rollouts(MISSION, calls, CYCLES, ball_advance=True))
     assert got.dtype == local.dtype and got.shape == (8, 4)
     np.testing.assert_array_equal(got, local)
     assert len(np.unique(local[:, 2])) >= 4  # the ball advance differs from match to match: a real comparison
     assert run["jobs"] == 2 and set(run["ran_on"].values()) == {i["pid"] for i in infos}  # one chunk each
     assert sorted(seen) == [4, 4] and run["duplicates"] == 0
+    np.testing.assert_array_equal(again, local)
 
 
 def _kill_mid_task(backend: RayBackend, worker: int, killed: dict) -> Callable[[int], None]:
@@ -196,13 +204,35 @@ def test_tune_cli__on_ray_resumes_and_equals_the_local_run(cluster: str, cache_d
     assert (remote / "mean.json").read_text() == (local / "mean.json").read_text()
 
 
-def test_field_spec__a_policy_no_worker_can_rebuild_is_refused(cluster: str) -> None:
-    from urwpg_jax.policy import constant_policy
+def test_field_spec__policies_by_name_or_by_value_rebuilt_once_per_worker() -> None:
+    """Registered strategies travel by name, other policies pickled by value; a worker rebuilds each once."""
+    import threading
+
+    from search.ray_backend import Rebuilder
+    from urwpg_jax.policy import Policy, constant_policy
 
     odd = Contestant(label="odd", base="no_such_strategy", policy=constant_policy(3, 7), params=(),
                      spec="odd")
-    with pytest.raises(ValueError, match="contestant 'odd'.*no_such_strategy"):
-        RayBackend().field_spec(MISSION, [FIELD[0], odd])
+    backend = RayBackend()  # describing a field needs no cluster
+    spec = backend.field_spec(MISSION, [*FIELD, odd])
+    assert [r[0] for r in spec.policies] == ["name", "name", "value"] and spec.groups == (0, 0, 1, 2)
+    assert spec.policies[:2] == (("name", "striker", None), ("name", "demo_1v1", None))
+    assert backend.field_spec(MISSION, [*FIELD, odd]).digest == spec.digest  # the same field, the same key
+    worker = Rebuilder()
+    mission, field = worker.field(spec)
+    assert field[0].policy is FIELD[0].policy  # rebuilt by name: the registered strategy itself
+    assert field[3].policy is not odd.policy and field[3].policy.name == odd.policy.name  # by value
+    assert worker.policy(spec.mission, spec.policies[2]) is field[3].policy  # once per worker
+    assert worker.field(spec)[1] is field and mission.total_cycles == CYCLES
+    import jax
+
+    same = jax.tree_util.tree_map(lambda x, y: np.array_equal(np.asarray(x), np.asarray(y)),
+                                  field[1].params, FIELD[1].params)
+    assert all(jax.tree_util.tree_leaves(same))  # the tuned gains, as numpy arrays
+    lock = threading.Lock()
+    locked = Policy(name="locked", decide=lambda p, o, k, s: (lock, s))
+    with pytest.raises(ValueError, match="'locked'.*neither by name.*nor pickled"):
+        backend.policy_ref(MISSION, locked, "locked")
 
 
 def _ray_processes() -> list[str]:
