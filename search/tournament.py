@@ -278,10 +278,12 @@ def simulator_play_fn(
     chunk: int | None = None,
     progress: bool = True,
     cycle_timeout: float | None = None,
+    backend: Any = None,
 ) -> PlayFn:
     """A :data:`PlayFn` that plays real matches of ``contestants`` with batched rollouts (see
-    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches.
-    Matches with an entrant without a batch policy go through :func:`reference_play` instead (same keys)."""
+    :func:`search.evaluate.play`), keys shared by all pairs and both sides, and a tqdm bar over matches;
+    ``backend`` says where the rollouts run (:mod:`search.backend`; None: in this process). Matches with an
+    entrant without a batch policy go through :func:`reference_play` here instead (same keys)."""
     from .evaluate import match_keys, play
 
     keys = np.asarray(match_keys(seed, TOURNAMENT_STREAM, seeds))
@@ -299,7 +301,7 @@ def simulator_play_fn(
         try:
             if (~ref).any():
                 scores[~ref] = play(mission, contestants, a[~ref], b[~ref], keys[seed_index[~ref]],
-                                    num_cycles, chunk, update)
+                                    num_cycles, chunk, update, backend=backend)
             if ref.any():
                 scores[ref] = reference_play(mission, contestants, a[ref], b[ref], keys[seed_index[ref]],
                                              num_cycles, update, cycle_timeout)

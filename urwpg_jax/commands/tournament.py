@@ -9,8 +9,9 @@ their results join the same cross table and ratings.
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from ._options import add_cycle_timeout, add_mission, add_no_noise, add_search_outputs
+from ._options import add_backend, add_cycle_timeout, add_mission, add_no_noise, add_search_outputs, open_backend
 
 NAME = "tournament"
 HELP = (
@@ -60,7 +61,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="results folder: tournament.json, matches.csv, crosstable.csv, report.txt, heatmap.png",
     )
     p.add_argument(
-        "--chunk", type=int, default=0, help="matches per batched rollout call (0: all in one call)"
+        "--chunk", type=int, default=0,
+        help="matches per batched rollout call (0: all in one call, or with --backend ray an equal share per "
+        "worker)",
     )
     p.add_argument(
         "--html-match",
@@ -71,12 +74,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="afterwards play match K (row K of matches.csv, from 0) again recorded and write "
         "OUT/replays/match_K.npz and match_K.html (the browser viewer); repeatable",
     )
+    add_backend(p)
     add_no_noise(p, seeded_pairings=True)
     add_cycle_timeout(p)
     add_search_outputs(p, plots="heatmap.png")
 
 
 def run(args: argparse.Namespace) -> int:
+    with open_backend(args) as backend:  # Ray starts at the first batch of matches
+        return _run(args, backend)
+
+
+def _run(args: argparse.Namespace, backend: Any) -> int:
     import urwpg_jax
     from search.gains import unique_labels
     from search.loading import load_strategy
@@ -98,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         if args.html_match:
             raise ValueError("tournament: --html-match applies to two-team missions (a one-team ranking has no "
                              "matches between entrants; record a run with urwpg play --html)")
-        return _ranking(args, mission, field_, labels, specs)
+        return _ranking(args, mission, field_, labels, specs, backend)
     # validate the field, the anchors and the matches to record before any compile
     pairs = schedule(labels, getattr(args, "anchor", None))
     n_matches = 2 * len(pairs) * args.seeds
@@ -114,9 +123,10 @@ def run(args: argparse.Namespace) -> int:
         args.seeds,
         mission.total_cycles,
         seed=args.seed,
-        chunk=args.chunk or None,
+        chunk=args.chunk or backend.default_chunk(n_matches),
         progress=not args.no_progress,
         cycle_timeout=getattr(args, "cycle_timeout", None),
+        backend=backend,
     )
     result = run_tournament(
         labels,
@@ -157,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: list[str], specs: list[str]) -> int:
+def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: list[str], specs: list[str],
+             backend: Any) -> int:
     """A one-team mission: rank the strategies on the mission's measure over the same seeds."""
     from search.solo import run_ranking, simulator_solo_play_fn
 
@@ -165,7 +176,8 @@ def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: li
         raise ValueError(f"tournament: --anchor does not apply to {mission.name}, a one-team mission (every "
                          "strategy plays alone on the same seeds)")
     play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.total_cycles, seed=args.seed,
-                                     chunk=args.chunk or None, progress=not args.no_progress)
+                                     chunk=args.chunk or backend.default_chunk(len(field_) * args.seeds),
+                                     progress=not args.no_progress, backend=backend)
     result = run_ranking(labels, play_fn, args.seeds, specs=specs, measure_name=mission.measure_name,
                          bootstrap=args.bootstrap, level=args.level,
                          settings={"mission": args.mission, "seconds": args.seconds, "seed": args.seed,
