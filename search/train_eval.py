@@ -93,7 +93,8 @@ class LocalEvaluator:
       mission: the mission. spec: the learner (:class:`strategies.learned.LearnedSpec`). num_cycles: cycles
       per match. chunk: matches per rollout call at most (None: each call whole; a split call is padded to a
       multiple of ``chunk`` so one compiled program serves every part). progress: called with the number of
-      matches after each call.
+      matches after each call. backend: where the rollout calls run (:mod:`search.backend`; None: in this
+      process; a Ray backend plays a call's chunks on its workers in parallel, with the same results).
     """
 
     def __init__(
@@ -103,13 +104,14 @@ class LocalEvaluator:
         num_cycles: int,
         chunk: int | None = None,
         progress: Callable[[int], None] | None = None,
+        backend: Any = None,
     ) -> None:
         if num_cycles < 1:
             raise ValueError(
                 f"train: match length must be at least 1 cycle (got {num_cycles}); raise --seconds"
             )
         self.mission, self.spec, self.num_cycles = mission, spec, int(num_cycles)
-        self.chunk, self.progress = (int(chunk) if chunk else None), progress
+        self.chunk, self.progress, self.backend = (int(chunk) if chunk else None), progress, backend
 
     def __call__(self, thetas: np.ndarray, centre: np.ndarray, plan: GenerationPlan) -> GenerationOutcome:
         thetas = np.asarray(thetas, np.float32)
@@ -219,15 +221,20 @@ class LocalEvaluator:
             idx = np.concatenate([np.arange(n), np.full(pad, n - 1)])
             params = tuple(_take(x, idx) for x in params)
             keys = keys[idx]
-        out = []
+        calls = []
         for start in range(0, n + pad, chunk):
             sl = np.arange(start, start + chunk)
             part = tuple(_take(x, sl) for x in params) if chunk < n + pad else params
-            out.append(
-                rollout_scores(self.mission, policies, part, keys[sl], self.num_cycles, ball_advance=True)
-            )
-            if self.progress is not None:
-                self.progress(min(chunk, n - start))
+            calls.append((policies, part, keys[sl], min(chunk, n - start)))
+        if self.backend is not None:
+            out = self.backend.run_rollouts(self.mission, calls, self.num_cycles, ball_advance=True,
+                                            progress=self.progress)
+        else:
+            out = []
+            for pols, part, kk, size in calls:
+                out.append(rollout_scores(self.mission, pols, part, kk, self.num_cycles, ball_advance=True))
+                if self.progress is not None:
+                    self.progress(size)
         return np.concatenate(out)[:n].astype(np.float64)
 
 

@@ -204,6 +204,40 @@ def test_tune_cli__on_ray_resumes_and_equals_the_local_run(cluster: str, cache_d
     assert (remote / "mean.json").read_text() == (local / "mean.json").read_text()
 
 
+def _train_cli(out: Path, extra: list[str]) -> list[str]:
+    return ["train", "--mission", "match1v1", "--seconds", str(SECONDS), "--popsize", "2", "--seeds", "2",
+            "--eval-seeds", "1", "--hidden", "8", "--opponent", "demo", "--generations", "1", "--seed", "5",
+            "--no-progress", "--no-plots", "--out", str(out), *extra]
+
+
+def test_train_cli__on_ray_equals_the_local_run(cluster: str, cache_dir: Path, tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """`urwpg train --backend ray` (a driver in its own process, its generation's matches cut into chunks
+    for the two workers) writes the same generation record and policy as the local run."""
+    from urwpg_jax.cli import main
+
+    monkeypatch.setenv("URWPG_CACHE_DIR", str(cache_dir))
+    local = tmp_path / "local"
+    assert main(_train_cli(local, [])) == 0
+    remote = tmp_path / "ray"
+    env = {**os.environ, "URWPG_CACHE_DIR": str(cache_dir)}
+    cmd = [sys.executable, "-m", "urwpg_jax.cli", *_train_cli(remote, ["--backend", "ray", "--address", cluster])]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "Ray backend: 2 workers" in done.stderr
+
+    def record(out: Path) -> dict:
+        row = json.loads((out / "generations.jsonl").read_text().splitlines()[0])
+        keys = ("generation", "fitness_mean", "fitness_max", "fitness_min", "grad_norm", "theta_norm", "eval")
+        return {k: row[k] for k in keys}
+
+    assert record(remote) == record(local) and record(local)["generation"] == 0
+    with np.load(local / "policy.npz") as a, np.load(remote / "policy.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
+
+
 def test_field_spec__policies_by_name_or_by_value_rebuilt_once_per_worker() -> None:
     """Registered strategies travel by name, other policies pickled by value; a worker rebuilds each once."""
     import threading

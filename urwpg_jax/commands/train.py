@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from ._options import add_mission, add_no_noise, add_search_outputs
+
+from ._options import add_backend, add_mission, add_no_noise, add_search_outputs, open_backend
 
 NAME = "train"
 HELP = (
@@ -124,11 +126,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="results folder (config, checkpoint, generations.jsonl, policy.npz, best.npz, curves.png, "
         "report.txt); a run there is resumed",
     )
+    add_backend(p)
     add_no_noise(p, seeded_pairings=True)
     add_search_outputs(p, plots="curves.png")
 
 
 def run(args: argparse.Namespace) -> int:
+    with open_backend(args) as backend:  # Ray starts at the first batch of matches
+        return _run(args, backend)
+
+
+def _run(args: argparse.Namespace, backend: Any) -> int:
     import os
 
     import urwpg_jax
@@ -212,8 +220,9 @@ def run(args: argparse.Namespace) -> int:
         mission,
         spec,
         mission.total_cycles,
-        chunk=args.chunk or None,
+        chunk=args.chunk or backend.default_chunk(args.popsize * max(len(opponents), 1) * args.seeds) or None,
         progress=bar.update if bar is not None else None,
+        backend=None if args.backend == "local" else backend,
     )
     run_info = {
         "mission": args.mission,
