@@ -224,7 +224,9 @@ class ObstacleDribble(Mission):
         s = super().scene()
         fd = self.field
         s["balls"] = [{"radius": r, "color": "#000000", "border": "#ffc0cb"} for r in self.ball_radii]
-        s["zones"] = [{"kind": "line", "label": "black line", "color": "#000000",
-                       "vertices": [[BLACK_LINE_X, fd.top], [BLACK_LINE_X, fd.bottom]]}]
+        half = 5.0  # the scene format has circles and polygons: the black line as a 10-mm strip
+        s["zones"] = [{"kind": "polygon", "label": "black line", "color": "#000000",
+                       "vertices": [[BLACK_LINE_X - half, fd.top], [BLACK_LINE_X + half, fd.top],
+                                    [BLACK_LINE_X + half, fd.bottom], [BLACK_LINE_X - half, fd.bottom]]}]
         s["teams"] = [{"color": "#ff0000", "name": "Team1"}]
         return s
