@@ -174,6 +174,14 @@ class Match1V1Moving(Mission):
         frac = state.rules.last_remaining.astype(F32) / F32(self.total_cycles + 1)
         return (n + where(n > 0, frac, F32(0)))[None]
 
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1]: how close the balls are to their own holes, 1 - mean(distance) / the pool's
+        diagonal (1 with every ball on its hole), a dense signal for shaped search losses."""
+        fd = self.params.field
+        diag = F32(float(np.hypot(fd.length_x, fd.length_z)))
+        d = jnp.sqrt(jnp.sum(jnp.square(state.balls.pos - jnp.asarray(self.holes)), axis=-1))
+        return (F32(1) - jnp.mean(d) / diag)[None]
+
     def scene(self) -> dict[str, Any]:
         s = super().scene()
         s["balls"] = [{"radius": r, "color": "#ffc0cb", "label": f"ball {k}"}
