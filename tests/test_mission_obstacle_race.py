@@ -26,6 +26,7 @@ import strategies
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.obstacle_race import RaceRules
+from urwpg_jax.reference import Decision, Match
 from urwpg_jax.rollout import rollout
 from urwpg_jax.testing import check_mission
 
@@ -90,6 +91,40 @@ def test_replay__the_course_stages_and_game_over(replayed):
     assert np.asarray(traj.rules.finished_cycle[i, 378]) == 378
 
 
+class _Recorded:
+    """An IStrategy replaying a recorded run's decisions: after cycle k (RemainingCycles = rem0 - k) it
+    returns row k's ``dec``, and it notes the cycles it was called in."""
+
+    def __init__(self, rec: dict) -> None:
+        self.rows, self.rem0, self.called = rec["trace"], rec["trace"][0]["rem"], []
+
+    def GetTeamName(self) -> str:  # noqa: N802
+        return "Recorded"
+
+    def GetDecision(self, mission, teamId):  # noqa: N802, N803
+        k = self.rem0 - mission.CommonPara.RemainingCycles
+        self.called.append(k)
+        return [Decision(*self.rows[k]["fish"][0][10:12])]
+
+
+def test_reference_match__throws_and_skips_the_strategy_call(mission):
+    """Through ``reference.Match`` (the server's loop): the offset scene against the round obstacle obs3,
+    placed with ``initial=``, throws in exactly the recorded cycles; in those the strategy is not called (its
+    last decision stays in force), in every other cycle it is; the fish follows the recorded path."""
+    rec = R.load("obstacle_race_offset")
+    row0 = rec["trace"][0]
+    strategy = _Recorded(rec)
+    match = Match(mission, strategy, initial={"fish": [row0["fish"][0][:3]]})
+    n = len(rec["trace"]) - 1
+    result, traj = match.run(cycles=n)
+    thrown = R.aborted_cycles(rec)
+    assert len(thrown) == 18 and result.aborted_cycles == thrown
+    assert strategy.called == [c for c in range(1, n + 1) if c not in thrown]
+    assert "threw in 18 cycle(s)" in result.summary()
+    want = R.f32([[r["fish"][0][0], r["fish"][0][1]] for r in rec["trace"]])
+    np.testing.assert_array_equal(np.asarray(traj.states.fish.pos[:, 0]), want)
+
+
 def test_obstacles__as_recorded(mission):
     """The rectangles' vertices and the round obstacles' centres and radii equal the recorded ones."""
     rec = R.load(TRACES[0])["inputs"]["obstacles"]
@@ -119,7 +154,8 @@ def test_stage__a_ball_at_its_target_counts_only_after_its_touch(rules_only):
     out = step(s1)
     assert np.asarray(out.rules.goal).tolist() == [1, 0]
     assert np.all(np.asarray(out.fish.tail) == 0)  # the stage's message box straightens the tail
-    far = s1.replace(balls=s1.balls.replace(pos=s1.balls.pos.at[0].set(jnp.array([1877.0, -1200.0]))))
+    far = s1.replace(balls=s1.balls.replace(pos=s1.balls.pos.at[0].set(jnp.array([1877.0, -1200.0],
+                                                                                  jnp.float32))))
     assert np.asarray(step(far).rules.goal).tolist() == [0, 0]
 
 
