@@ -155,3 +155,14 @@ def compare(mission: Any, traj: MatchState, rec: dict[str, Any],
 def aborted_cycles(rec: dict[str, Any]) -> list[int]:
     """The cycles in which the original's step threw (an ``exception`` event)."""
     return [e["cycle"] for e in rec["events"] if e["event"]["type"] == "exception"]
+
+
+def play_cli(capsys: Any, mission: str, *strategies: str, seconds: int = 3) -> str:
+    """``urwpg play --mission MISSION STRATEGY... --seconds S --no-noise`` in-process: its stdout (the exit
+    status must be 0)."""
+    from urwpg_jax.cli import main
+
+    rc = main(["play", "--mission", mission, *strategies, "--seconds", str(seconds), "--no-noise"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    return out

@@ -26,6 +26,7 @@ import strategies
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.obstacle_dribble import rules_from_private
+from urwpg_jax.reference import Match
 from urwpg_jax.rollout import rollout
 from urwpg_jax.testing import check_mission
 
@@ -150,3 +151,30 @@ def test_parametric__does_better_than_idling():
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
     assert int(res.final.rules.fouls[0, 0]) == 0  # along the walls, clear of every obstacle
+
+
+def test_reference_match__initial_placement(mission):
+    """reference.Match(..., initial=...) starts from the given fish and ball; one strategy plays; the cycles
+    without a fish collision are reported as thrown (no strategy call in them)."""
+    fish, ball = [-600.0, -700.0, 0.5], [800.0, 300.0]
+    result, traj = Match(mission, "dribbler", initial={"fish": [fish], "balls": [ball]}).run(cycles=20)
+    st = traj.states
+    np.testing.assert_array_equal(np.asarray(st.fish.pos[0, 0]), np.float32(fish[:2]))
+    assert np.float32(st.fish.theta[0, 0]) == np.float32(fish[2])
+    np.testing.assert_array_equal(np.asarray(st.balls.pos[0, 0]), np.float32(ball))
+    aborted = np.flatnonzero(np.asarray(st.contacts.aborted)).tolist()
+    assert result.cycles == 20 and result.aborted_cycles == aborted and len(aborted) > 0
+    # a thrown cycle keeps the decision in force: what was issued after it is what was issued before it
+    for c in aborted:
+        if c >= 2:
+            np.testing.assert_array_equal(traj.issued[c - 1], traj.issued[c - 2])
+
+
+def test_obstacle_dribble__names_and_cli(capsys):
+    """make() by registry, class and menu name; ``urwpg play --mission 带球避障 dribbler`` plays a short match
+    and prints the measure and the thrown cycles. The fish touches nothing in cycle 30 (RemainingCycles 0), so
+    the time-up test is skipped there and the server's loop stops after cycle 31 (RemainingCycles -1)."""
+    for n in (NAME, "SingleFishPushBallAvoidObstacles", "带球避障", f"{NAME}-v0"):
+        assert urwpg_jax.make(n).name == NAME
+    out = R.play_cli(capsys, "带球避障", "dribbler")
+    assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out and "threw in 30" in out

@@ -178,3 +178,12 @@ def test_parametric__does_better_than_idling():
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
+
+
+def test_obstacle_race__names_and_cli(capsys):
+    """make() by registry, class and menu name; ``urwpg play --mission 障碍越野 obstacle_racer`` plays a short
+    match through reference.Match and prints the mission's measure."""
+    for n in (NAME, "MatchObstacleRacing", "障碍越野", f"{NAME}-v0"):
+        assert urwpg_jax.make(n).name == NAME
+    out = R.play_cli(capsys, "障碍越野", "obstacle_racer")
+    assert f"{NAME}: " in out and "after 30 cycles" in out and "stages of the course done" in out
