@@ -30,6 +30,7 @@ import urwpg_jax  # noqa: F401  (XLA flags before jax)
 from urwpg_jax.commands import compat
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.relay import rules_from_private
+from urwpg_jax.reference import Match
 from urwpg_jax.rollout import rollout
 from urwpg_jax.testing import check_mission
 
@@ -122,3 +123,25 @@ def test_parametric__does_better_than_idling():
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
+
+
+def test_reference_match__initial_placement(mission):
+    """reference.Match(..., initial=...) starts both fish and the ball where given; one strategy plays both
+    fish; the result reports the trips."""
+    fish, ball = [[-900.0, 100.0, 0.0], [900.0, -100.0, 3.0]], [-500.0, 200.0]
+    result, traj = Match(mission, "relay_runner", initial={"fish": fish, "balls": [ball]}).run(cycles=10)
+    st = traj.states
+    np.testing.assert_array_equal(np.asarray(st.fish.pos[0]), np.float32([f[:2] for f in fish]))
+    np.testing.assert_array_equal(np.asarray(st.fish.theta[0]), np.float32([f[2] for f in fish]))
+    np.testing.assert_array_equal(np.asarray(st.balls.pos[0, 0]), np.float32(ball))
+    assert result.cycles == 10 and traj.decisions.shape[1:] == (1, 2, 2) and len(result.measure) == 1
+
+
+def test_relay__names_and_cli(capsys):
+    """make() by registry, class and menu name; ``urwpg play --mission 带球接力 relay_runner`` plays a short
+    match and prints the measure. At time-up the original only shows a message box, so the server's loop
+    plays one more cycle (RemainingCycles -1): 31 cycles in a 3 s match."""
+    for n in (NAME, "SpeedRelayWithBallIn12Meter", "带球接力", f"{NAME}-v0"):
+        assert urwpg_jax.make(n).name == NAME
+    out = R.play_cli(capsys, "带球接力", "relay_runner")
+    assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out
