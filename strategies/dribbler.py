@@ -11,15 +11,17 @@ original. This baseline plans from contact to contact along the walls, by where 
    meets the left wall at about (-1260, -841) without touching obs4/obs5;
 2. on the left wall (centre within ``left_mm``): climb it, aiming ``wall_aim_mm`` into it (the contact holds);
 3. on the top wall (within ``top_mm``), left of ``dive_x_mm``: follow it to the right the same way (past
-   x = -320 that is the first one-way trip); right of it: turn towards straight down at ``turn_vcode`` and,
-   once within ``face_deg`` of it at a contact, swim straight down at ``dive_vcode`` (T7);
+   x = -320 that is the first one-way trip); right of it: turn right at ``turn_vcode`` / ``turn_tcode_r``
+   (the tail sweeping the wall keeps the contacts coming) until a contact finds the fish facing at least
+   ``dive_deg`` below the horizontal, then dive on a gentle right arc (``dive_vcode``, ``dive_tcode``: V8/T9)
+   that holds until the bottom wall, clear of obs9 and obs1;
 4. on the bottom wall, left of ``ball_x_mm``: follow it to the right (the second trip at x > 640); right of
    it: turn to face the ball and swim straight at it;
 5. at the ball (or anywhere else): push it (:func:`strategies._pusher.strike`) along :data:`BALL_ROUTE`,
    back through the right and left passages and over the black line.
-With the default gains the fish finishes the first one-way trip (about cycle 300) but the dive of step 3
-rarely leaves the top wall at a contact facing down (the turn goes on between contacts), so the later
-stages are left to tuning (``urwpg tune``).
+With the default gains the fish finishes the first one-way trip at about cycle 300 and the second at about
+530, without a foul; reaching the ball from the bottom wall (the decision holds between contacts, so the fish
+must leave a wall already facing it) rarely works yet, so pushing it home is left to tuning (``urwpg tune``).
 Gains: :data:`GAINS`.
 """
 
@@ -51,9 +53,11 @@ GAINS = gains_table(PUSH_GAINS, {
     # to dive, the tail touches the wall from further away)
     "wall_aim_mm": (120.0, 0.0, 400.0),  # wall following aims this far into the wall
     "follow_vcode": (6.0, 1.0, 14.0),
-    "dive_x_mm": (-250.0, -300.0, 300.0),  # leave the top wall right of this
+    "dive_x_mm": (-380.0, -400.0, 300.0),  # leave the top wall right of this
     "face_deg": (8.0, 1.0, 30.0),  # heading error under which the fish swims straight
-    "dive_vcode": (8.0, 1.0, 14.0),
+    "dive_deg": (45.0, 20.0, 85.0),  # the dive starts at a contact facing this far below the horizontal
+    "dive_vcode": (8.0, 1.0, 14.0),  # the dive's arc: from (-50, -760) facing 57 deg, V8/T9 meets the
+    "dive_tcode": (9.0, 7.0, 11.0),  # bottom wall at (269, 887) in 106 cycles, clear of obs9 and obs1
     "turn_vcode": (2.0, 0.0, 6.0),  # VCode while turning to a new heading (V0 at a wall can pin the tail)
     "turn_tcode_r": (12.0, 8.0, 15.0),  # turning right in place (toward +z)
     "turn_tcode_l": (2.0, 0.0, 6.0),  # turning left in place (toward -z)
@@ -102,7 +106,12 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     bv, bt, _ = strike(g, fish, ball, route[jnp.clip(idx, 0, k - 1)])
     # 3. the top wall
     fv, ft = goto(g, fish, jnp.stack([p[0] + F32(400), F32(-1000) - g.wall_aim_mm]), g.follow_vcode)
-    dv, dt = _face(g, th, F32(np.pi / 2), g.dive_vcode)
+    # the dive: turn right at the wall until a contact finds the fish facing dive_deg or more below the
+    # horizontal, then a gentle right arc (it holds until the next contact) down to the bottom wall
+    deg = th * F32(180 / np.pi)
+    arc = (deg >= g.dive_deg) & (deg <= F32(135))
+    dv = jnp.where(arc, _code(g.dive_vcode), _code(g.turn_vcode))
+    dt = jnp.where(arc, _code(g.dive_tcode), _code(g.turn_tcode_r))
     tv, tt = jnp.where(p[0] < g.dive_x_mm, fv, dv), jnp.where(p[0] < g.dive_x_mm, ft, dt)
     # 4. the bottom wall
     gv, gt = goto(g, fish, jnp.stack([p[0] + F32(400), F32(1000) + g.wall_aim_mm]), g.follow_vcode)

@@ -143,13 +143,15 @@ def test_parametric__does_better_than_idling():
     fish's tail starts overlapping the left wall, so the server's V0/T7 first cycle is a contact (as recorded:
     row 1 of every run from the start has the FISH_POOL flag) and the strategy is called after it. From there
     the dribbler baseline goes from contact to contact (an arc to the left wall, up it, right along the top
-    wall) and finishes the first one-way trip (x > -320) within 40 s; an idle fish never moves (measure 0)."""
+    wall, an arc down to the bottom wall, right along it) and finishes the first two one-way trips (x > -320
+    through the left passage, x > 640 through the right one) within 60 s without a foul; an idle fish never
+    moves (measure 0)."""
     rec = R.load("obstacle_dribble_scripted_600")
     assert rec["trace"][1]["fish"][0][12] & R.COL_FISH_POOL and 1 not in R.aborted_cycles(rec)
-    m = urwpg_jax.make(NAME, noise=False, total_seconds=40)
+    m = urwpg_jax.make(NAME, noise=False, total_seconds=60)
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
-    assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
+    assert float(res.measure[0, 0]) >= 2.0, np.asarray(res.measure).tolist()
     assert int(res.final.rules.fouls[0, 0]) == 0  # along the walls, clear of every obstacle
 
 
