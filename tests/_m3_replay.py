@@ -166,3 +166,16 @@ def play_cli(capsys: Any, mission: str, *strategies: str, seconds: int = 3) -> s
     out = capsys.readouterr().out
     assert rc == 0, out
     return out
+
+
+def check_layout(mission: Any, rec: dict[str, Any]) -> None:
+    """The mission's rectangles (vertices, circumcircle radii) and its balls' starts and radii equal the
+    recorded ``inputs`` of a run from the mission's own start."""
+    inp = rec["inputs"]
+    rects = inp["obstacles"]["ObstaclesRect"]
+    ob = mission.obstacles
+    np.testing.assert_array_equal(np.asarray(ob.rect), f32([r["PolygonVertices"] for r in rects]))
+    assert np.asarray(ob.rect_radius).tolist() == [r["CircumcircleRadiusMm"] for r in rects]
+    s = mission.init(jax.random.key(0))
+    np.testing.assert_array_equal(np.asarray(s.balls.pos), f32([b["PositionMm"] for b in inp["balls"]]))
+    assert list(mission.ball_radii) == [b["RadiusMm"] for b in inp["balls"]]

@@ -180,3 +180,8 @@ def test_obstacle_dribble__names_and_cli(capsys):
         assert urwpg_jax.make(n).name == NAME
     out = R.play_cli(capsys, "带球避障", "dribbler")
     assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out and "threw in 30" in out
+
+
+def test_layout__as_recorded(mission):
+    """The obstacles' vertices and circumcircle radii, the balls' starts and radii equal the recorded ones."""
+    R.check_layout(mission, R.load("obstacle_dribble_scripted_600"))

@@ -145,3 +145,8 @@ def test_relay__names_and_cli(capsys):
         assert urwpg_jax.make(n).name == NAME
     out = R.play_cli(capsys, "带球接力", "relay_runner")
     assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out
+
+
+def test_layout__as_recorded(mission):
+    """The obstacles' vertices and circumcircle radii, the balls' starts and radii equal the recorded ones."""
+    R.check_layout(mission, R.load("relay_scripted_600"))
