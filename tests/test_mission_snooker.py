@@ -31,6 +31,7 @@ import urwpg_jax  # noqa: F401  (XLA flags before jax)
 from urwpg_jax.commands import compat
 from urwpg_jax.engine import no_collisions
 from urwpg_jax.missions.snooker import rules_from_private
+from urwpg_jax.reference import Match
 from urwpg_jax.rollout import rollout
 from urwpg_jax.testing import check_mission
 
@@ -127,3 +128,31 @@ def test_parametric__does_better_than_idling():
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
+
+
+def test_reference_match__initial_placement(mission):
+    """reference.Match(..., initial=...) starts from the given fish and the ten balls; one strategy plays."""
+    balls = np.asarray(mission.spots()).copy()
+    balls[0] = (-300.0, 400.0)
+    fish = [-1500.0, 200.0, 0.25]
+    initial = {"fish": [fish], "balls": balls.tolist()}
+    result, traj = Match(mission, "pocketer", initial=initial).run(cycles=10)
+    st = traj.states
+    np.testing.assert_array_equal(np.asarray(st.fish.pos[0, 0]), np.float32(fish[:2]))
+    np.testing.assert_array_equal(np.asarray(st.balls.pos[0]), balls.astype(np.float32))
+    assert result.cycles == 10 and len(result.measure) == 1
+
+
+def test_snooker__names_and_cli(capsys):
+    """make() by registry, class and menu name; ``urwpg play --mission 水球斯诺克 pocketer`` plays a short
+    match and prints the measure. At time-up the original only shows a message box, so the server's loop
+    plays one more cycle (RemainingCycles -1): 31 cycles in a 3 s match."""
+    for n in (NAME, "MatchSnooker", "水球斯诺克", f"{NAME}-v0"):
+        assert urwpg_jax.make(n).name == NAME
+    out = R.play_cli(capsys, "水球斯诺克", "pocketer")
+    assert f"{NAME}: " in out and "after 31 cycles" in out and "score (red 1, colours 2-5)" in out
+
+
+def test_layout__as_recorded(mission):
+    """The obstacles' vertices and circumcircle radii, the balls' starts and radii equal the recorded ones."""
+    R.check_layout(mission, R.load("snooker_scripted_600"))
