@@ -40,8 +40,7 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "push_vcode": (8.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
-    "slow_deg": (60.0, 20.0, 120.0),  # V1 (turn nearly in place) above this heading error
-    "turn_scale": (1.0, 0.4, 4.0),
+    "turn_gain": (7.0, 2.0, 14.0),  # TCode 7 + this x heading error [rad] (pushing.codes)
     "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
     "fish_gate_mm": (150.0, 50.0, 400.0),  # a fish changing bays aims this far past the gate
     "low_gate_z_mm": (150.0, 0.0, 300.0),  # |z| of the route through the x = -+550 gates
@@ -62,8 +61,7 @@ class RescueGains:
     push_vcode: jax.Array
     approach_vcode: jax.Array
     near_vcode: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
+    turn_gain: jax.Array
     gate_lead_mm: jax.Array
     fish_gate_mm: jax.Array
     low_gate_z_mm: jax.Array
@@ -134,7 +132,7 @@ def _make() -> Policy:
         done = in_zone(ball)
         dest = jnp.where(done[:, None], jnp.stack([jnp.full((f,), F32(1300)), side * F32(300)], -1), dest)
         v = jnp.where(pushing_now & (bf == bb), g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
-        dec = pushing.codes(pos, theta, dest, v, g.slow_deg, g.turn_scale)
+        dec = pushing.codes(pos, theta, dest, v, g.turn_gain)
         still = jnp.broadcast_to(jnp.array([0, 7], I32), dec.shape)
         return jnp.where(obs.is_left, dec, still), state
 
