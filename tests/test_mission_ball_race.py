@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _mission_play import placed_match, play_cli
 from _mission_replays import Runner, compare, load, read
 
 import strategies
@@ -35,6 +36,12 @@ TRACES = ("ball_race_600", "ball_race_score", "ball_race_tie", "demo_ball_race_s
 @pytest.fixture(scope="module")
 def mission():
     return urwpg_jax.make("ball_race", noise=False, minutes=1)
+
+
+@pytest.fixture(scope="module")
+def bare(mission):
+    """The mission without collisions, one object for the reference Match tests (compiled once)."""
+    return mission.replace(collide=no_collisions)
 
 
 @pytest.fixture(scope="module")
@@ -189,13 +196,28 @@ def test_ball_race__names_and_scene(mission):
 
 
 # ------------------------------------------------------------------------------ strategies
-def test_demo__twin_plays_as_the_policy():
+def test_demo__twin_plays_as_the_policy(bare):
     """The 抢球大作战 template's IStrategy twin and JAX policy give the same match (urwpg compat)."""
     from urwpg_jax.commands.compat import check
 
-    m = urwpg_jax.make("ball_race", noise=False, minutes=1, collide=no_collisions)
-    rep = check("demo_ball_race", strategies.get("demo_ball_race"), mission=m, seeds=(0,), cycles=30)
+    rep = check("demo_ball_race", strategies.get("demo_ball_race"), mission=bare, seeds=(0,), cycles=30)
     assert rep.identical, rep.difference
+
+
+def test_match__plays_from_a_given_placement(bare):
+    """reference.Match(mission, [pocket_pusher, template], initial=...) starts from the placement; ball 0 lies
+    in the left pocket, so the LEFT team (slot 0) scores 1 from the first cycle."""
+    fish = [[-900.0, 600.0, 1.0], [-300.0, -200.0, 0.0], [700.0, 100.0, 3.0], [400.0, -500.0, -2.0]]
+    balls = [[-1065.0, 0.0]] + [[-400.0 + 100.0 * k, 800.0] for k in range(8)]
+    result, _ = placed_match(bare, ["pocket_pusher", "demo_ball_race"], fish, balls)
+    assert result.cycles == 3 and result.scores == (1, 0)
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 抢球大作战 pocket_pusher demo_ball_race --seconds 1`` plays and prints the score
+    (a 1 s match ends 0 : 0 and goes to clutch-shot time, so it stops at the cycle cap, unfinished)."""
+    out = play_cli(capsys, "抢球大作战", ["pocket_pusher", "demo_ball_race"])
+    assert "ball_race: " in out and " 0 : 0 " in out
 
 
 def test_parametric__scores_against_the_template(mission, runner):
