@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _mission_play import placed_match, play_cli
 from _mission_replays import Runner, compare, load, read
 
 import strategies
@@ -157,10 +158,12 @@ def test_rescue__parked_fish_is_held(still):
     ([0, 0], [[1600, 0, 0], [0, 0, 0]], 1), ([0, 0], [[0, 0, 0], [0, 0, 0]], -1),
 ])
 def test_game_over__scores_then_times_from_the_last_rescue(still, scores, times, winner):
-    """At the whistle: the score decides, else the smaller time at the first differing index of 2, 1, 0
-    (0 for a time never noted: a team that never touched wins a 0:0 against one that did)."""
+    """At the whistle (in the second half: the clock only runs out after the exchange; before it, a score of 2
+    for Teams[0] sends the clock back to half time every cycle, as the original's GoalHandler does): the score
+    decides, else the smaller time at the first differing index of 2, 1, 0 (0 for a time never noted: a team
+    that never touched wins a 0:0 against one that did)."""
     m, run = still
-    s0 = m.init(jax.random.key(0)).replace(remaining_cycles=jnp.asarray(1, jnp.int32),
+    s0 = m.init(jax.random.key(0)).replace(remaining_cycles=jnp.asarray(1, jnp.int32), exchanged=jnp.asarray(True),
                                            scores=jnp.asarray(scores, jnp.int32))
     s0 = s0.replace(rules=s0.rules.replace(times=jnp.asarray(times, jnp.int32)))
     s = run(s0)
@@ -170,6 +173,22 @@ def test_game_over__scores_then_times_from_the_last_rescue(still, scores, times,
 def test_rescue__conformance(mission):
     """rescue passes the conformance checker (collisions off: the replays above cover them)."""
     check_mission(mission.replace(collide=no_collisions))
+
+
+def test_match__plays_from_a_given_placement(mission):
+    """reference.Match(mission, [rescuer, rescuer], initial=...) starts from the placement; ball 0 lies in the
+    zone, so slot 0 (the rescuers) scores 1 in the first cycle."""
+    fish = [[1300.0, 600.0, 3.0], [1200.0, -650.0, 3.1], [-1350.0, 0.0, 0.0], [-2115.0, 1591.0, 0.0]]
+    balls = [[2000.0, 0.0], [-1350.0, -1050.0]]
+    result, _ = placed_match(mission.replace(collide=no_collisions), ["rescuer", "rescuer"], fish, balls)
+    assert result.cycles == 3 and result.scores == (1, 0)
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 急速救援 rescuer rescuer --seconds 1`` plays the 10 cycles and prints the result
+    (0 : 0, no rescue times noted: a draw)."""
+    out = play_cli(capsys, "急速救援", ["rescuer", "rescuer"])
+    assert "rescue: " in out and " 0 : 0 " in out and "winner: none (tie)" in out
 
 
 def test_rescue__names_and_scene(mission):
