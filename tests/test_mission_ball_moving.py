@@ -16,6 +16,7 @@ from __future__ import annotations
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
 import _m2_replay as R
+from _mission_play import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -170,6 +171,24 @@ def test_demo__twin_and_policy_play_the_same_match(bare):
     assert strategies.istrategy("demo_ball_moving")().GetTeamName() == "水中搬运 Test Team"
     report = compat.check("demo_ball_moving", mission=bare, seeds=(0,), cycles=30)
     assert report.identical, str(report)
+
+
+def test_match__plays_from_a_given_placement(bare):
+    """reference.Match(mission, hole_pusher, initial=...) starts from the placement: ball 0 on its hole counts
+    in the first cycle (measure: balls in holes)."""
+    s0 = bare.init(jax.random.key(0))
+    fish = np.concatenate([np.asarray(s0.fish.pos) + 50, np.asarray(s0.fish.theta)[:, None] + 0.5], 1)
+    balls = np.asarray(s0.balls.pos).copy()
+    balls[0] = hole_positions()[0]
+    result, _ = placed_match(bare, ["hole_pusher"], fish.tolist(), balls.tolist())
+    assert result.cycles == 3 and result.scores == (1,) and result.measure[0] > 1
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 水中搬运 hole_pusher --seconds 1`` plays the 10 cycles and prints the result with
+    the mission's measure."""
+    out = play_cli(capsys, "水中搬运", ["hole_pusher"])
+    assert "ball_moving: " in out and "balls in holes: " in out and "after 10 cycles" in out
 
 
 def test_parametric__puts_balls_in_holes(mission):
