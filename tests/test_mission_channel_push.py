@@ -17,6 +17,7 @@ from __future__ import annotations
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
 import _m2_replay as R
+from _mission_play import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -176,6 +177,24 @@ def test_demo__twin_and_policy_play_the_same_match():
     report = compat.check("demo_channel_push", mission=urwpg_jax.make("channel_push", collide=no_collisions),
                           seeds=(0,), cycles=30)
     assert report.identical, str(report)
+
+
+def test_match__plays_from_a_given_placement():
+    """reference.Match(mission, channel_pusher, initial=...) starts from the placement and plays (no stage
+    scored in 3 cycles: measure 0)."""
+    bare = urwpg_jax.make("channel_push", noise=False, collide=no_collisions)
+    s0 = bare.init(jax.random.key(0))
+    fish = np.concatenate([np.asarray(s0.fish.pos) - 40, np.asarray(s0.fish.theta)[:, None] - 0.25], 1)
+    balls = (np.asarray(s0.balls.pos) + 30).tolist()
+    result, _ = placed_match(bare, ["channel_pusher"], fish.tolist(), balls)
+    assert result.cycles == 3 and result.scores == (0,) and result.measure == (0.0,)
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 协作过孔 channel_pusher --seconds 1`` plays the 10 cycles and prints the result
+    with the mission's measure."""
+    out = play_cli(capsys, "协作过孔", ["channel_pusher"])
+    assert "channel_push: " in out and "stages: " in out and "after 10 cycles" in out
 
 
 def test_parametric__scores_a_stage(mission):
