@@ -19,6 +19,7 @@ from __future__ import annotations
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
 import _m2_replay as R
+from _mission_play import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -169,6 +170,22 @@ def test_demo__twin_and_policy_play_the_same_match():
     m = urwpg_jax.make("synchronised_swimming", collide=no_collisions)
     report = compat.check("demo_synchronised_swimming", mission=m, seeds=(0,), cycles=30)
     assert report.identical, str(report)
+
+
+def test_match__plays_from_a_given_placement():
+    """reference.Match(mission, synchro_formation, initial=...) starts from the placement (ten fish 400 mm
+    apart, no contacts) and plays."""
+    bare = urwpg_jax.make("synchronised_swimming", noise=False, collide=no_collisions)
+    fish = [[-1800.0 + 400.0 * k, 300.0 * (k % 2), 0.1 * k] for k in range(10)]
+    result, _ = placed_match(bare, ["synchro_formation"], fish, [])
+    assert result.cycles == 3 and len(result.measure) == 1 and 0 <= result.measure[0] <= 1
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 花样游泳 synchro_formation --seconds 1`` plays the 10 cycles and prints the result
+    with the mission's measure."""
+    out = play_cli(capsys, "花样游泳", ["synchro_formation"])
+    assert "synchronised_swimming: " in out and "clean swimming: " in out and "after 10 cycles" in out
 
 
 def test_parametric__swims_cleaner_than_doing_nothing(mission):
