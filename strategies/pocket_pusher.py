@@ -7,12 +7,9 @@ own side wall, x = -u on the left half; w = z; s_w the side the ball is on):
 1. *out*: a ball in front of the wall (u < ``strip_u_mm`` - 100 and |w| < ``side_w_mm`` - 150) is pushed to
    (min(u, 850), s_w x ``side_w_mm``), beyond the wall end;
 2. *along*: a ball beyond the wall end is pushed along the side lane to (``strip_u_mm``, s_w x ``side_w_mm``);
-3. *down*: a ball in the outer strip (u >= ``strip_u_mm`` - 100) farther than ``mouth_w_mm`` + 50 from the
-   x axis is pushed along the strip to (``strip_u_mm``, s_w x ``mouth_w_mm``), past the blocks' outer
-   corners (a steep push from the side lane would run the ball into the corner);
-4. *in*: then towards the aim point (``aim_u_mm``, -s_w x ``aim_w_mm``) inside the pocket, never flatter than
-   ``min_push_deg`` from the x axis nor than the fish behind it allows (it must fit between the ball and the
-   side wall).
+3. *in*: a ball in the outer strip (u >= ``strip_u_mm`` - 100) is pushed towards the aim point
+   (``aim_u_mm``, -s_w x ``aim_w_mm``) inside the pocket, but never flatter than ``min_push_deg`` from the
+   x axis (the fish behind it must fit between the ball and the side wall).
 
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
 radius), and in 抢球博弈 not yet scored in this pocket (``obs.info``). A new target maximises value x
@@ -56,8 +53,7 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
     "turn_gain": (7.0, 2.0, 14.0),  # TCode 7 + this x heading error [rad] (pushing.codes)
-    "side_w_mm": (700.0, 650.0, 850.0),  # the side lane beyond the wall end (room for the fish above it)
-    "mouth_w_mm": (470.0, 380.0, 560.0),  # the strip is left for the pocket at this |w|
+    "side_w_mm": (800.0, 680.0, 930.0),  # the side lane beyond the wall end
     "strip_u_mm": (1290.0, 1230.0, 1380.0),  # where the ball turns in
     "aim_u_mm": (1040.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
     "aim_w_mm": (0.0, -300.0, 300.0),  # ... and its offset across it (towards the far side when > 0)
@@ -80,7 +76,6 @@ class PocketGains:
     near_vcode: jax.Array
     turn_gain: jax.Array
     side_w_mm: jax.Array
-    mouth_w_mm: jax.Array
     strip_u_mm: jax.Array
     aim_u_mm: jax.Array
     aim_w_mm: jax.Array
@@ -130,10 +125,6 @@ def ball_route(g: PocketGains, ball: jax.Array, s: jax.Array) -> jax.Array:
     # 2. along the side lane; 1. out beyond the wall end
     along_u, along_w = g.strip_u_mm, sw * g.side_w_mm
     out_u, out_w = jnp.minimum(u, F32(850)), sw * g.side_w_mm
-    # 3. down the strip to the mouth first
-    down = strip & (jnp.abs(w) > g.mouth_w_mm + F32(50))
-    in_u = jnp.where(down, g.strip_u_mm, in_u)
-    in_w = jnp.where(down, sw * g.mouth_w_mm, in_w)
     tu = jnp.where(strip, in_u, jnp.where(beyond, along_u, out_u))
     tw = jnp.where(strip, in_w, jnp.where(beyond, along_w, out_w))
     return jnp.stack([s * tu, tw], -1)
