@@ -185,8 +185,8 @@ def test_match__plays_from_a_given_placement(bare):
 
 
 def test_cli__play_prints_the_result(capsys):
-    """``urwpg play --mission 水中搬运 hole_pusher --seconds 1`` plays the 10 cycles and prints the result with
-    the mission's measure."""
+    """``urwpg play --mission 水中搬运 hole_pusher --seconds 1`` plays the 10 cycles and prints the result
+    with the mission's measure."""
     out = play_cli(capsys, "水中搬运", ["hole_pusher"])
     assert "ball_moving: " in out and "balls in holes: " in out and "after 10 cycles" in out
 

@@ -163,8 +163,8 @@ def test_game_over__scores_then_times_from_the_last_rescue(still, scores, times,
     decides, else the smaller time at the first differing index of 2, 1, 0 (0 for a time never noted: a team
     that never touched wins a 0:0 against one that did)."""
     m, run = still
-    s0 = m.init(jax.random.key(0)).replace(remaining_cycles=jnp.asarray(1, jnp.int32), exchanged=jnp.asarray(True),
-                                           scores=jnp.asarray(scores, jnp.int32))
+    s0 = m.init(jax.random.key(0)).replace(remaining_cycles=jnp.asarray(1, jnp.int32),
+                                           exchanged=jnp.asarray(True), scores=jnp.asarray(scores, jnp.int32))
     s0 = s0.replace(rules=s0.rules.replace(times=jnp.asarray(times, jnp.int32)))
     s = run(s0)
     assert bool(s.done) and int(m.winner(s)) == winner

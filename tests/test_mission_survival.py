@@ -14,6 +14,7 @@ from __future__ import annotations
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
 import _m2_replay as R
+from _mission_play import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -219,6 +220,23 @@ def test_demo__twin_and_policy_play_the_same_match(bare):
     assert strategies.istrategy("demo_survival")().GetTeamName() == "生存挑战 Test Team"
     report = compat.check("demo_survival", mission=bare, seeds=(0,), cycles=305)
     assert report.identical, str(report)
+
+
+def test_match__plays_from_a_given_placement(bare):
+    """reference.Match(mission, [survival_hunter, demo_survival], initial=...) starts from the placement: the
+    hunter's head on yellow fish 2's side is a catch in the first cycle (measure: catches)."""
+    s0 = bare.init(jax.random.key(0))
+    fish = np.concatenate([np.asarray(s0.fish.pos), np.asarray(s0.fish.theta)[:, None]], 1)
+    fish[0], fish[6] = (1000.0, 300.0, 0.0), (1100.0, 300.0, float(HALF_PI_F))
+    result, _ = placed_match(bare, ["survival_hunter", "demo_survival"], fish.tolist(), [])
+    assert result.cycles == 3 and result.scores == (1, 0) and result.measure[0] > 1 and result.measure[1] == 0
+
+
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 生存挑战 survival_hunter demo_survival --seconds 1`` plays both 5-cycle halves
+    and prints the result with the mission's measure."""
+    out = play_cli(capsys, "生存挑战", ["survival_hunter", "demo_survival"])
+    assert "survival: " in out and "catches: " in out and "after 10 cycles" in out
 
 
 def test_parametric__hunter_catches_fish(mission):

@@ -182,8 +182,8 @@ def test_match__plays_from_a_given_placement():
 
 
 def test_cli__play_prints_the_result(capsys):
-    """``urwpg play --mission 花样游泳 synchro_formation --seconds 1`` plays the 10 cycles and prints the result
-    with the mission's measure."""
+    """``urwpg play --mission 花样游泳 synchro_formation --seconds 1`` plays the 10 cycles and prints the
+    result with the mission's measure."""
     out = play_cli(capsys, "花样游泳", ["synchro_formation"])
     assert "synchronised_swimming: " in out and "clean swimming: " in out and "after 10 cycles" in out
 
