@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _mission_play import placed_match, play_cli
 from _mission_replays import Runner, compare, load, read
 
 import strategies
@@ -204,14 +205,36 @@ def test_rainbow__names(mission):
 
 
 # ------------------------------------------------------------------------------ strategies
-def test_demo__twin_plays_as_the_policy():
+@pytest.fixture(scope="module")
+def bare(mission):
+    """The mission without collisions, one object for the reference Match tests (compiled once)."""
+    return mission.replace(collide=no_collisions)
+
+
+def test_demo__twin_plays_as_the_policy(bare):
     """The 抢球博弈 sample's IStrategy twin and JAX policy give the same match (urwpg compat)."""
     from urwpg_jax.commands.compat import check
 
-    m = urwpg_jax.make("rainbow_ball_race", noise=False, minutes=1, collide=no_collisions)
-    rep = check("demo_rainbow_ball_race", strategies.get("demo_rainbow_ball_race"), mission=m, seeds=(0,),
+    rep = check("demo_rainbow_ball_race", strategies.get("demo_rainbow_ball_race"), mission=bare, seeds=(0,),
                 cycles=30)
     assert rep.identical, rep.difference
+
+
+def test_match__plays_from_a_given_placement(bare):
+    """reference.Match(mission, [pocket_pusher, sample], initial=...) starts from the placement; ball 8 (R 58,
+    2 points) lies in the right pocket, so the RIGHT team (slot 1) scores 2 in the first cycle."""
+    fish = [[-900.0, 600.0, 1.0], [-300.0, -200.0, 0.0], [700.0, 100.0, 3.0], [400.0, -500.0, -2.0]]
+    balls = [[-400.0 + 100.0 * k, 800.0] for k in range(8)] + [[1065.0, 0.0]]
+    result, _ = placed_match(bare, ["pocket_pusher", "demo_rainbow_ball_race"], fish, balls)
+    assert result.cycles == 3 and result.scores == (0, 2)
+
+
+@pytest.mark.slow  # the CLI compiles the full cycle: nine radii unroll the ball loops (~4 CPU-minutes)
+def test_cli__play_prints_the_result(capsys):
+    """``urwpg play --mission 抢球博弈 pocket_pusher demo_rainbow_ball_race --seconds 1`` plays the 10 cycles
+    and prints the result (0 : 0 is a draw: no clutch-shot time in 抢球博弈)."""
+    out = play_cli(capsys, "抢球博弈", ["pocket_pusher", "demo_rainbow_ball_race"])
+    assert "rainbow_ball_race: " in out and " 0 : 0 " in out and "winner: none (tie)" in out
 
 
 def test_parametric__scores_against_the_sample(mission, runner):
