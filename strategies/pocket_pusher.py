@@ -52,8 +52,7 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "push_vcode": (8.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
-    "slow_deg": (60.0, 20.0, 120.0),  # V1 (turn nearly in place) above this heading error
-    "turn_scale": (1.0, 0.4, 4.0),  # steer_codes turn thresholds x this
+    "turn_gain": (7.0, 2.0, 14.0),  # TCode 7 + this x heading error [rad] (pushing.codes)
     "side_w_mm": (800.0, 680.0, 930.0),  # the side lane beyond the wall end
     "strip_u_mm": (1290.0, 1230.0, 1380.0),  # where the ball turns in
     "aim_u_mm": (1040.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
@@ -75,8 +74,7 @@ class PocketGains:
     push_vcode: jax.Array
     approach_vcode: jax.Array
     near_vcode: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
+    turn_gain: jax.Array
     side_w_mm: jax.Array
     strip_u_mm: jax.Array
     aim_u_mm: jax.Array
@@ -185,7 +183,7 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         dest, pushing_now, near = pushing.push_target(pos, b, ball_route(g, b, s), g.behind_mm, g.lead_mm, g.cone)
         dest = pushing.round_walls(pos, dest, (-WALL_X, WALL_X), WALL_HALF_Z, g.pass_z_mm)
         v = jnp.where(pushing_now, g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
-        dec = pushing.codes(pos, theta, dest, v, g.slow_deg, g.turn_scale)
+        dec = pushing.codes(pos, theta, dest, v, g.turn_gain)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))
         return dec, target
 
