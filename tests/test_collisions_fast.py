@@ -9,6 +9,7 @@ other variants (more compiles) need URWPG_SLOW=1.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 import jax
@@ -161,3 +162,238 @@ def test_voronoi_regions__near_zero_ties_take_the_acos_path() -> None:
     a2 = f32(0.5, -0.3)
     got2 = jax.jit(lambda a, b, s: CF._voronoi_regions([(a, b, s)])[0])(a2, b, s)
     assert np.asarray(got2).tolist() == [True, False]
+
+
+# --------------------------------------------------------------------------------------------------------
+# Many balls of their own radii, rectangular and round obstacles (the other missions' objects)
+# --------------------------------------------------------------------------------------------------------
+# 抢球博弈 (TheNewMatch2V2BallRace): its 9 balls' RadiusMm and 6 rectangles, as the original constructs them
+# (inputs of the recorded /work/oracle-out/missions/mission_ballgame_600.json).
+RAINBOW_RADII = (38, 38, 38, 78, 78, 78, 78, 58, 58)
+RAINBOW_RECTS = tuple(R.RectSpec(f"obs{i + 1}", x, z, ln, wd) for i, (x, z, ln, wd) in enumerate(
+    [(-1065, 532, 174, 50), (-1065, -532, 174, 50), (1065, 532, 174, 50), (1065, -532, 174, 50),
+     (-964, 0, 29, 1109), (964, 0, 29, 1109)]))
+
+
+def obstacle_crowd(seed: int, b: int, f: int, radii: tuple[int, ...], rects: tuple, rounds: tuple = (),  # noqa: ANN201
+                   n: int | None = None, box: tuple[float, float, float, float] = (-1440, 1440, -940, 940)):
+    """B scenes of 2F fish (or n) and len(radii) balls piled at a rectangle's edge or corner, a round obstacle,
+    a wall or a goal block: fish over the rectangles, balls touching each other, the obstacles and the walls.
+    box: (left, right, top, bottom) [mm] the centres of the piles are clipped to."""
+    rng = np.random.default_rng(seed)
+    n, m = 2 * f if n is None else n, len(radii)
+    anchors = [(r.x + s * r.length / 2, r.z + t * r.width / 2) for r in rects for s, t in ((1, 0), (-1, 1), (0, -1))]
+    anchors += [(r.x + r.radius, r.z) for r in rounds] + [(r.x - r.radius * .7, r.z + r.radius * .7) for r in rounds]
+    anchors += [(box[1] - 40, box[3] - 40), (box[0] + 50, 120), (box[1] - 90, -250)]
+    pick = rng.integers(0, len(anchors), b)
+    c = np.asarray(anchors, np.float64)[pick] + rng.normal(0, 40, (b, 2))
+    c[:, 0] = np.clip(c[:, 0], box[0], box[1])
+    c[:, 1] = np.clip(c[:, 1], box[2], box[3])
+    pos = c[:, None] + rng.normal(0, 1, (b, n, 2)) * 170
+    to_c = np.arctan2(c[:, None, 1] - pos[..., 1], c[:, None, 0] - pos[..., 0])
+    theta = (to_c + rng.normal(0, 0.8, (b, n)) + np.pi) % (2 * np.pi) - np.pi
+    bpos = c[:, None] + rng.normal(0, 1, (b, m, 2)) * 110
+    bpos[:, :, 0] = np.clip(bpos[:, :, 0], box[0] - 30, box[1] + 30)
+    bpos[:, :, 1] = np.clip(bpos[:, :, 1], box[2] - 30, box[3] + 30)
+    f32 = lambda a: jnp.asarray(np.asarray(a, np.float32))  # noqa: E731
+    zi = jnp.zeros((b, n), jnp.int32)
+    fish = FishState(pos=f32(pos), prev_pos=f32(pos), theta=f32(theta), prev_theta=f32(theta),
+                     v=f32(rng.uniform(0, 350, (b, n))), vdir=f32(theta + rng.normal(0, 0.1, (b, n))),
+                     omega=f32(np.zeros((b, n))), vcode=zi, tcode=zi, pre_vcode=zi, pre_tcode=zi, target_vcode=zi,
+                     target_tcode=zi, tail=f32(rng.uniform(-0.6, 0.6, (b, n, 3))), init_phase=f32(np.zeros((b, n))))
+    balls = BallState(pos=f32(bpos), v=f32(rng.uniform(0, 400, (b, m))), vdir=f32(rng.uniform(-np.pi, np.pi, (b, m))))
+    order = np.tile(np.arange(n, dtype=np.int32), (b, 1))
+    order[rng.random(b) < 0.5] = np.concatenate([np.arange(f, n), np.arange(f)])
+    return fish, balls, jnp.asarray(order)
+
+
+_REF_OBST: dict = {}
+
+
+def reference_with(params: Params, obstacles, radii, fish, balls, order):  # noqa: ANN001, ANN201
+    """collisions.resolve with obstacles and per-ball radii, match by match (one jit per setting)."""
+    key = (params.physics, params.field, id(obstacles), radii)
+    if key not in _REF_OBST:
+        _REF_OBST[key] = (obstacles, jax.jit(lambda f, b, o: R.resolve(params, f, b, o, obstacles, radii)))
+    fn = _REF_OBST[key][1]
+    outs = [fn(*jax.tree.map(lambda a, i=i: a[i], (fish, balls, order))) for i in range(order.shape[0])]
+    return jax.tree.map(lambda *a: np.stack(a), *outs)
+
+
+def _assert_exercised(contacts, what: tuple[str, ...]) -> None:  # noqa: ANN001
+    for name in what:
+        assert np.asarray(getattr(contacts, name)).any(), f"no {name} contact: the scene tests nothing"
+
+
+def test_resolve_batch_fast__balls_of_three_radii_and_rectangles() -> None:
+    """2v2 among 3 balls of radii 38, 78, 58 and 2 rectangles: ball-rectangle (before ball-ball and after
+    ball-border), ball-ball with unequal radii, fish-rectangle, fish-ball with each ball's radius: every output
+    leaf bit-identical to the reference."""
+    obst = R.Obstacles.from_specs(RAINBOW_RECTS[:1] + RAINBOW_RECTS[4:5])
+    radii = (38, 78, 58)
+    fish, balls, order = obstacle_crowd(6, 16, 2, radii, RAINBOW_RECTS[:1] + RAINBOW_RECTS[4:5])
+    got = jax.jit(lambda a, b, o: CF.resolve_batch_fast(P, a, b, o, obst, radii, capacity=4))(fish, balls, order)
+    _assert_exercised(got[2], ("fish_obstacle", "ball_fish", "fish_fish"))
+    assert_same(got, reference_with(P, obst, radii, fish, balls, order))
+
+
+@SLOW
+@pytest.mark.parametrize("physics", ["urwpg", "clean"])
+def test_resolve_batch_fast__rainbow_ball_race_scene(physics: str) -> None:
+    """The rainbow ball race's objects (2v2, its 9 balls of radii 38/78/58 and 6 rectangles), crowded: equal to
+    the reference in both physics, several cycles fed back."""
+    params = P.replace(physics=physics)
+    obst = R.Obstacles.from_specs(RAINBOW_RECTS)
+    fish, balls, order = obstacle_crowd(7, 12, 2, RAINBOW_RADII, RAINBOW_RECTS)
+    fast = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, RAINBOW_RADII, capacity=4))
+    for _ in range(2):
+        got = fast(fish, balls, order)
+        _assert_exercised(got[2], ("fish_obstacle", "ball_fish"))
+        assert_same(got, reference_with(params, obst, RAINBOW_RADII, fish, balls, order))
+        fish, balls = got[0], got[1]
+
+
+@SLOW
+@pytest.mark.parametrize("physics", ["urwpg", "clean"])
+def test_ball_obstacles__rectangles_and_rounds_equal_the_reference(physics: str) -> None:
+    """The ball-obstacle stage alone: balls of several radii against rectangles and round obstacles, positions,
+    velocities and ``Ball.Collision == BALL_OBSTACLE`` (the last detection decides)."""
+    params = P.replace(physics=physics)
+    rounds = (R.RoundSpec("r1", 300.0, 200.0, 60), R.RoundSpec("r2", -500.0, -300.0, 120))
+    obst = R.Obstacles.from_specs(RAINBOW_RECTS[:2], rounds)
+    radii = (38, 78, 58, 58)
+    _, balls, _ = obstacle_crowd(8, 64, 1, radii, RAINBOW_RECTS[:2], rounds)
+    m = len(radii)
+
+    def ref_one(bl: BallState) -> tuple:
+        st = R._Pass(pos=jnp.zeros((1, 2)), theta=jnp.zeros(1), vdir=jnp.zeros(1), gpos=jnp.zeros((1, 2)),
+                     gth=jnp.zeros(1), bpos=bl.pos, bv=bl.v, bvdir=bl.vdir, f_ball=jnp.zeros(1, bool),
+                     f_fish=jnp.zeros(1, bool), f_pool=jnp.zeros(1, bool), f_obst=jnp.zeros(1, bool),
+                     b_fish=jnp.zeros(m, bool), b_obst=jnp.ones(m, bool), aborted=jnp.zeros((), bool))
+        st = R._ball_obstacles(params, st, obst, radii)
+        return st.bpos, st.bv, st.bvdir, st.b_obst
+
+    want = jax.jit(jax.vmap(ref_one))(balls)
+    st = {"bx": balls.pos[..., 0].T, "bz": balls.pos[..., 1].T, "bv": balls.v.T, "bvd": balls.vdir.T,
+          "bo": jnp.ones((m, balls.v.shape[0]), bool)}  # set before: every detection must overwrite it
+    out = jax.jit(lambda s: CF._ball_obstacles(params, s, CF._obstacles_of(obst), jnp.asarray(radii, jnp.int32),
+                                               "compact", 4))(st)
+    got = (np.stack([out["bx"].T, out["bz"].T], -1), out["bv"].T, out["bvd"].T, out["bo"].T)
+    moved = np.any(np.asarray(want[0]) != np.asarray(balls.pos), axis=-1)
+    assert moved.mean() > 0.1, "few balls touch an obstacle: the scene tests little"
+    assert 0 < np.asarray(want[3]).mean() < 1, "BALL_OBSTACLE is all set or all clear: the scene tests little"
+    for g, w in zip(got, want):
+        assert np.array_equal(np.asarray(g), np.asarray(w))
+
+
+# --------------------------------------------------------------------------------------------------------
+# Every obstacle mission's objects: recorded scenes of the original and random crowds, bit for bit
+# --------------------------------------------------------------------------------------------------------
+OBSTACLE_MISSIONS = ("ball_race", "rainbow_ball_race", "rescue", "obstacle_race", "obstacle_dribble", "relay",
+                     "snooker", "channel_push", "ball_moving", "survival")
+GOLDEN_MISSIONS = Path(__file__).parent / "golden" / "missions"
+
+
+def recorded_scenes(name: str, b: int, seed: int):  # noqa: ANN201
+    """B states of mission ``name`` taken from the original's recorded traces of it (tests/golden/missions),
+    rows with a recorded collision flag first, half of them as recorded and half nudged by a few mm and
+    hundredths of a radian (new overlaps where the original resolved them), in slot order and exchanged."""
+    import _mission_replays as MR  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for path in sorted(GOLDEN_MISSIONS.glob(f"{name}_*.json.gz")):
+        g = MR.load(MR.read(path.name[: -len(".json.gz")]))
+        for i in range(len(g["rem"])):
+            rows.append((bool(g["col"][i].any() or g["ball_col"][i].any()), g, i))
+    assert rows, f"no recorded trace of {name} in {GOLDEN_MISSIONS}"
+    rng.shuffle(rows)
+    rows.sort(key=lambda r: not r[0])  # rows with contacts first (stable: shuffled within)
+    pick = [rows[i % len(rows)] for i in range(b)]
+    x = np.stack([g["X"][i] for _, g, i in pick])
+    z = np.stack([g["Z"][i] for _, g, i in pick])
+    th = np.stack([g["th"][i] for _, g, i in pick])
+    nudge = (np.arange(b) % 2 == 1)[:, None]
+    x = x + nudge * rng.normal(0, 6, x.shape)
+    z = z + nudge * rng.normal(0, 6, z.shape)
+    th = th + nudge * rng.normal(0, 0.03, th.shape)
+    n = x.shape[1]
+    f32 = lambda a: jnp.asarray(np.asarray(a, np.float32))  # noqa: E731
+    zi = jnp.zeros((b, n), jnp.int32)
+    pos = np.stack([x, z], -1)
+    fish = FishState(pos=f32(pos), prev_pos=f32(pos), theta=f32(th), prev_theta=f32(th),
+                     v=f32(np.stack([g["V"][i] for _, g, i in pick])),
+                     vdir=f32(np.stack([g["VDir"][i] for _, g, i in pick])), omega=f32(np.zeros((b, n))),
+                     vcode=zi, tcode=zi, pre_vcode=zi, pre_tcode=zi, target_vcode=zi, target_tcode=zi,
+                     tail=f32(np.stack([g["tail"][i] for _, g, i in pick])), init_phase=f32(np.zeros((b, n))))
+    bl = np.stack([g["balls"][i] for _, g, i in pick]).reshape(b, -1, 4)
+    bpos = bl[..., :2] + nudge[..., None] * rng.normal(0, 4, bl[..., :2].shape)
+    balls = BallState(pos=f32(bpos), v=f32(bl[..., 2]), vdir=f32(bl[..., 3]))
+    order = np.tile(np.arange(n, dtype=np.int32), (b, 1))
+    if n > 1:
+        half = n // 2
+        order[rng.random(b) < 0.5] = np.concatenate([np.arange(half, n), np.arange(half)])
+    return fish, balls, jnp.asarray(order)
+
+
+def mission_crowd(mission, seed: int, b: int):  # noqa: ANN001, ANN201
+    """B random scenes of the mission's fish and balls piled at its obstacles (edges, corners, round ones)
+    and at its walls (:func:`obstacle_crowd` with the mission's objects, clipped to its pool)."""
+    obst, fd = mission.obstacles, mission.params.field
+    rects = tuple(R.RectSpec("", float(c[0]), float(c[1]), int(ln), int(wd)) for c, ln, wd in zip(
+        np.asarray(obst.rect_center), np.asarray(obst.rect_length), np.asarray(obst.rect_width)))
+    rounds = tuple(R.RoundSpec("", float(c[0]), float(c[1]), int(r)) for c, r in zip(
+        np.asarray(obst.round_center), np.asarray(obst.round_radius)))
+    n = mission.fish_per_team * mission.num_teams
+    radii = mission.ball_radii or ()
+    return obstacle_crowd(seed, b, 1, radii, rects, rounds, n=n,
+                          box=(fd.left + 60, fd.right - 60, fd.top + 60, fd.bottom - 60))
+
+
+def _mission_case(name: str, physics: str = "urwpg", b: int = 24) -> np.ndarray:
+    """Fast pass against the reference on the mission's recorded scenes and crowds; returns aborted per scene."""
+    from urwpg_jax import missions  # noqa: PLC0415
+
+    mission = missions.make(name)
+    params = mission.params.replace(physics=physics, pose_noise=False, obs_noise=False)
+    obst, radii = mission.obstacles, mission.ball_radii
+    fast = jax.jit(lambda a, bl, o: CF.resolve_batch_fast(params, a, bl, o, obst, radii, capacity=4))
+    scenes = [recorded_scenes(name, b, 11), mission_crowd(mission, 12, b)]
+    seen = np.zeros(4, bool)
+    aborted = []
+    for fish, balls, order in scenes:
+        for _ in range(2):  # fed back once: held polygons and flags carried over
+            got = fast(fish, balls, order)
+            want = reference_with(params, obst, radii, fish, balls, order)
+            assert_same(got, want)
+            c = got[2]
+            seen |= [np.asarray(c.fish_obstacle).any(), np.asarray(c.ball_fish).any() or not radii,
+                     np.asarray(c.fish_fish).any() or mission.fish_per_team * mission.num_teams < 2,
+                     np.asarray(c.fish_pool).any()]
+            aborted.append(np.asarray(c.aborted))
+            fish, balls = got[0], got[1]
+    assert seen.all(), f"{name}: scenes without fish-obstacle / fish-ball / fish-fish / pool contacts {seen}"
+    return np.concatenate(aborted)
+
+
+def test_resolve_batch_fast__obstacle_race_round_obstacles_and_throws() -> None:
+    """障碍越野: its rectangles and three round obstacles, recorded scenes (the original's throwing runs among
+    them) and crowds at the obstacles: every leaf equal to the reference, the aborted cycles included (the
+    throw freezes the rest of the pass in its match only)."""
+    ab = _mission_case("obstacle_race")
+    assert 0 < ab.mean() < 1, f"aborted in {ab.mean():.0%} of the scenes: the throw is not exercised"
+
+
+@SLOW
+@pytest.mark.parametrize("name", [m for m in OBSTACLE_MISSIONS if m != "obstacle_race"])
+def test_resolve_batch_fast__every_obstacle_mission(name: str) -> None:
+    """Each mission with obstacles or several balls: its recorded scenes and random crowds, equal to the
+    reference bit for bit (positions, velocities, every contact flag, held polygons, aborted)."""
+    _mission_case(name)
+
+
+@SLOW
+@pytest.mark.parametrize("name", ["obstacle_race", "rainbow_ball_race"])
+def test_resolve_batch_fast__obstacle_missions_clean_physics(name: str) -> None:
+    """The same in "clean" physics (round obstacles by the polygon-circle test, no throw)."""
+    _mission_case(name, "clean")

@@ -24,8 +24,14 @@ batch-major with tiny reductions and gathers, ~1 % of peak, and the unrolled pas
   ``CalculateFishPostion``, :func:`shapes.fish_orientation`); polygons are rebuilt from the new position with
   :func:`shapes.fish_points`, exactly as the original rebuilds them.
 
-Obstacles and balls of different radii are not implemented in the fast kernels yet: with non-empty obstacles
-or unequal ball radii :func:`resolve_batch_fast` falls back to the vmapped reference (correct, slow).
+Every mission's objects run here, each stage gated and compacted like the others: any number of balls of
+their own radii (a traced gather in the ball loops, so one kernel serves every ball), rectangular obstacles
+(ball-rectangle before ball-ball and after ball-border, fish-rectangle first in each fish's turn) and round
+obstacles (ball-round with the rectangles; fish-round after the fish's rectangles, with the original's
+throwing routine in "urwpg" physics: a throw sets ``Contacts.aborted`` for its match and shuts every later
+stage there, as :func:`collisions.resolve` freezes the pass). ``Contacts.ball_obstacle`` is carried as the
+reference carries it (the last ball-obstacle detection decides; a fish hit clears it). No configuration falls
+back to the reference; a custom ``Mission.collide`` is the engine's business (it vmaps that instead).
 """
 
 from __future__ import annotations
@@ -49,6 +55,15 @@ Arr = jax.Array
 GATINGS = ("compact", "cond", "select")
 
 
+def _scoped(fn: Callable) -> Callable:
+    """Run fn under a named scope of its own name (profiles attribute XLA's kernels to it; no other effect)."""
+    @functools.wraps(fn)
+    def inner(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        with jax.named_scope(fn.__name__.lstrip("_")):
+            return fn(*args, **kwargs)
+    return inner
+
+
 # --------------------------------------------------------------------------------------------------------
 # Batch-last primitives (same float32 operation order as geometry.py)
 # --------------------------------------------------------------------------------------------------------
@@ -61,6 +76,11 @@ def _normalize(x: Arr, z: Arr) -> tuple[Arr, Arr]:
     ok = n != 0
     k = F32(1) / where(ok, n, F32(1))
     return where(ok, x * k, x), where(ok, z * k, z)
+
+
+def _f32(r: int | Arr) -> Arr:
+    """float32 of a radius [mm] given as a Python int or a traced int32 (the same value either way)."""
+    return F32(r) if isinstance(r, (int, np.integer)) else jnp.asarray(r).astype(F32)
 
 
 def _clamp_unit(c: Arr) -> Arr:
@@ -141,6 +161,7 @@ def _minmax(d: list[Arr]) -> tuple[Arr, Arr]:
     return mn, mx
 
 
+@_scoped
 def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: tuple[Arr, Arr],
          static: bool) -> H:
     """``geometry.sat`` batch-last: polygons as 5-vertex lists of broadcastable arrays.
@@ -207,7 +228,9 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
     return out._replace(px=where(alive, ax2, F32(0)), pz=where(alive, az2, F32(0)))
 
 
-def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, radius: int, static: bool) -> H:
+@_scoped
+def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, radius: int | Arr,
+                 static: bool) -> H:
     """``geometry.poly_circle`` batch-last (lists of (C,) vertex arrays).
 
     n: the polygon's vertex count, a Python int (exactly n vertices, e.g. a goal block), or a traced int in
@@ -219,7 +242,7 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     nv = n if isinstance(n, int) else 5
     xs, zs = xs[:nv], zs[:nv]
     shape = cx.shape
-    rf = F32(radius)
+    rf = _f32(radius)  # radius: a Python int or a traced int32 (a ball's RadiusMm)
     xv = jnp.stack([jnp.broadcast_to(v, shape) for v in xs])  # (nv, C)
     zv = jnp.stack([jnp.broadcast_to(v, shape) for v in zs])
 
@@ -286,6 +309,7 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     return out._replace(px=where(inter, cx - hx, F32(0)), pz=where(inter, cz - hz, F32(0)))
 
 
+@_scoped
 def _voronoi_regions(cosines: list[tuple[Arr, Arr, Arr]]) -> list[Arr]:
     """Per edge, ``acos(a) <= acos(s) & acos(b) <= acos(s)`` in double, as the original tests the vertex region.
 
@@ -339,35 +363,37 @@ def _root_center(geom, px: Arr, pz: Arr, hs: Arr, hc: Arr) -> tuple[Arr, Arr]:  
     return ax_ - r2 * hc, az_ - r2 * hs
 
 
+@_scoped
 def _sub_gates(geom, a: dict, b: dict) -> Arr:  # noqa: ANN001
     """Whether any body/tail circle pair of two fish's held polygons meets (the gates of
     ``DetectCollisionBetweenTwoFishes`` below the root circle): where none does, the stage changes nothing,
     so its columns need no narrow phase (about a third of the root-gated pairs in striker play). The
-    centres are built with the ops of the detection itself, so the booleans are the ones it would compute.
-    a, b: per-fish rows of the pass state (held pose gx, gz, gth and tail angles t0..t2)."""
-    c1, c2 = _held_centres(geom, a), _held_centres(geom, b)
+    centres are the pass's cache of the held polygons' (:func:`_held_centres`, the ops of the detection
+    itself), so the booleans are the ones it would compute. a, b: per-fish rows of the pass state."""
     br, tr = geom.body_radius, geom.tail_radius
 
     def near(r: float, u: str, v: str) -> Arr:
-        return F32(r) >= _length(c1[u][0] - c2[v][0], c1[u][1] - c2[v][1])
+        return F32(r) >= _length(a[u + "x"] - b[v + "x"], a[u + "z"] - b[v + "z"])
 
-    return near(br + br, "body", "body") | near(br + tr, "body", "tail") | near(tr + br, "tail", "body") | \
-        near(tr + tr, "tail", "tail")
+    return near(br + br, "bc", "bc") | near(br + tr, "bc", "tc") | near(tr + br, "tc", "bc") | \
+        near(tr + tr, "tc", "tc")
 
 
-def _ball_sub_gates(geom, rb: int, a: dict, bx: Arr, bz: Arr) -> Arr:  # noqa: ANN001
+@_scoped
+def _ball_sub_gates(geom, rb: int | Arr, a: dict, bx: Arr, bz: Arr) -> Arr:  # noqa: ANN001
     """Whether the ball meets the body or tail circle of a fish's held polygons (the gates of
     ``DetectCollisionBetweenFishAndBall`` below the root circle; where neither does, the stage changes
-    nothing). Same ops as the detection, as in :func:`_sub_gates`."""
-    s = _held_centres(geom, a)
-    return (F32(geom.body_radius + rb) >= _length(s["body"][0] - bx, s["body"][1] - bz)) | \
-        (F32(geom.tail_radius + rb) >= _length(s["tail"][0] - bx, s["tail"][1] - bz))
+    nothing). Cached centres, as in :func:`_sub_gates`."""
+    return (_f32(geom.body_radius + rb) >= _length(a["bcx"] - bx, a["bcz"] - bz)) | \
+        (_f32(geom.tail_radius + rb) >= _length(a["tcx"] - bx, a["tcz"] - bz))
 
 
-def _held_centres(geom, f: dict) -> dict:  # noqa: ANN001
-    """Body and tail circle centres of the polygons a fish holds (pose gx, gz, gth; tail angles t0..t2)."""
-    s = fish_points(f["gx"], f["gz"], fish_orientation(geom, f["gth"], f["t0"], f["t1"], f["t2"]))
-    return {"body": s["body"], "tail": s["tail"]}
+@_scoped
+def _held_centres(geom, gx: Arr, gz: Arr, gt: Arr, t0: Arr, t1: Arr, t2: Arr) -> tuple[Arr, Arr, Arr, Arr]:  # noqa: ANN001
+    """Body and tail circle centres (bcx, bcz, tcx, tcz) of the polygons a fish holds (pose gx, gz, gt; tail
+    angles t0..t2), with the ops of :func:`shapes.fish_points` (what the detectors compute)."""
+    s = fish_points(gx, gz, fish_orientation(geom, gt, t0, t1, t2))
+    return s["body"][0], s["body"][1], s["tail"][0], s["tail"][1]
 
 
 def _parts(p: dict) -> list[Poly]:
@@ -393,11 +419,27 @@ def _centers(parts: list[Poly], idx: tuple[int, ...], axis_shape: tuple[int, ...
 
 _EDGE_MASKS = np.stack([np.r_[np.arange(4) < n - 1, True] for n in PART_SIZES])  # (8, 5) real edges
 _FP = R.FISH_PAIRS
+# Measurement only (benchmarks/bench_collisions.py --profile): stage kinds ("pair", "ball", "border") whose
+# gates are forced shut, so their cost can be told apart. Read at trace time; empty in every real use.
+PROFILE_SKIP: frozenset[str] = frozenset()
+_TAIL_PART = np.arange(8) >= 3  # parts 3..7 are the tail group of the block gates
+
+
+def _gate_ab(gates: list[Arr]) -> Arr:
+    """(8, 8, C) block gate of part pair (a, b) from the 4 block gates (body-body, body-tail, tail-body,
+    tail-tail), by broadcasting (XLA's CPU gather is slow for such static permutations)."""
+    ta = jnp.asarray(_TAIL_PART)[:, None, None]
+    tb = jnp.asarray(_TAIL_PART)[None, :, None]
+    g = [q[None, None] for q in gates]
+    return jnp.where(ta, jnp.where(tb, g[3], g[2]), jnp.where(tb, g[1], g[0]))
+
+
 
 
 # --------------------------------------------------------------------------------------------------------
 # Detectors (CollisionDetection.Detect*), batch-last over C columns
 # --------------------------------------------------------------------------------------------------------
+@_scoped
 def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, p2: tuple[Arr, Arr],  # noqa: ANN001
                       g2: tuple[Arr, Arr], o2: dict) -> tuple[tuple[Arr, Arr], tuple[Arr, Arr], H, Arr]:
     """``DetectCollisionBetweenTwoFishes`` on C columns: gates, the 8x8 SAT as one broadcast, ordered sums.
@@ -416,34 +458,39 @@ def _detect_fish_fish(geom, p1: tuple[Arr, Arr], g1: tuple[Arr, Arr], o1: dict, 
              near(tr + br, "tail", "body") & gate_root, near(tr + tr, "tail", "tail") & gate_root]
     gates = _barrier(gates)
     q1, q2 = _parts(s1), _parts(s2)
+    gate = _gate_ab(gates)  # (8, 8, C) each part pair's block gate
     all8 = tuple(range(8))
     a = _stack_parts(q1, all8, (8, 1))
     b = _stack_parts(q2, all8, (1, 8))
     ma = [jnp.asarray(_EDGE_MASKS[:, e].reshape(8, 1, 1)) for e in range(5)]
     mb = [jnp.asarray(_EDGE_MASKS[:, e].reshape(1, 8, 1)) for e in range(5)]
     r = _sat(a, b, ma, mb, _centers(q1, all8, (8, 1)), _centers(q2, all8, (1, 8)), static=False)
-    # The 64 results in the original's pair order, summed in a loop of one body (compile time).
-    flat = np.asarray(_FP[:, 0] * 8 + _FP[:, 1])
-    gate = jnp.stack(gates)[np.asarray(_FP[:, 2])]  # (64, C)
+    # The 64 results (rows a * 8 + b), summed in the original's pair order in a loop of one body (compile time).
+    rb_ = H(*(jnp.broadcast_to(a, r.hit.shape).reshape((64,) + r.hit.shape[2:]) for a in r))
+    return _ordered_sum(p1, p2, rb_, gate.reshape((64,) + gate.shape[2:]), gate_root.shape)
 
-    def ordered(a: Arr) -> Arr:
-        return a.reshape((64,) + a.shape[2:])[flat]
 
-    rb_ = H(*(ordered(jnp.broadcast_to(a, r.hit.shape)) for a in r))
+@_scoped
+def _ordered_sum(p1: tuple[Arr, Arr], p2: tuple[Arr, Arr], rb_: H, gate: Arr, shape: tuple[int, ...]
+                 ) -> tuple[tuple[Arr, Arr], tuple[Arr, Arr], H, Arr]:
+    """The corrections (f1 += MTV/2, f2 -= MTV/2) and the longest MTV over the 64 part-pair results
+    (rb_, gate: (64, C), row a * 8 + b for part a of f1 and part b of f2) in the original's pair order, in a
+    loop of one body (compile time)."""
     lens = _len64(rb_.mx, rb_.mz)
     hx, hz = rb_.mx * F32(0.5), rb_.mz * F32(0.5)
+    rows = jnp.asarray(_FP[:, 0] * 8 + _FP[:, 1], I32)
 
     def body(k: Arr, c: tuple) -> tuple:  # corrections and the longest MTV depend on the order
         x1, z1, x2, z2, best, maxdis, anyh = c
-        rk, gk, lk, hxk, hzk = (jax.tree_util.tree_map(lambda a: _row(a, k), t) for t in (rb_, gate, lens, hx, hz))
+        q = rows[k]
+        rk, gk, lk, hxk, hzk = (jax.tree_util.tree_map(lambda a: _row(a, q), t) for t in (rb_, gate, lens, hx, hz))
         h = gk & rk.hit
         x1, z1 = where(h, x1 + hxk, x1), where(h, z1 + hzk, z1)
         x2, z2 = where(h, x2 - hxk, x2), where(h, z2 - hzk, z2)
         best, maxdis = _keep_longest(best, maxdis, rk, h, lk)
         return x1, z1, x2, z2, best, maxdis, anyh | h
 
-    init = (p1[0], p1[1], p2[0], p2[1], H.none(gate_root.shape), jnp.zeros(gate_root.shape, F32),
-            jnp.zeros(gate_root.shape, bool))
+    init = (p1[0], p1[1], p2[0], p2[1], H.none(shape), jnp.zeros(shape, F32), jnp.zeros(shape, bool))
     x1, z1, x2, z2, best, _, anyh = jax.lax.fori_loop(0, 64, body, init)
     return (x1, z1), (x2, z2), best, anyh
 
@@ -458,7 +505,8 @@ def _poly_stack(p: dict) -> tuple[Arr, Arr]:
     return (jnp.stack([jnp.stack(q[0]) for q in parts]), jnp.stack([jnp.stack(q[1]) for q in parts]))
 
 
-def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o: dict, o_cur: dict,  # noqa: ANN001
+@_scoped
+def _detect_fish_ball(geom, rb: int | Arr, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o: dict, o_cur: dict,  # noqa: ANN001
                       b: tuple[Arr, Arr]) -> tuple[tuple[Arr, Arr], tuple[Arr, Arr], H, Arr, Arr]:
     """``DetectCollisionBetweenFishAndBall``: gates and body parts on the held polygons (built at gp with
     orientation o), then the tail parts on polygons rebuilt at the current pose (orientation o_cur) if a body
@@ -469,8 +517,8 @@ def _detect_fish_ball(geom, rb: int, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o:
     s = fish_points(gp[0], gp[1], o)
     bx, bz = b
 
-    def near(r: int, c: str) -> Arr:
-        return F32(r) >= _length(s[c][0] - bx, s[c][1] - bz)
+    def near(r: int | Arr, c: str) -> Arr:
+        return _f32(r) >= _length(s[c][0] - bx, s[c][1] - bz)
 
     gate_root = near(geom.root_radius + rb, "root")
     gate_body = gate_root & near(geom.body_radius + rb, "body")
@@ -533,6 +581,7 @@ def _take(vals: list[Arr], k: Arr) -> Arr:
     return out
 
 
+@_scoped
 def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr], o: dict, o_cur: dict
                         ) -> tuple[tuple[Arr, Arr], Arr, Arr, Arr]:
     """``DetectCollisionBetweenFishAndBorder``: quadrant goal block (SAT, full MTV), then the hull clamp.
@@ -593,16 +642,18 @@ def _detect_fish_border(params: Params, p: tuple[Arr, Arr], gp: tuple[Arr, Arr],
     return (where(inside, x0, x), where(inside, z0, z)), ~inside & flag, inside, block_hit, (xb, zb)
 
 
-def _detect_ball_border(params: Params, bx: Arr, bz: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
-    """``DetectCollisionBetweenBallAndBorder``: (x, z, hit, nx, nz) as collisions.detect_ball_border."""
-    fd, rb = params.field, params.ball_radius
+@_scoped
+def _detect_ball_border(params: Params, rb: int | Arr, bx: Arr, bz: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
+    """``DetectCollisionBetweenBallAndBorder`` of a ball of radius rb: (x, z, hit, nx, nz) as
+    collisions.detect_ball_border."""
+    fd = params.field
     kx, kz, q = _block(params, bx, bz)
     r = _poly_circle(kx, kz, 4, bx, bz, rb, static=True)
     x, z = where(r.hit, bx - r.mx, bx), where(r.hit, bz - r.mz, bz)
     hit, nx, nz = r.hit, r.nx, r.nz
     top_half, left_half = q % 2 == 0, q < 2
-    zt, zb = F32(fd.top + 10 + rb), F32(fd.bottom - 10 - rb)
-    xl, xr = F32(fd.left + 10 + rb), F32(fd.right - 10 - rb)
+    zt, zb = _f32(fd.top + 10 + rb), _f32(fd.bottom - 10 - rb)
+    xl, xr = _f32(fd.left + 10 + rb), _f32(fd.right - 10 - rb)
     h_top = top_half & (z <= zt)
     h_bot = ~top_half & (z >= zb)
     z = where(h_top, zt, where(h_bot, zb, z))
@@ -637,9 +688,9 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
             return tuple(where(gate, o, d) for o, d in zip(outs, defaults))
         return jax.lax.cond(jnp.any(gate), run, lambda _: tuple(defaults), None)
     nchunk_max = -(-b // cap)
-    idx = jnp.nonzero(gate, size=nchunk_max * cap, fill_value=b)[0].astype(I32)
+    idx, count = _compact_index(gate, nchunk_max * cap)
     # The stage loop and the chunk loop are never compiled into one kernel, at any B (see geometry.unhoisted).
-    count = unhoisted(jnp.sum(gate.astype(I32)))
+    count = unhoisted(count)
 
     # Inputs and outputs travel packed by dtype: one gather and one scatter per dtype instead of one per array
     # (each is a kernel of its own; compile time).
@@ -658,6 +709,21 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
     out_packed, out_layout = _pack(tuple(defaults))
     _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
     return _unpack(outs, out_layout)
+
+
+def _compact_index(live: Arr, size: int) -> tuple[Arr, Arr]:
+    """``jnp.nonzero(live, size=size, fill_value=len(live))`` and the number of live entries, for a 1-D bool.
+
+    The running count is an associative scan: XLA's CPU backend lowers ``cumsum`` (which ``nonzero`` uses) to a
+    reduce-window that costs O(n^2) (27 us at n = 512, the per-stage compaction of the pass)."""
+    n = live.shape[0]
+    # materialised first: fused into the scan's slices, the mask's whole expression would be recomputed
+    # at every level of the scan
+    ones = _barrier(live.astype(I32))
+    pos = jax.lax.associative_scan(jnp.add, ones)  # inclusive running count
+    tgt = where(live, pos - 1, size)
+    idx = jnp.full((size,), n, I32).at[tgt].set(jnp.arange(n, dtype=I32), mode="drop")
+    return idx, pos[-1]
 
 
 def _pack(arrs: tuple[Arr, ...]) -> tuple[dict, list]:
@@ -713,6 +779,7 @@ def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2) -> Callable:  # 
     return det
 
 
+@_scoped
 def _pair_det(params: Params, x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2,  # noqa: ANN001
               th1, a1, b1, c1, th2, a2, b2, c2) -> tuple[Arr, ...]:
     """One fish-fish detection on C columns: 10 poses in (positions, held-polygon poses), 18 out (the 10
@@ -734,6 +801,7 @@ def _pair_rollback(d1: tuple[Arr, ...], v1x: Arr, v1z: Arr, v2x: Arr, v2z: Arr) 
             u2x - v2x * F32(0.05), u2z - v2z * F32(0.05), g2x, g2z, g2t)
 
 
+@_scoped
 def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # noqa: ANN001
                    d1: tuple[Arr, ...], d2: tuple[Arr, ...]) -> tuple[Arr, ...]:
     """The end of a fish-fish stage from its two detections (each :func:`_pair_det`'s 18 outputs): choice of
@@ -762,6 +830,25 @@ def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # no
             n2x, n2z, nth2, nvd2, g[7], g[8], g[9], hs2, hc2, hit)
 
 
+@_scoped
+def _pair_second(params: Params, *args: Arr) -> tuple[Arr, ...]:
+    """The rest of a fish-fish stage on the columns where the first detection hit: the half-cycle rollback,
+    the second detection, the response, and the held polygons' circle centres of both fish.
+
+    args: the first detection's 18 outputs (:func:`_pair_det`), then th1, vd1, th2, vd2, sp2, v1x, v1z and
+    the tail angles a1, b1, c1, a2, b2, c2. Returns :func:`_pair_response`'s 19 values and (bcx, bcz, tcx,
+    tcz) of fish 1, then of fish 2.
+    """
+    d1, (th1, vd1, th2, vd2, sp2, v1x, v1z, a1, b1, c1, a2, b2, c2) = args[:18], args[18:]
+    v2x, v2z = _vel(sp2, vd2)
+    orient = (th1, a1, b1, c1, th2, a2, b2, c2)
+    d2 = _pair_det(params, *_pair_rollback(d1, v1x, v1z, v2x, v2z), *orient)
+    res = _pair_response(params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z, d1, d2)
+    geom = params.fish
+    return res + _held_centres(geom, res[4], res[5], res[6], a1, b1, c1) + \
+        _held_centres(geom, res[13], res[14], res[15], a2, b2, c2)
+
+
 def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
                  x2, z2, th2, vd2, sp2, gx2, gz2, gt2, a2, b2, c2) -> tuple[Arr, ...]:
     """One whole fish-fish stage (both detections and the response) on the same columns (benchmarks)."""
@@ -772,11 +859,13 @@ def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1
     return _pair_response(params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z, d1, d2)
 
 
-def _ball_kernel(params: Params, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx, bz, bv, bvd  # noqa: ANN001
-                 ) -> tuple[Arr, ...]:
-    """One fish-ball stage (spec 5.3): detection, rollback, second detection (held polygons), response."""
+@_scoped
+def _ball_kernel(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx, bz, bv,  # noqa: ANN001
+                 bvd) -> tuple[Arr, ...]:
+    """One fish-ball stage (spec 5.3) against a ball of radius rb: detection, rollback, second detection
+    (held polygons), response."""
     clean = params.physics == "clean"
-    geom, rb = params.fish, params.ball_radius
+    geom = params.fish
     o_cur = fish_orientation(geom, th, a, b, c)
     vbx, vbz = _vel(bv, bvd)
 
@@ -809,9 +898,11 @@ def _ball_kernel(params: Params, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx
     nbv, nbvd = where(hit, sp, bv), where(hit, d, bvd)
     g = [where(hit, q, p_) for p_, q in zip(d1[2:5], d2[2:5])]
     hs, hc = _half_trig(g[2])
-    return nx, nz, nth, nvd, g[0], g[1], g[2], hs, hc, nbx, nbz, nbv, nbvd, hit
+    return (nx, nz, nth, nvd, g[0], g[1], g[2], hs, hc) + _held_centres(geom, g[0], g[1], g[2], a, b, c) + \
+        (nbx, nbz, nbv, nbvd, hit)
 
 
+@_scoped
 def _border_kernel(params: Params, x, z, th, gx, gz, gt, a, b, c) -> tuple[Arr, ...]:  # noqa: ANN001
     o = fish_orientation(params.fish, gt, a, b, c)
     o_cur = fish_orientation(params.fish, th, a, b, c)
@@ -819,7 +910,314 @@ def _border_kernel(params: Params, x, z, th, gx, gz, gt, a, b, c) -> tuple[Arr, 
     reb = ~inside & block_hit
     ngx, ngz, ngt = where(reb, xb, gx), where(reb, zb, gz), where(reb, th, gt)
     hs, hc = _half_trig(ngt)
-    return nx, nz, ngx, ngz, ngt, hs, hc, flag
+    return (nx, nz, ngx, ngz, ngt, hs, hc) + _held_centres(params.fish, ngx, ngz, ngt, a, b, c) + (flag,)
+
+
+class _Obst(NamedTuple):
+    """A mission's static obstacles as the fast pass uses them (from :class:`collisions.Obstacles`).
+
+    rect (K, 4, 2) float32 vertices [mm], rect_center (K, 2), rect_radius (K,) int32 ``CircumcircleRadiusMm``
+    (the fish gates), rect_reach (K,) float32 [mm]: how far from the centre a ball's centre can be and still
+    hit (the true circumradius plus 1.5 ball radii and 2 mm; +inf for a quadrilateral that is not a rectangle,
+    which is then never skipped), round_center (L, 2), round_radius (L,) int32.
+    """
+
+    rect: Arr
+    rect_center: Arr
+    rect_radius: Arr
+    rect_reach: Arr
+    round_center: Arr
+    round_radius: Arr
+
+
+def _obstacles_of(obst: R.Obstacles | None) -> _Obst:
+    """The fast pass's view of ``obst`` (None: no obstacles)."""
+    if obst is None:
+        obst = R.Obstacles.empty()
+    rect = jnp.asarray(obst.rect, F32)
+    centre = jnp.asarray(obst.rect_center, F32)
+    circum = jnp.max(jnp.sqrt(jnp.sum((rect - centre[:, None]) ** 2, -1)), -1) if rect.shape[0] else \
+        jnp.zeros((0,), F32)
+    try:  # a rectangle's far side bounds the ball test's reach (see _ball_rect); other shapes: no skipping
+        v = np.asarray(obst.rect, np.float64)
+        e = np.roll(v, -1, axis=1) - v
+        cos = np.abs(np.sum(e * np.roll(e, -1, axis=1), -1)) / np.maximum(
+            np.linalg.norm(e, axis=-1) * np.linalg.norm(np.roll(e, -1, axis=1), axis=-1), 1e-9)
+        rectangular = jnp.asarray(np.all(cos < 1e-3, axis=-1))
+    except (TypeError, jax.errors.TracerArrayConversionError):  # traced obstacles: no skipping
+        rectangular = jnp.zeros((rect.shape[0],), bool)
+    reach = where(rectangular, circum + F32(2), F32(np.inf))
+    return _Obst(rect=rect, rect_center=centre, rect_radius=jnp.asarray(obst.rect_radius, I32),
+                 rect_reach=reach, round_center=jnp.asarray(obst.round_center, F32),
+                 round_radius=jnp.asarray(obst.round_radius, I32))
+
+
+@_scoped
+def _ball_rect(params: Params, verts: Arr, rb: Arr, bx: Arr, bz: Arr, bv: Arr, bvd: Arr, bv0: Arr, bvd0: Arr
+               ) -> tuple[Arr, ...]:
+    """A ball against a rectangle (``Mission.ProcessCollision``'s ball-obstacle stage): circle test (full
+    MTV), response with restitution 0.1 to the velocity the ball had before its obstacles (bv0, bvd0),
+    circle test again where the first hit. verts: (4, 2) the rectangle. Returns (bx, bz, bv, bvd, whether
+    both tests hit: ``Ball.Collision == BALL_OBSTACLE`` after it).
+
+    A ball whose centre is farther than sqrt(2) R from a rectangle cannot hit it: some edge axis with the
+    centre outside its end vertex's region separates them (the slab beside an edge: that edge; a corner's
+    quadrant: the edge opposite the one it is more than R beyond), which ends the test with no hit; the pass
+    skips such balls (``_Obst.rect_reach``).
+    """
+    clean = params.physics == "clean"
+    kx, kz = [verts[v, 0] for v in range(4)], [verts[v, 1] for v in range(4)]
+    r = _poly_circle(kx, kz, 4, bx, bz, rb, static=True)
+    x, z = where(r.hit, bx - r.mx, bx), where(r.hit, bz - r.mz, bz)
+    v2 = R.response_ball_static(_st(r.nx, r.nz), R.velocity_vector(bv0, bvd0), 0.1)
+    sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
+    r2 = _poly_circle(kx, kz, 4, x, z, rb, static=True)
+    again = r.hit & r2.hit
+    return (where(again, x - r2.mx, x), where(again, z - r2.mz, z), where(r.hit, sp, bv), where(r.hit, d, bvd),
+            again)
+
+
+def _round_push(rb: Arr, orad: Arr, ocx: Arr, ocz: Arr, bx: Arr, bz: Arr) -> tuple[Arr, ...]:
+    """A ball pushed out of a round obstacle (``circle_circle``; depth (R + r) - dist): (x, z, hit, nx, nz)."""
+    dx, dz = bx - ocx, bz - ocz
+    dist = _length(dx, dz)
+    nx, nz = _normalize(dx, dz)
+    hit = dist <= _f32(rb + orad)
+    depth = _f32(rb + orad) - dist
+    return where(hit, bx + nx * depth, bx), where(hit, bz + nz * depth, bz), hit, nx, nz
+
+
+@_scoped
+def _ball_round(params: Params, oc: Arr, orad: Arr, rb: Arr, bx: Arr, bz: Arr, bv: Arr, bvd: Arr, bv0: Arr,
+                bvd0: Arr) -> tuple[Arr, ...]:
+    """A ball against a round obstacle (centre oc (2,), radius orad): push out, response (restitution 0.1,
+    to the velocity before its obstacles), push again where the first hit. Returns (bx, bz, bv, bvd, whether
+    both pushes hit)."""
+    clean = params.physics == "clean"
+    x, z, hit, nx, nz = _round_push(rb, orad, oc[0], oc[1], bx, bz)
+    v2 = R.response_ball_static(_st(nx, nz), R.velocity_vector(bv0, bvd0), 0.1)
+    sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
+    x2, z2, hit2, _, _ = _round_push(rb, orad, oc[0], oc[1], x, z)
+    return where(hit, x2, x), where(hit, z2, z), where(hit, sp, bv), where(hit, d, bvd), hit & hit2
+
+
+@_scoped
+def _ball_pair(params: Params, ra: Arr, rm: Arr, ax_: Arr, az_: Arr, bx: Arr, bz: Arr, bvk: Arr, bvdk: Arr,
+               bv0: Arr, bvd0: Arr, bvq: Arr, bvdq: Arr) -> tuple[Arr, ...]:
+    """Balls k and q (radii ra, rm) in ``_ball_ball``: separation, response (ball k's velocity as it was before
+    its partners: bv0, bvd0), the original's direction written to ball k (both to their own ball when clean),
+    separation again. Returns (kx, kz, qx, qz, bv_k, bvd_k, bv_q, bvd_q)."""
+    clean = params.physics == "clean"
+
+    def sep(ax_: Arr, az_: Arr, bx: Arr, bz: Arr) -> tuple[Arr, ...]:
+        dx, dz = ax_ - bx, az_ - bz
+        dist = _length(dx, dz)
+        nx, nz = _normalize(dx, dz)
+        hit = dist <= _f32(ra + rm)
+        s_ = (_f32(ra + rm) - dist) / F32(2)
+        return (where(hit, ax_ + nx * s_, ax_), where(hit, az_ + nz * s_, az_),
+                where(hit, bx - nx * s_, bx), where(hit, bz - nz * s_, bz), hit, nx, nz)
+
+    ax_, az_, bx, bz, hit, nx, nz = sep(ax_, az_, bx, bz)
+    va, vb = R.response_ball_ball(_st(nx, nz), R.velocity_vector(bv0, bvd0), R.velocity_vector(bvq, bvdq))
+    spa, da = R.speed_and_direction(va, va[:, 1])
+    spb, db = R.speed_and_direction(vb, vb[:, 1])
+    nvk, nvq = where(hit, spa, bvk), where(hit, spb, bvq)
+    if clean:
+        ndk, ndq = where(hit, da, bvdk), where(hit, db, bvdq)
+    else:  # the original writes ball q's new direction into ball k
+        ndk, ndq = where(hit, db, bvdk), bvdq
+    a2x, a2z, b2x, b2z, _, _, _ = sep(ax_, az_, bx, bz)
+    return (where(hit, a2x, ax_), where(hit, a2z, az_), where(hit, b2x, bx), where(hit, b2z, bz),
+            nvk, ndk, nvq, ndq)
+
+
+_RECT_GROUPS = ((TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL), (BODY, LEFT_PECTORAL, RIGHT_PECTORAL))
+
+
+@_scoped
+def _fish_rect(params: Params, verts: Arr, oc: Arr, orad: Arr, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z  # noqa: ANN001
+               ) -> tuple[Arr, ...]:
+    """A fish against a rectangle (``collisions._fish_obstacles``): the tail group of parts, then the body
+    group (each copied when its gate opens, rebuilt after a hit), SAT against the static rectangle with the
+    full MTV, then the obstacle response to the longest MTV. verts (4, 2), oc (2,) centre, orad
+    ``CircumcircleRadiusMm``. Returns the fish's (x, z, th, vd, gx, gz, gth, hs, hc, bcx, bcz, tcx, tcz, hit)."""
+    clean, geom = params.physics == "clean", params.fish
+    o_held = fish_orientation(geom, gt, a, b, c)
+    o_cur = fish_orientation(geom, th, a, b, c)
+    s0 = fish_points(gx, gz, o_held)
+    of = jnp.asarray(orad).astype(F32)
+
+    def near(r: int, name: str) -> Arr:
+        return (F32(r) + of) >= _length(s0[name][0] - oc[0], s0[name][1] - oc[1])
+
+    gate = near(geom.root_radius, "root")
+    gates = (gate & near(geom.tail_radius, "tail"), gate & near(geom.body_radius, "body"))
+    kx, kz = [verts[v, 0] for v in range(4)], [verts[v, 1] for v in range(4)]
+    blk = (kx + kx[-1:], kz + kz[-1:])
+    cb = (_center(kx, 4), _center(kz, 4))
+    shape = x.shape
+    best, maxdis = H.none(shape), jnp.zeros(shape, F32)
+    s = s0
+    for gi, (group, g) in enumerate(zip(_RECT_GROUPS, gates)):
+        parts = _parts(s)
+        idx = tuple(group)
+        pa = _stack_parts(parts, idx, (len(idx),))
+        ma = [jnp.asarray(_EDGE_MASKS[list(idx), e].reshape(len(idx), 1)) for e in range(5)]
+        r = _sat(pa, blk, ma, [True, True, True, False, True], _centers(parts, idx, (len(idx),)), cb, static=True)
+        lens = _len64(r.mx, r.mz)
+        anyh = jnp.zeros(shape, bool)
+        for k in range(len(idx)):  # in part order: each hit moves the fish before the next part's result
+            rk = H(*(q[k] for q in r))
+            h = g & rk.hit
+            x, z = where(h, x + rk.mx, x), where(h, z + rk.mz, z)
+            best, maxdis = _keep_longest(best, maxdis, rk, g, lens[k])
+            anyh = anyh | h
+        gx, gz, gt = where(anyh, x, gx), where(anyh, z, gz), where(anyh, th, gt)
+        if gi == 0:  # the body group is copied from the polygons as they are now (rebuilt after a tail hit)
+            s = fish_points(gx, gz, {k: where(anyh, o_cur[k], v) for k, v in o_held.items()})
+    head = R.head_point(params, _st(gx, gz), gt)
+    v2, dw = R.response_fish_obstacle(best.normal(), _st(v1x, v1z), head, _st(x, z), best.action(), th, clean)
+    hit = best.hit
+    nth, nvd = where(hit, th + dw * F32(0.01), th), where(hit, vd + dw * F32(0.01), vd)
+    nx, nz = where(hit, x + v2[:, 0] * F32(0.01), x), where(hit, z + v2[:, 1] * F32(0.01), z)
+    hs, hc = _half_trig(gt)
+    return (nx, nz, nth, nvd, gx, gz, gt, hs, hc) + _held_centres(geom, gx, gz, gt, a, b, c) + (hit,)
+
+
+@_scoped
+def _poly_round(xs: list[Arr], zs: list[Arr], n: Arr, cx: Arr, cz: Arr, orad: Arr) -> tuple[H, Arr]:
+    """``collisions.poly_round_obstacle`` batch-last (the original's polygon / round-obstacle routine, its
+    in-place edge negation, unnormalised normal, sticky ``Intersect`` and throw included), in its float32
+    operation order. xs, zs: a part polygon's 5 vertices, padded by repeating the last; n: its vertex count,
+    a traced int32 in {3, 4, 5} (edges i >= n - 1 are not visited, so one instance serves every part);
+    (cx, cz) the obstacle centre, orad its int32 ``RadiusMm``. Returns (result, throws); the result is the
+    default where it throws.
+    """
+    shape = jnp.broadcast_shapes(xs[0].shape, cx.shape)
+    rf = _f32(orad)
+
+    def vert(v: list[Arr], k: int) -> Arr:  # vertex k of the true polygon, k <= n (k == n wraps to 0)
+        return v[0] if k >= 5 else where(k < n, v[k], v[0])
+
+    geo = []
+    for i in range(4):  # edges 0 .. n - 2 (the loop's `next` = i + 1 never wraps)
+        j = i + 1
+        ex, ez = xs[j] - xs[i], zs[j] - zs[i]  # Edges[i] (i + 1 < n: no wrap)
+        if i:  # negated in place by the previous iteration
+            ex, ez = -ex, -ez
+        ex, ez = _normalize(ex, ez)
+        tx, tz = _normalize(-(vert(xs, j + 1) - xs[j]), -(vert(zs, j + 1) - zs[j]))
+        dx, dz = cx - xs[j], cz - zs[j]
+        vx, vz = _normalize(dx, dz)
+        geo.append((ex, ez, dx, dz, vx, vz, tx, tz))
+    regions = _voronoi_regions([(_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
+                                 _clamp_unit(ex * tx + ez * tz)) for ex, ez, _, _, vx, vz, tx, tz in geo])
+    zb, zf = jnp.zeros(shape, bool), jnp.zeros(shape, F32)
+    done, inter, hit, nx, nz, depth = zb, zb, zb, zf, zf, zf
+    for i, ((ex, ez, dx, dz, _, _, _, _), in_region) in enumerate(zip(geo, regions)):
+        dist = _length(dx, dz)
+        vhit = jnp.trunc(dist).astype(I32) <= orad  # (int)distance <= RadiusMm
+        axx, axz = _normalize(-ez, ex)
+        min_a, max_a = _minmax([axx * xs[q] + axz * zs[q] for q in range(5)])  # padding: same min and max
+        b0 = axx * (cx - axx * rf) + axz * (cz - axz * rf)
+        b1 = axx * (cx + axx * rf) + axz * (cz + axz * rf)
+        min_b, max_b = jnp.minimum(b0, b1), jnp.maximum(b0, b1)
+        over = where(min_a < min_b, min_b - max_a <= 0, min_a - max_b <= 0)
+        go = ~done & (i < n - 1)
+        v_sel = go & in_region & vhit
+        sat = go & ~in_region
+        stop_gap = sat & ~over & ~inter
+        nx, nz = where(v_sel, dx, nx), where(v_sel, dz, nz)
+        depth = where(v_sel, rf - dist, depth)
+        hit = hit | v_sel
+        inter = inter | (sat & over)
+        done = done | v_sel | stop_gap
+
+    def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
+        s3 = (v[0] + v[1]) + v[2]
+        s4 = s3 + v[3]
+        s5 = s4 + v[4]
+        return where(n == 3, s3, where(n == 4, s4, s5)) / n.astype(F32)
+
+    flip = ((ctr(xs) - cx) * nx + (ctr(zs) - cz) * nz) < 0
+    nx, nz = where(flip, -nx, nx), where(flip, -nz, nz)
+    zero = F32(0)
+    nx, nz = where(hit, nx, zero), where(hit, nz, zero)
+    mx, mz = nx * depth, nz * depth
+    return H(hit, nx, nz, mx, mz, where(hit, cx + mx, zero), where(hit, cz + mz, zero)), ~done
+
+
+# Parts in the order DetectCollisionBetweenFishAndObstacle(RoundedObstacle) tests them: the body group (body,
+# left and right pectoral), then the tail group (tail 1-3, left and right caudal): parts 0 .. 7 in index order.
+assert (BODY, LEFT_PECTORAL, RIGHT_PECTORAL, TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL) == tuple(range(8))
+
+
+@_scoped
+def _fish_round(params: Params, oc: Arr, orad: Arr, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z  # noqa: ANN001
+                ) -> tuple[Arr, ...]:
+    """A fish against a round obstacle (``collisions.detect_fish_round_obstacle`` then the obstacle response):
+    the body group of parts (held polygons), then the tail group (rebuilt after a body hit), each part moving
+    the fish by its MTV at once (tail 1 by the running result's MTV, unless clean); "urwpg" tests a part with
+    :func:`_poly_round` (which can throw: the call stops there, keeping the corrections made, and gives no
+    result), "clean" with the polygon-circle test. One part test in a loop over the 8 parts (compile time).
+    oc (2,) centre, orad int32 ``RadiusMm``.
+    Returns the fish's (x, z, th, vd, gx, gz, gth, hs, hc, bcx, bcz, tcx, tcz, hit, throws)."""
+    clean, geom = params.physics == "clean", params.fish
+    o_held = fish_orientation(geom, gt, a, b, c)
+    o_cur = fish_orientation(geom, th, a, b, c)
+    s0 = fish_points(gx, gz, o_held)
+    of = jnp.asarray(orad).astype(F32)
+    shape = x.shape
+    cx, cz = jnp.broadcast_to(oc[0], shape), jnp.broadcast_to(oc[1], shape)
+
+    def near(r: int, name: str) -> Arr:
+        return (F32(r) + of) >= _length(s0[name][0] - oc[0], s0[name][1] - oc[1])
+
+    gate = near(geom.root_radius, "root")
+    gate_body, gate_tail = gate & near(geom.body_radius, "body"), gate & near(geom.tail_radius, "tail")
+    sizes = jnp.asarray(_SIZES)
+    nb = 3  # parts 0..2 are the body group
+
+    def body(k: Arr, cr: tuple) -> tuple:
+        x, z, gx, gz, gt, best, maxdis, polys, anyh, ab = cr
+        # end of the body group: CalculateFishPostion after a hit; the tail group copies the polygons then
+        first_tail = k == nb
+        gx, gz, gt = where(first_tail & anyh, x, gx), where(first_tail & anyh, z, gz), \
+            where(first_tail & anyh, th, gt)
+        polys = jax.lax.cond(first_tail, lambda _: tuple(where(anyh, q, p_) for q, p_ in zip(
+            _poly_stack(fish_points(x, z, o_cur)), polys)), lambda _: polys, None)
+        anyh = anyh & ~first_tail
+        px, pz = _row(polys[0], k), _row(polys[1], k)
+        xs, zs = [px[v] for v in range(5)], [pz[v] for v in range(5)]
+        g = where(k < nb, gate_body, gate_tail)
+        go = g & ~ab
+        if clean:
+            r = _poly_circle(xs, zs, sizes[k], cx, cz, orad, static=True)
+        else:
+            r, throws = _poly_round(xs, zs, sizes[k], cx, cz, orad)
+            ab = ab | (go & throws)
+            go = go & ~throws
+        r = H(*_barrier(tuple(r), k))
+        h = go & r.hit
+        bug = (k == TAIL1) & (not clean)  # the tail-1 branch adds the running result's MTV
+        sx, sz = where(bug, best.mx, r.mx), where(bug, best.mz, r.mz)
+        x, z = where(h, x + sx, x), where(h, z + sz, z)
+        best, maxdis = _keep_longest(best, maxdis, r, go)
+        return x, z, gx, gz, gt, best, maxdis, polys, anyh | h, ab
+
+    zb = jnp.zeros(shape, bool)
+    init = (x, z, gx, gz, gt, H.none(shape), jnp.zeros(shape, F32), _poly_stack(s0), zb, zb)
+    x, z, gx, gz, gt, best, _, _, anyh, ab = jax.lax.fori_loop(0, 8, body, init)
+    gx, gz, gt = where(anyh, x, gx), where(anyh, z, gz), where(anyh, th, gt)  # end of the tail group
+    best = best.where(~ab, H.none(shape))
+    head = R.head_point(params, _st(gx, gz), gt)
+    v2, dw = R.response_fish_obstacle(best.normal(), _st(v1x, v1z), head, _st(x, z), best.action(), th, clean)
+    hit = best.hit
+    nth, nvd = where(hit, th + dw * F32(0.01), th), where(hit, vd + dw * F32(0.01), vd)
+    nx, nz = where(hit, x + v2[:, 0] * F32(0.01), x), where(hit, z + v2[:, 1] * F32(0.01), z)
+    hs, hc = _half_trig(gt)
+    return (nx, nz, nth, nvd, gx, gz, gt, hs, hc) + _held_centres(geom, gx, gz, gt, a, b, c) + (hit, ab)
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -833,14 +1231,27 @@ def _set(a: Arr, i: Arr, v: Arr) -> Arr:
     return jax.lax.dynamic_update_index_in_dim(a, v.astype(a.dtype), i, 0)
 
 
-def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: bool = True) -> dict[str, Arr]:
-    """Fish loop, ball-ball before it and ball-border after it; st holds (N, B) / (M, B) batch-last arrays."""
-    geom, rb = params.fish, params.ball_radius
+def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: str, cap: int,
+          sub_gates: bool = True) -> dict[str, Arr]:
+    """``Mission.ProcessCollision`` (spec 5.1): ball-obstacle, ball-ball, the fish loop (rectangles, round
+    obstacles, fish pairs, balls, border), ball-border, ball-obstacle again. st holds (N, B) / (M, B)
+    batch-last arrays and ``ab`` (B,) (the cycle was aborted by a throw); radii: (M,) int32 each ball's
+    ``RadiusMm`` (read in the ball loops: one kernel serves every ball).
+
+    A fish-round detection that throws (``collisions.poly_round_obstacle``) sets ``ab`` for its column; every
+    later stage of the pass is then shut for that column (its gate is and-ed with ``~ab``), as the original's
+    server skips the rest of the cycle. Only "urwpg" physics with round obstacles can throw (``can_throw``);
+    elsewhere the gates are left as they are."""
+    geom = params.fish
     n, m = st["x"].shape[0], st["bx"].shape[0]
-    clean = params.physics == "clean"
-    st = _ball_ball(params, st)
+    can_throw = obst.round_center.shape[0] > 0 and params.physics != "clean"
+
+    def live(gate: Arr, st: dict) -> Arr:  # a stage runs only where the cycle was not aborted
+        return gate & ~st["ab"] if can_throw else gate
+
+    st = _ball_obstacles(params, st, obst, radii, gating, cap)
+    st = _ball_ball(params, st, radii, gating, cap)
     det_k = functools.partial(_pair_det, params)
-    ball_k = functools.partial(_ball_kernel, params)
     border_k = functools.partial(_border_kernel, params)
 
     fd = params.field
@@ -853,15 +1264,55 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
             st[k] = _set(st[k], i, v)
         return st
 
-    fkeys = ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2", "hs", "hc", "sp")
-    okeys = ("x", "z", "th", "vd", "gx", "gz", "gth", "hs", "hc")
+    ckeys = ("bcx", "bcz", "tcx", "tcz")  # held polygons' body and tail circle centres (cached)
+    fkeys = ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2", "hs", "hc", "sp") + ckeys
+    okeys = ("x", "z", "th", "vd", "gx", "gz", "gth", "hs", "hc") + ckeys
+    second_k = functools.partial(_pair_second, params)
 
     def root_of(a: dict) -> tuple[Arr, Arr]:  # root circle of the held polygons
         return _root_center(geom, a["gx"], a["gz"], a["hs"], a["hc"])
 
     def per_fish(i: Arr, st: dict) -> dict:
         g = rows(st, i, ("sp", "vd"))
-        v1x, v1z = _vel(g["sp"], g["vd"])  # once per fish, before its pairs
+        v1x, v1z = _vel(g["sp"], g["vd"])  # once per fish, before its obstacles and pairs
+
+        def rect(r: Arr, st: dict) -> dict:  # fish i against rectangle r, in obstacle order
+            a = rows(st, i, fkeys)
+            verts, oc, orad = _row(obst.rect, r), _row(obst.rect_center, r), _row(obst.rect_radius, r)
+            rx, rz = root_of(a)
+            of = orad.astype(F32)
+            # the gates of the tail and body groups (the detection's own booleans, from the cached centres)
+            gate = (F32(geom.root_radius) + of) >= _length(rx - oc[0], rz - oc[1])
+            gate = gate & (((F32(geom.tail_radius) + of) >= _length(a["tcx"] - oc[0], a["tcz"] - oc[1]))
+                           | ((F32(geom.body_radius) + of) >= _length(a["bcx"] - oc[0], a["bcz"] - oc[1])))
+            ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z)
+            o = _gated(live(gate, st), ins, tuple(a[q] for q in okeys) + (jnp.zeros_like(gate),),
+                       functools.partial(_fish_rect, params, verts, oc, orad), gating, cap)
+            st = put(dict(st), i, okeys, o[:13])
+            st["fo"] = _set(st["fo"], i, _row(st["fo"], i) | o[13])
+            return st
+
+        def rnd(r: Arr, st: dict) -> dict:  # fish i against round obstacle r, in obstacle order
+            a = rows(st, i, fkeys)
+            oc, orad = _row(obst.round_center, r), _row(obst.round_radius, r)
+            rx, rz = root_of(a)
+            of = orad.astype(F32)
+            gate = (F32(geom.root_radius) + of) >= _length(rx - oc[0], rz - oc[1])
+            gate = gate & (((F32(geom.body_radius) + of) >= _length(a["bcx"] - oc[0], a["bcz"] - oc[1]))
+                           | ((F32(geom.tail_radius) + of) >= _length(a["tcx"] - oc[0], a["tcz"] - oc[1])))
+            ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z)
+            zb = jnp.zeros_like(gate)
+            o = _gated(live(gate, st), ins, tuple(a[q] for q in okeys) + (zb, zb),
+                       functools.partial(_fish_round, params, oc, orad), gating, cap)
+            st = put(dict(st), i, okeys, o[:13])
+            st["fo"] = _set(st["fo"], i, _row(st["fo"], i) | o[13])
+            st["ab"] = st["ab"] | o[14]
+            return st
+
+        if obst.rect.shape[0]:
+            st = jax.lax.fori_loop(0, obst.rect.shape[0], rect, st)
+        if obst.round_center.shape[0]:
+            st = jax.lax.fori_loop(0, obst.round_center.shape[0], rnd, st)
 
         def pair(j: Arr, st: dict) -> dict:
             a, b = rows(st, i, fkeys), rows(st, j, fkeys)
@@ -870,26 +1321,21 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
             gate = F32(2 * geom.root_radius) >= _length(r1x - r2x, r1z - r2z)
             if sub_gates:
                 gate = gate & _sub_gates(geom, a, b)
-            v2x, v2z = _vel(b["sp"], b["vd"])
+            if "pair" in PROFILE_SKIP:
+                gate = gate & False
+            gate = live(gate, st)
             orient = (a["th"], a["t0"], a["t1"], a["t2"], b["th"], b["t0"], b["t1"], b["t2"])
             start = tuple(a[k] for k in ("x", "z", "gx", "gz", "gth")) + tuple(b[k] for k in ("x", "z", "gx", "gz", "gth"))
             zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
-            zeros = (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,)
-
-            # Both detections share one kernel instance (compile time): step 0 runs on the columns whose root
-            # circles meet, step 1 (after the rollback) on those where a part pair hit (about 1 in 3 in a crowd).
-            def detect(prev: tuple, k: Arr) -> tuple:
-                back = _pair_rollback(prev, v1x, v1z, v2x, v2z)
-                ins = tuple(where(k == 0, p0, p1) for p0, p1 in zip(start, back)) + orient
-                out = _gated(where(k == 0, gate, prev[17]), ins, zeros, det_k, gating, cap)
-                return out, out
-
-            _, ds = jax.lax.scan(detect, zeros, jnp.arange(2))
-            d1, d2 = tuple(q[0] for q in ds), tuple(q[1] for q in ds)
-            res = _pair_response(params, a["th"], a["vd"], v1x, v1z, b["th"], b["vd"], v2x, v2z, d1, d2)
-            dflt = tuple(a[k] for k in okeys) + tuple(b[k] for k in okeys) + (zb,)
-            o = tuple(where(d1[17], r, q) for r, q in zip(res, dflt))
-            st = put(put(dict(st), i, okeys, o[:9]), j, okeys, o[9:18])
+            # First detection on the columns whose circles meet; the rest of the stage (rollback, second
+            # detection, response) on those where a part pair hit (about 1 in 3 of them in striker play).
+            d1 = _gated(gate, start + orient, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det_k, gating, cap)
+            ins = d1 + (a["th"], a["vd"], b["th"], b["vd"], b["sp"], v1x, v1z, a["t0"], a["t1"], a["t2"],
+                        b["t0"], b["t1"], b["t2"])
+            dflt = tuple(a[k] for k in okeys[:9]) + tuple(b[k] for k in okeys[:9]) + (zb,) + \
+                tuple(a[k] for k in ckeys) + tuple(b[k] for k in ckeys)
+            o = _gated(d1[17], ins, dflt, second_k, gating, cap)
+            st = put(put(dict(st), i, okeys, o[:9] + o[19:23]), j, okeys, o[9:18] + o[23:27])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st
 
@@ -898,18 +1344,23 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
         def ball(k: Arr, st: dict) -> dict:  # fish i against ball k, in ball order (a loop: compile time)
             a = rows(st, i, fkeys)
             bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
+            rb = radii[k]
             rx, rz = root_of(a)
-            gate = F32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)
+            gate = _f32(geom.root_radius + rb) >= _length(rx - bx, rz - bz)
             if sub_gates:
                 gate = gate & _ball_sub_gates(geom, rb, a, bx, bz)
+            if "ball" in PROFILE_SKIP:
+                gate = gate & False
+            gate = live(gate, st)
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
                 (v1x, v1z, bx, bz, bv, bvd)
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
-            o = _gated(gate, ins, dflt, ball_k, gating, cap)
-            st = put(dict(st), i, okeys, o[:9])
-            st = put(st, k, ("bx", "bz", "bv", "bvd"), o[9:13])
-            st["fb"] = _set(st["fb"], i, _row(st["fb"], i) | o[13])
-            st["bf"] = _set(st["bf"], k, _row(st["bf"], k) | o[13])
+            o = _gated(gate, ins, dflt, functools.partial(_ball_kernel, params, rb), gating, cap)
+            st = put(dict(st), i, okeys, o[:13])
+            st = put(st, k, ("bx", "bz", "bv", "bvd"), o[13:17])
+            st["fb"] = _set(st["fb"], i, _row(st["fb"], i) | o[17])
+            st["bf"] = _set(st["bf"], k, _row(st["bf"], k) | o[17])
+            st["bo"] = _set(st["bo"], k, _row(st["bo"], k) & ~o[17])  # a fish hit: Ball.Collision = FISH_BALL
             return st
 
         st = jax.lax.fori_loop(0, m, ball, st)
@@ -918,65 +1369,136 @@ def _pass(params: Params, st: dict[str, Arr], gating: str, cap: int, sub_gates: 
         inside = ((rx > F32(fd.left + fd.goal_depth + geom.root_radius))
                   & (rx < F32(fd.right - fd.goal_depth - geom.root_radius))
                   & (rz > F32(fd.top + geom.root_radius)) & (rz < F32(fd.bottom - geom.root_radius)))
-        bkeys = ("x", "z", "gx", "gz", "gth", "hs", "hc")
-        o = _gated(~inside, tuple(a[q] for q in ("x", "z", "th", "gx", "gz", "gth", "t0", "t1", "t2")),
+        bkeys = ("x", "z", "gx", "gz", "gth", "hs", "hc") + ckeys
+        if "border" in PROFILE_SKIP:
+            inside = inside | True
+        o = _gated(live(~inside, st), tuple(a[q] for q in ("x", "z", "th", "gx", "gz", "gth", "t0", "t1", "t2")),
                    tuple(a[q] for q in bkeys) + (jnp.zeros_like(inside),), border_k, gating, cap)
-        st = put(dict(st), i, bkeys, o[:7])
-        st["fp"] = _set(st["fp"], i, _row(st["fp"], i) | o[7])
+        st = put(dict(st), i, bkeys, o[:11])
+        st["fp"] = _set(st["fp"], i, _row(st["fp"], i) | o[11])
         return st
 
     st = jax.lax.fori_loop(0, n, per_fish, st)
 
     def ball_border(k: Arr, st: dict) -> dict:  # spec 5.6: detection, response (restitution 0.001), detection
-        bx, bz, bv, bvd = (_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
-        first, second = _twice(functools.partial(_detect_ball_border, params), (bx, bz), lambda d: d[:2])
-        x, z, hit, nx, nz = first
-        v2 = R.response_ball_static(_st(nx, nz), R.velocity_vector(bv, bvd), 0.001)
-        sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
-        vals = (where(hit, second[0], x), where(hit, second[1], z), where(hit, sp, bv),
-                where(hit, d, bvd))
-        return put(dict(st), k, ("bx", "bz", "bv", "bvd"), vals)
+        vals = tuple(_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
+        rb = radii[k]
+        o = _gated(live(_ball_border_live(params, rb, vals[0], vals[1]), st), vals, vals,
+                   functools.partial(_ball_border_kernel, params, rb), gating, cap)
+        return put(dict(st), k, ("bx", "bz", "bv", "bvd"), o)
 
     st = jax.lax.fori_loop(0, m, ball_border, dict(st))
+    return _ball_obstacles(params, st, obst, radii, gating, cap, frozen=st["ab"] if can_throw else None)
+
+
+@_scoped
+def _ball_border_kernel(params: Params, rb: Arr, bx: Arr, bz: Arr, bv: Arr, bvd: Arr) -> tuple[Arr, ...]:
+    """Ball-border (spec 5.6) of a ball of radius rb: detection, response (restitution 0.001), detection
+    again where the first hit. Returns (bx, bz, bv, bvd)."""
+    clean = params.physics == "clean"
+    first, second = _twice(functools.partial(_detect_ball_border, params, rb), (bx, bz), lambda d: d[:2])
+    x, z, hit, nx, nz = first
+    v2 = R.response_ball_static(_st(nx, nz), R.velocity_vector(bv, bvd), 0.001)
+    sp, d = R.speed_and_direction(v2, v2[:, 1] if clean else F32(0))
+    return where(hit, second[0], x), where(hit, second[1], z), where(hit, sp, bv), where(hit, d, bvd)
+
+
+def _ball_border_live(params: Params, rb: Arr, bx: Arr, bz: Arr) -> Arr:
+    """Whether ball-border can change a ball of radius rb at (bx, bz): near a wall (the clamps) or a goal block
+    (within sqrt(2) R of it, see :func:`_ball_rect`); elsewhere the stage leaves the ball as it is."""
+    fd = params.field
+    r = _f32(rb)
+    near_wall = (bx <= _f32(fd.left + 11 + rb)) | (bx >= _f32(fd.right - 11 - rb)) | \
+        (bz <= _f32(fd.top + 11 + rb)) | (bz >= _f32(fd.bottom - 11 - rb))
+    blocks = np.asarray(params.field.goal_blocks_array(), np.float64)  # (4, 4, 2) static rectangles
+    near = near_wall
+    for blk in blocks:
+        c = blk.mean(axis=0)
+        e = np.roll(blk, -1, axis=0) - blk
+        square = np.all(np.abs(np.sum(e * np.roll(e, -1, axis=0), -1)) <
+                        1e-3 * np.linalg.norm(e, axis=-1) * np.linalg.norm(np.roll(e, -1, axis=0), axis=-1))
+        if not square:  # not a rectangle: never skipped
+            return jnp.ones(bx.shape, bool)
+        reach = np.float32(np.max(np.linalg.norm(blk - c, axis=-1)) + 2.0)
+        near = near | (_length(bx - np.float32(c[0]), bz - np.float32(c[1])) <= reach + F32(1.5) * r)
+    return near
+
+
+@_scoped
+def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: str, cap: int,
+                    frozen: Arr | None = None) -> dict[str, Arr]:
+    """Every ball against the rectangles then the round obstacles (``collisions._ball_obstacles``), each
+    response to the velocity the ball had before its obstacles; a stage runs only on the columns where its
+    ball can touch its obstacle. ``st["bo"]`` (M, B) is ``Ball.Collision == BALL_OBSTACLE``: every detection
+    sets it to whether it (and, after a hit, the detection again) hit, so a skipped column gets False.
+    frozen: (B,) bool columns left entirely as they are (an aborted cycle), or None."""
+    m, nr, nc = st["bx"].shape[0], obst.rect.shape[0], obst.round_center.shape[0]
+    if m == 0 or nr + nc == 0:
+        return st
+    keys = ("bx", "bz", "bv", "bvd", "bo")
+
+    def gated(gate: Arr, vals: tuple, extra: tuple, kernel: Callable) -> tuple:
+        if frozen is None:
+            return _gated(gate, vals[:4] + extra, vals[:4] + (jnp.zeros_like(gate),), kernel, gating, cap)
+        return _gated(gate & ~frozen, vals[:4] + extra, vals[:4] + (vals[4] & frozen,), kernel, gating, cap)
+
+    def per_ball(k: Arr, st: dict) -> dict:
+        rb = radii[k]
+        bv0, bvd0 = _row(st["bv"], k), _row(st["bvd"], k)
+
+        def rect(r: Arr, st: dict) -> dict:
+            vals = tuple(_row(st[q], k) for q in keys)
+            c = _row(obst.rect_center, r)
+            gate = _length(vals[0] - c[0], vals[1] - c[1]) <= _row(obst.rect_reach, r) + F32(1.5) * _f32(rb)
+            o = gated(gate, vals, (bv0, bvd0), functools.partial(_ball_rect, params, _row(obst.rect, r), rb))
+            return _put_rows(st, k, keys, o)
+
+        def rnd(r: Arr, st: dict) -> dict:
+            vals = tuple(_row(st[q], k) for q in keys)
+            oc, orad = _row(obst.round_center, r), _row(obst.round_radius, r)
+            gate = _round_push(rb, orad, oc[0], oc[1], vals[0], vals[1])[2]
+            o = gated(gate, vals, (bv0, bvd0), functools.partial(_ball_round, params, oc, orad, rb))
+            return _put_rows(st, k, keys, o)
+
+        if nr:
+            st = jax.lax.fori_loop(0, nr, rect, st)
+        return jax.lax.fori_loop(0, nc, rnd, st) if nc else st
+
+    return jax.lax.fori_loop(0, m, per_ball, dict(st))
+
+
+def _put_rows(st: dict[str, Arr], i: Arr, keys: tuple[str, ...], vals: tuple[Arr, ...]) -> dict[str, Arr]:
+    st = dict(st)
+    for k, v in zip(keys, vals):
+        st[k] = _set(st[k], i, v)
     return st
 
 
-def _ball_ball(params: Params, st: dict[str, Arr]) -> dict[str, Arr]:
-    """Ball-ball for k < m (collisions._ball_ball, batch-last); the original's direction quirk kept."""
-    clean = params.physics == "clean"
-    rb = params.ball_radius
+@_scoped
+def _ball_ball(params: Params, st: dict[str, Arr], radii: Arr, gating: str, cap: int) -> dict[str, Arr]:
+    """Ball-ball for k < q (collisions._ball_ball, batch-last), the original's direction quirk kept; a pair
+    runs only on the columns where the two balls overlap."""
     m = st["bx"].shape[0]
     if m < 2:
         return st
-    st = dict(st)
-    for k in range(m):
-        vk = R.velocity_vector(st["bv"][k], st["bvd"][k])
-        for q in range(k + 1, m):
-            vm = R.velocity_vector(st["bv"][q], st["bvd"][q])
+    keys = ("bx", "bz", "bv", "bvd")
 
-            def sep(ax_: Arr, az_: Arr, bx: Arr, bz: Arr) -> tuple[Arr, ...]:
-                dx, dz = ax_ - bx, az_ - bz
-                dist = _length(dx, dz)
-                nx, nz = _normalize(dx, dz)
-                hit = dist <= (rb + rb)
-                s = (F32(rb + rb) - dist) / F32(2)
-                return (where(hit, ax_ + nx * s, ax_), where(hit, az_ + nz * s, az_),
-                        where(hit, bx - nx * s, bx), where(hit, bz - nz * s, bz), hit, nx, nz)
-            ax_, az_, bx, bz, hit, nx, nz = sep(st["bx"][k], st["bz"][k], st["bx"][q], st["bz"][q])
-            va, vb = R.response_ball_ball(_st(nx, nz), vk, vm)
-            spa, da = R.speed_and_direction(va, va[:, 1])
-            spb, db = R.speed_and_direction(vb, vb[:, 1])
-            bv = st["bv"].at[k].set(where(hit, spa, st["bv"][k])).at[q].set(where(hit, spb, st["bv"][q]))
-            bvd = st["bvd"].at[k].set(where(hit, da, st["bvd"][k]))
-            if clean:
-                bvd = bvd.at[q].set(where(hit, db, bvd[q]))
-            else:
-                bvd = bvd.at[k].set(where(hit, db, bvd[k]))
-            a2x, a2z, b2x, b2z, _, _, _ = sep(ax_, az_, bx, bz)
-            st["bx"] = st["bx"].at[k].set(where(hit, a2x, ax_)).at[q].set(where(hit, b2x, bx))
-            st["bz"] = st["bz"].at[k].set(where(hit, a2z, az_)).at[q].set(where(hit, b2z, bz))
-            st["bv"], st["bvd"] = bv, bvd
-    return st
+    def per_k(k: Arr, st: dict) -> dict:
+        bv0, bvd0 = _row(st["bv"], k), _row(st["bvd"], k)  # ball k's velocity before its partners
+
+        def per_q(q: Arr, st: dict) -> dict:
+            a = tuple(_row(st[x], k) for x in keys)
+            b = tuple(_row(st[x], q) for x in keys)
+            gate = _length(a[0] - b[0], a[1] - b[1]) <= _f32(radii[k] + radii[q])
+            o = _gated(gate, (a[0], a[1], b[0], b[1], a[2], a[3], bv0, bvd0, b[2], b[3]),
+                       (a[0], a[1], b[0], b[1], a[2], a[3], b[2], b[3]),
+                       functools.partial(_ball_pair, params, radii[k], radii[q]), gating, cap)
+            st = _put_rows(st, k, keys, (o[0], o[1], o[4], o[5]))
+            return _put_rows(st, q, keys, (o[2], o[3], o[6], o[7]))
+
+        return jax.lax.fori_loop(k + 1, m, per_q, st)
+
+    return jax.lax.fori_loop(0, m, per_k, dict(st))
 
 
 def default_capacity(batch: int) -> int:
@@ -1000,9 +1522,8 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
       fish: FishState with leading batch axis: pos (B, N, 2), theta/v/vdir (B, N), tail (B, N, 3), ...
       balls: BallState: pos (B, M, 2), v/vdir (B, M).
       order: (B, N) int32 fish indices in ``TeamsRef`` order per match.
-      obstacles: static obstacles or None; non-empty obstacles fall back to the vmapped reference.
-      ball_radii: (M,) static ``RadiusMm`` per ball (None: ``params.ball_radius``); unequal radii fall back
-        to the vmapped reference.
+      obstacles: static obstacles or None (rectangles and round obstacles, any number of each).
+      ball_radii: (M,) static ``RadiusMm`` per ball (None: ``params.ball_radius``).
       gating: "compact" (default), "cond" or "select" (see the module docstring); results are identical.
       capacity: columns per compaction chunk (default :func:`default_capacity`).
       sub_gates: gate fish-fish and fish-ball stages on the body/tail circles too, not only the root circle
@@ -1017,11 +1538,6 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
     if order.shape != (bsz, n):
         raise ValueError(f"order has shape {order.shape}; it must be (B, N) = {(bsz, n)} (TeamsRef order per match)")
     radii = R.ball_radii_of(params, balls.pos.shape[1], ball_radii)
-    if (obstacles is not None and (obstacles.rect.shape[0] or obstacles.round_center.shape[0])) or \
-            len(set(radii)) > 1:
-        return R.resolve_batch(params, fish, balls, order, obstacles, radii)
-    if radii and radii[0] != params.ball_radius:  # one radius for every ball: the kernels read params
-        params = params.replace(ball_radius=radii[0])
     cap = default_capacity(bsz) if capacity is None else int(capacity)
     if cap < 1:
         raise ValueError(f"capacity={capacity} must be >= 1 (columns per compaction chunk)")
@@ -1046,16 +1562,18 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
     st = dict(x=pos[:, 0], z=pos[:, 1], th=th, gx=pos[:, 0], gz=pos[:, 1], gth=th, vd=canon(fish.vdir.astype(F32)), sp=canon(fish.v.astype(F32)),
               t0=tail[:, 0], t1=tail[:, 1], t2=tail[:, 2], hs=hs, hc=hc,
               bx=bpos[:, 0], bz=bpos[:, 1], bv=jnp.moveaxis(balls.v.astype(F32), 0, -1),
-              bvd=jnp.moveaxis(balls.vdir.astype(F32), 0, -1), fb=zn, ff=zn, fp=zn, bf=zm)
-    st = _pass(params, st, gating, cap, sub_gates)
+              bvd=jnp.moveaxis(balls.vdir.astype(F32), 0, -1), fb=zn, ff=zn, fp=zn, fo=zn, bf=zm, bo=zm,
+              ab=jnp.zeros((bsz,), bool))
+    st.update(zip(("bcx", "bcz", "tcx", "tcz"), _held_centres(params.fish, st["gx"], st["gz"], st["gth"],
+                                                            st["t0"], st["t1"], st["t2"])))
+    st = _pass(params, st, _obstacles_of(obstacles), jnp.asarray(radii, I32).reshape(m), gating, cap, sub_gates)
     fish = fish.replace(pos=jnp.stack([back(st["x"]), back(st["z"])], -1), theta=back(st["th"]),
                         vdir=back(st["vd"]))
     balls = balls.replace(pos=jnp.moveaxis(jnp.stack([st["bx"], st["bz"]], 1), -1, 0),
                           v=jnp.moveaxis(st["bv"], -1, 0), vdir=jnp.moveaxis(st["bvd"], -1, 0))
     contacts = Contacts(fish_ball=back(st["fb"]), fish_fish=back(st["ff"]), fish_pool=back(st["fp"]),
-                        fish_obstacle=jnp.zeros((bsz, n), bool), ball_fish=jnp.moveaxis(st["bf"], -1, 0),
-                        ball_obstacle=jnp.zeros((bsz, m), bool),
+                        fish_obstacle=back(st["fo"]), ball_fish=jnp.moveaxis(st["bf"], -1, 0),
                         polygon_pos=jnp.stack([back(st["gx"]), back(st["gz"])], -1),
                         polygon_theta=back(st["gth"]), polygon_tail=fish.tail.astype(F32),
-                        aborted=jnp.zeros((bsz,), bool))
+                        ball_obstacle=jnp.moveaxis(st["bo"], -1, 0), aborted=st["ab"])
     return fish, balls, contacts
