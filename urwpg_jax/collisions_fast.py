@@ -1363,7 +1363,8 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             st["bo"] = _set(st["bo"], k, _row(st["bo"], k) & ~o[17])  # a fish hit: Ball.Collision = FISH_BALL
             return st
 
-        st = jax.lax.fori_loop(0, m, ball, st)
+        if m:  # (a loop body over no balls would still be traced, indexing an empty array)
+            st = jax.lax.fori_loop(0, m, ball, st)
         a = rows(st, i, fkeys)
         rx, rz = root_of(a)
         inside = ((rx > F32(fd.left + fd.goal_depth + geom.root_radius))
@@ -1387,7 +1388,8 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
                    functools.partial(_ball_border_kernel, params, rb), gating, cap)
         return put(dict(st), k, ("bx", "bz", "bv", "bvd"), o)
 
-    st = jax.lax.fori_loop(0, m, ball_border, dict(st))
+    if m:
+        st = jax.lax.fori_loop(0, m, ball_border, dict(st))
     return _ball_obstacles(params, st, obst, radii, gating, cap, frozen=st["ab"] if can_throw else None)
 
 
