@@ -50,8 +50,13 @@ def test_bench_argv__round_trips_through_the_parser():
         "--breakdown",
         "--json",
         "x.json",
+        "--plot",
+        "x.png",
     ]
     a = _args(argv)
+    b = _args(bench._argv_of(a))
+    assert vars(a) == vars(b)
+    a = _args(["--mission", "all", "--batch", "64", "16384"])  # no --strategies: each mission's baseline
     b = _args(bench._argv_of(a))
     assert vars(a) == vars(b)
 
@@ -157,3 +162,55 @@ def test_bench_command__quick_json_records(tmp_path):
         jax_rec["fish_steps_per_second"] / records[1]["fish_steps_per_second"]
     )
     assert "| jax | 4 | 8 | 2 |" in proc.stdout
+
+
+def test_bench_slot_strategies__each_mission_its_baseline_one_slot_per_team():
+    """By default every team slot plays the mission's parametric baseline (one slot for a one-team mission);
+    one given name fills every slot; a wrong count is refused naming the slots."""
+    import strategies
+
+    from urwpg_jax import make
+
+    m3 = make("match3v3")
+    assert bench.slot_strategies(m3, None) == ["striker", "striker"]
+    race = make("obstacle_race")
+    assert race.num_teams == 1
+    assert bench.slot_strategies(race, None) == [strategies.parametric_for("obstacle_race")]
+    rb = make("rainbow_ball_race")
+    assert bench.slot_strategies(rb, ["demo_rainbow_ball_race"]) == ["demo_rainbow_ball_race"] * 2
+    with pytest.raises(ValueError, match="1 team slot"):
+        bench.slot_strategies(race, ["a", "b"])
+
+
+def test_bench_mission_names__all_is_every_mission_and_unknown_is_refused():
+    from urwpg_jax import missions
+
+    assert bench.mission_names("all") == missions.names()
+    assert bench.mission_names("Match3V3") == ["match3v3"]
+    assert bench.mission_names("match3v3, snooker") == ["match3v3", "snooker"]
+    with pytest.raises(ValueError, match="unknown mission"):
+        bench.mission_names("nope")
+
+
+def _rec(mission, batch, fsps, peak=None):
+    return {"kind": "jax", "mission": mission, "strategies": ["s"], "fish": 6, "batch": batch,
+            "compile_seconds": 1.0, "fish_steps_per_second": fsps, "peak_bytes_per_match": peak}
+
+
+def test_bench_missions_table__best_batch_and_ratio_to_3v3():
+    """Per mission the best B is reported, with its fish-steps/s over match3v3's best."""
+    recs = [_rec("match3v3", 64, 100000.0), _rec("match3v3", 256, 200000.0), _rec("snooker", 64, 50000.0),
+            _rec("snooker", 256, 40000.0), {**_rec("snooker", 1, 10.0), "kind": "reference"}]
+    lines = bench.missions_table(recs).splitlines()
+    assert lines[2] == "| match3v3 | s | 6 | 256 | 1.0 | 200 000 | 1.00 |"
+    assert lines[3] == "| snooker | s | 6 | 64 | 1.0 | 50 000 | 0.25 |"
+    assert len(lines) == 4
+
+
+def test_bench_plot__writes_the_scaling_figure(tmp_path):
+    """--plot draws fish-steps/s and peak memory per match against B into the file."""
+    recs = [_rec("match3v3", b, 1000.0 * b, 1e5 + b) for b in (64, 256, 1024)]
+    path = bench.plot(recs, tmp_path / "scaling.png", "test")
+    assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+    text = bench.scaling_table(recs)
+    assert "| match3v3 | 1024 | 1 024 000 | 0.101 |" in text

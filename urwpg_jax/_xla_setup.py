@@ -82,9 +82,14 @@ def _backend_initialised() -> bool:
         return False
 
 
-def set_host_device_count(n: int) -> None:
-    """Ask XLA for ``n`` CPU devices (to shard a batch across cores). Must run before JAX starts."""
+def set_host_device_count(n: int, replace: bool = False) -> None:
+    """Ask XLA for ``n`` CPU devices (to shard a batch across cores). Must run before JAX starts.
+
+    A device count already in XLA_FLAGS (the user's) wins, unless ``replace`` (an explicit request such as
+    ``urwpg bench --devices N``, which must not inherit an earlier in-process request through os.environ)."""
     flags = os.environ.get("XLA_FLAGS", "")
+    if replace:
+        flags = " ".join(f for f in flags.split() if "xla_force_host_platform_device_count" not in f)
     if "xla_force_host_platform_device_count" not in flags:
         os.environ["XLA_FLAGS"] = (flags + f" --xla_force_host_platform_device_count={int(n)}").strip()
 

@@ -1,8 +1,11 @@
 """``urwpg bench``: throughput of full batched rollouts with real strategies, against the reference adapter.
 
-What is measured, per batch size B: a jitted rollout of B matches of T cycles from kick-off. Both teams
-play the given strategies (``striker`` by default: PoseToPose/Dribble strikers, supporters and a defender,
-so play is crowded around the ball). The batch is split across the host's CPU devices (``--devices``): XLA
+What is measured, per batch size B: a jitted rollout of B matches of T cycles from kick-off. Every team
+plays the given strategies; by default the mission's parametric baseline (``strategies.parametric_for``) in
+every slot: ``striker`` in the matches (PoseToPose/Dribble strikers, supporters and a defender, so play is
+crowded around the ball), the pusher, racer, rescuer... of the other missions, so their obstacles, balls and
+rules are exercised. One-team missions have one slot. ``--mission all`` measures every registered mission
+in one run and adds a table of fish-steps/s per mission next to match3v3's (``vs 3v3``). The batch is split across the host's CPU devices (``--devices``): XLA
 is asked for that many host devices before JAX starts, and each runs its share under ``shard_map``.
 
 * ``compile_seconds``: trace + lower + XLA compile of the rollout (once per B); for the reference row, its
@@ -16,6 +19,10 @@ is asked for that many host devices before JAX starts, and each runs its share u
   (their IStrategy form; :class:`PushersStrategy`, PoseToPose/Dribble through ``reference.Helpers``, for a
   strategy that exists only as a batch policy, such as ``striker``).
 * ``cores_used``: process CPU time / wall time during the runs (2.0 = both cores busy).
+* ``peak_bytes_per_match``: XLA's memory analysis of the compiled rollout (arguments + outputs + temporaries,
+  aliased buffers counted once) over B: the device memory one match needs at that batch size.
+* ``--plot FILE``: fish-steps/s and peak memory per match against B (log axes, one line per mission), via
+  matplotlib (a PNG or SVG by the file's suffix).
 * ``--csharp [FILE.cs]``: a reference match with a C# strategy (default ``strategies/csharp/pushers.cs``) in
   both slots, each in its own Mono process: ``csharp_roundtrip_ms`` (mean; also ``_median_ms``, ``_p95_ms``)
   is one GetDecision as the Match sees it
@@ -57,10 +64,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_mission(p)
     p.add_argument(
         "--strategies",
-        nargs=2,
-        default=["striker", "striker"],
-        metavar=("SLOT0", "SLOT1"),
-        help="built-in strategy names (strategies.names()) or learned policies (mlp, mlp-pose, a .npz)",
+        nargs="+",
+        default=None,
+        metavar="SLOT",
+        help="one name per team slot (one name: every slot plays it): built-in strategy names "
+        "(strategies.names()) or learned policies (mlp, mlp-pose, a .npz); default the mission's "
+        "parametric baseline (strategies.parametric_for: striker in the matches)",
     )
     p.add_argument("--batch", type=int, nargs="+", default=list(DEFAULT_BATCHES), help="batch sizes B")
     p.add_argument("--cycles", type=int, default=200, help="cycles T per rollout (from kick-off)")
@@ -88,6 +97,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help=f"tiny smoke run (B={QUICK['batch']}, T={QUICK['cycles']}), e.g. for tests",
     )
     p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list")
+    p.add_argument("--plot", metavar="FILE",
+                   help="also plot fish-steps/s and peak memory per match against B (matplotlib; .png/.svg)")
     p.add_argument(
         "--viewer",
         action="store_true",
@@ -135,7 +146,7 @@ def _ensure_devices(n: int) -> bool:
     from .._xla_setup import set_host_device_count
 
     if not _backend_started():
-        set_host_device_count(n)
+        set_host_device_count(n, replace=True)
         return True
     import jax
 
@@ -183,16 +194,52 @@ def machine() -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------------------
 
 
-def _mission(args: argparse.Namespace) -> Any:
+def _mission(args: argparse.Namespace, name: str | None = None) -> Any:
     from .. import make
 
     kw: dict[str, Any] = {"physics": args.physics}
     if args.no_noise:
         kw["noise"] = False
-    return make(args.mission, **kw)
+    return make(name or args.mission, **kw)
 
 
-def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
+def mission_names(spec: str) -> list[str]:
+    """``--mission``: one name (any alias), several separated by commas, or ``all``: every registered mission in
+    the original's menu order."""
+    from ..missions import names, resolve_name
+
+    if spec == "all":
+        return names()
+    out = []
+    for one in spec.split(","):
+        try:
+            out.append(resolve_name(one.strip()))
+        except KeyError as exc:
+            raise ValueError(f"--mission {one!r}: unknown mission; give one of {', '.join(names())} or all") from exc
+    return out
+
+
+def slot_strategies(mission: Any, given: list[str] | None) -> list[str]:
+    """The strategy name of each team slot: ``given`` (one name fills every slot), else the mission's
+    parametric baseline in every slot."""
+    import strategies
+
+    nt = mission.num_teams
+    if not given:
+        base = strategies.parametric_for(mission.name)
+        if base is None:
+            raise ValueError(f"--strategies: {mission.name} has no parametric baseline; name its strategies "
+                             f"({', '.join(strategies.names(mission.name))})")
+        return [base] * nt
+    if len(given) == 1:
+        return list(given) * nt
+    if len(given) != nt:
+        raise ValueError(f"--strategies: {len(given)} names for {mission.name}, which has {nt} team slot(s); "
+                         f"give {nt} (or one for every slot)")
+    return list(given)
+
+
+def _policies(mission: Any, names: list[str]) -> tuple[Any, ...]:
     """The two slots' policies: built-in names, or any strategy spec the search loads (a learned policy family
     such as ``mlp`` or a policy / tuned gains file), whose parameters become the policy's defaults."""
     import dataclasses
@@ -203,7 +250,10 @@ def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
     out = []
     for n in names:
         if n in known:
-            out.append(strategies.get(n, field=mission.params.field))
+            try:
+                out.append(strategies.get(n, mission=mission))
+            except KeyError as exc:  # a strategy of another mission: its name and the mission's own
+                raise ValueError(f"--strategies: {exc.args[0]}") from exc
             continue
         try:
             from search.loading import load_strategy
@@ -215,7 +265,7 @@ def _policies(mission: Any, names: list[str]) -> tuple[Any, Any]:
                              ) from exc
         out.append(c.policy if c.params is c.policy.default_params else
                    dataclasses.replace(c.policy, default_params=c.params))
-    return out[0], out[1]
+    return tuple(out)
 
 
 def _cpu_seconds() -> float:
@@ -223,9 +273,21 @@ def _cpu_seconds() -> float:
     return t.user + t.system
 
 
+def _peak_bytes(compiled: Any) -> int | None:
+    """Arguments + outputs + temporaries of a compiled executable (XLA's memory analysis; aliased buffers
+    once), or None where the backend does not report it."""
+    try:
+        m = compiled.memory_analysis()
+        total = (m.argument_size_in_bytes + m.output_size_in_bytes + m.temp_size_in_bytes
+                 - m.alias_size_in_bytes)
+    except (AttributeError, NotImplementedError, TypeError, RuntimeError):
+        return None
+    return int(total) if total > 0 else None
+
+
 def measure_batch(
     mission: Any,
-    policies: tuple[Any, Any],
+    policies: tuple[Any, ...],
     batch: int,
     cycles: int,
     devices: int,
@@ -244,8 +306,7 @@ def measure_batch(
 
     split_devices(batch, devices)  # refuses more devices than JAX has
     fn, shardings = compiled_rollout(mission, policies, cycles, devices)
-    args = (jax.random.split(jax.random.PRNGKey(seed), batch), policies[0].default_params,
-            policies[1].default_params)
+    args = (jax.random.split(jax.random.PRNGKey(seed), batch), *(p.default_params for p in policies))
     if shardings is not None:
         args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings))
     t0 = time.perf_counter()
@@ -261,8 +322,9 @@ def measure_batch(
         times.append(time.perf_counter() - t)
     cores = (_cpu_seconds() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
     run_s = statistics.median(times)
-    n_fish = 2 * mission.fish_per_team
+    n_fish = mission.num_teams * mission.fish_per_team
     msps = batch * cycles / run_s
+    peak = _peak_bytes(compiled)
     return {
         "kind": "jax",
         "batch": batch,
@@ -275,11 +337,12 @@ def measure_batch(
         "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
         "cores_used": cores,
         "goals_per_match": float(jax.numpy.sum(scores)) / batch,
+        "peak_bytes_per_match": None if peak is None else peak / batch,
     }
 
 
 def breakdown(
-    mission: Any, policies: tuple[Any, Any], batch: int, cycles: int, devices: int, repeats: int, seed: int
+    mission: Any, policies: tuple[Any, ...], batch: int, cycles: int, devices: int, repeats: int, seed: int
 ) -> list[dict[str, Any]]:
     """The same rollout with parts removed: no collision pass; constant gears instead of the strategies; both.
 
@@ -288,7 +351,7 @@ def breakdown(
     from ..engine import no_collisions
     from ..policy import constant_policy
 
-    const = (constant_policy(10, 7, "const_a"), constant_policy(10, 7, "const_b"))
+    const = (constant_policy(10, 7, "const_a"), constant_policy(10, 7, "const_b"))[:mission.num_teams]
     no_col = mission.replace(collide=no_collisions)
     out = []
     for label, m, pols in (
@@ -326,13 +389,17 @@ def measure_reference(mission: Any, names: list[str], cycles: int, seed: int = 0
             file=sys.stderr,
         )
         return None
-    t0 = time.perf_counter()
-    match.step()  # first cycle: one-off JIT of the helpers and shapes
-    first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(cycles):
-        match.step()
-    run_s = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        match.step()  # first cycle: one-off JIT of the helpers and shapes
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for _ in range(cycles):
+            match.step()
+        run_s = time.perf_counter() - t0
+    except Exception as exc:  # e.g. a stand-in strategy that does not fit the mission's objects
+        print(f"bench: the reference match failed ({type(exc).__name__}: {exc}); skipped", file=sys.stderr)
+        return None
     msps = cycles / run_s
     return {
         "kind": "reference",
@@ -342,7 +409,7 @@ def measure_reference(mission: Any, names: list[str], cycles: int, seed: int = 0
         "compile_seconds": first,
         "run_seconds": run_s,
         "match_steps_per_second": msps,
-        "fish_steps_per_second": msps * 2 * mission.fish_per_team,
+        "fish_steps_per_second": msps * mission.num_teams * mission.fish_per_team,
         "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
         "cores_used": None,
         "reference_strategies": [
@@ -427,7 +494,7 @@ def measure_csharp(mission: Any, spec: str, cycles: int, seed: int = 0) -> dict[
         "compile_seconds": load_s,
         "run_seconds": run_s,
         "match_steps_per_second": msps,
-        "fish_steps_per_second": msps * 2 * mission.fish_per_team,
+        "fish_steps_per_second": msps * mission.num_teams * mission.fish_per_team,
         "realtime_factor": msps * mission.params.ms_per_cycle / 1000.0,
         "cores_used": None,
         "csharp_strategy": source,
@@ -533,11 +600,76 @@ def table(records: list[dict[str, Any]], info: dict[str, Any]) -> str:
             f"{_fmt(r.get('cores_used'), 2)} |"
         )
     head = (
-        f"{info['mission']} ({info['strategies'][0]} vs {info['strategies'][1]}, physics={info['physics']}, "
+        f"{info['mission']} ({' vs '.join(info['strategies'])}, physics={info['physics']}, "
         f"noise={'off' if info['no_noise'] else 'on'}) on {info['cpu']}, {info['cores']} cores, "
         f"jax {info['jax']}"
     )
     return head + "\n\n" + "\n".join(lines)
+
+
+def scaling_table(records: list[dict[str, Any]]) -> str:
+    """A Markdown table of the batched records: mission, B, fish-steps/s, peak memory per match [MB]."""
+    lines = ["| mission | B | fish-steps/s | peak MB per match |", "|---|---|---|---|"]
+    for r in records:
+        if r["kind"] != "jax":
+            continue
+        peak = r.get("peak_bytes_per_match")
+        lines.append(f"| {r['mission']} | {r['batch']} | {_fmt(r['fish_steps_per_second'])} | "
+                     f"{_fmt(None if peak is None else peak / 1e6, 3)} |")
+    return "\n".join(lines)
+
+
+def missions_table(records: list[dict[str, Any]]) -> str:
+    """Per mission (``--mission all``): its slots' strategies, fish, the best fish-steps/s over B and that over
+    match3v3's (``vs 3v3``; the issue's bound is 0.5)."""
+    best: dict[str, dict[str, Any]] = {}
+    for r in records:
+        if r["kind"] == "jax" and (r["mission"] not in best or
+                                   r["fish_steps_per_second"] > best[r["mission"]]["fish_steps_per_second"]):
+            best[r["mission"]] = r
+    base = best.get("match3v3", {}).get("fish_steps_per_second")
+    lines = ["| mission | strategies | fish | B | compile s | fish-steps/s | vs 3v3 |", "|---|---|---|---|---|---|---|"]
+    for name, r in best.items():
+        ratio = r["fish_steps_per_second"] / base if base else None
+        lines.append(f"| {name} | {' vs '.join(r['strategies'])} | {r['fish']} | {r['batch']} | "
+                     f"{_fmt(r['compile_seconds'], 1)} | {_fmt(r['fish_steps_per_second'])} | {_fmt(ratio, 2)} |")
+    return "\n".join(lines)
+
+
+def plot(records: list[dict[str, Any]], path: str | Path, title: str = "") -> Path:
+    """``--plot``: fish-steps/s (left) and peak memory per match (right) against B, one line per mission."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    by: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        if r["kind"] == "jax":
+            by.setdefault(r["mission"], []).append(r)
+    for name, rs in by.items():
+        rs = sorted(rs, key=lambda r: r["batch"])
+        bs = [r["batch"] for r in rs]
+        ax1.plot(bs, [r["fish_steps_per_second"] for r in rs], marker="o", label=name)
+        mem = [(r["batch"], r["peak_bytes_per_match"] / 1e6) for r in rs if r.get("peak_bytes_per_match")]
+        if mem:
+            ax2.plot(*zip(*mem), marker="o", label=name)
+    for ax, label in ((ax1, "fish-steps/s"), (ax2, "peak memory per match [MB]")):
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("matches per batch B")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    ax1.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def run_viewer(args: argparse.Namespace) -> int:
@@ -591,23 +723,68 @@ def run(args: argparse.Namespace) -> int:
     if args.cycles < 1:
         raise ValueError(f"--cycles={args.cycles} must be >= 1")
 
-    mission = _mission(args)
-    policies = _policies(mission, args.strategies)
-    info = {
-        **machine(),
-        "mission": args.mission,
-        "strategies": list(args.strategies),
-        "physics": args.physics,
-        "no_noise": bool(args.no_noise),
-    }
+    names = mission_names(args.mission)
+    if args.strategies and len(names) > 1:
+        raise ValueError("--strategies cannot be given with --mission all (each mission plays its baseline)")
+    records: list[dict[str, Any]] = []
+    for name in names:
+        if len(names) == 1:
+            records += _run_mission(args, name, n_dev)
+            continue
+        records += _run_with_fallback(args, name, n_dev)
+    if len(names) > 1:
+        print("\nper mission (best B):\n\n" + missions_table(records))
+    if len(args.batch) > 1 or len(names) > 1:
+        print("\nscaling:\n\n" + scaling_table(records))
+    if args.plot:
+        rec0 = records[0]
+        title = (f"urwpg bench on {rec0['cpu']} ({rec0['cores']} cores, jax {rec0['jax']}), "
+                 f"T={args.cycles}, physics={args.physics}")
+        print(f"wrote {plot(records, args.plot, title)}")
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(records, indent=2) + "\n")
+        print(f"wrote {path}")
+    return 0
+
+
+def _run_with_fallback(args: argparse.Namespace, name: str, n_dev: int) -> list[dict[str, Any]]:
+    """Several missions: one mission's failure is reported and the others still run; where the mission's
+    baseline strategy fails (a broken strategy module), its other strategies are tried in turn (the records
+    name the strategies that played)."""
+    import strategies
+
+    tries: list[list[str] | None] = [args.strategies]
+    if not args.strategies:
+        base = strategies.parametric_for(name)
+        tries += [[n] for n in strategies.names(name) if n != base]
+    for i, given in enumerate(tries):
+        try:
+            return _run_mission(args, name, n_dev, given)
+        except Exception as exc:  # noqa: BLE001
+            more = "; trying its next strategy" if i + 1 < len(tries) else "; skipped"
+            print(f"bench: {name} with {given or 'its baseline'} failed ({type(exc).__name__}: {exc}){more}",
+                  file=sys.stderr, flush=True)
+    return []
+
+
+def _run_mission(args: argparse.Namespace, name: str, n_dev: int, given: list[str] | None = None
+                 ) -> list[dict[str, Any]]:
+    """The records of one mission: each batch size, the breakdown, C#, the reference; its table printed."""
+    mission = _mission(args, name)
+    slots = slot_strategies(mission, given if given is not None else args.strategies)
+    policies = _policies(mission, slots)
+    info = {**machine(), "mission": name, "strategies": slots,
+            "physics": args.physics, "no_noise": bool(args.no_noise)}
     records: list[dict[str, Any]] = []
     ref = None
     if args.reference_cycles > 0:
-        ref = measure_reference(mission, list(args.strategies), args.reference_cycles, args.seed)
+        ref = measure_reference(mission, slots, args.reference_cycles, args.seed)
     for b in args.batch:
         rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed)
         print(
-            f"  B={b}: compile {rec['compile_seconds']:.1f} s, "
+            f"  {name} B={b}: compile {rec['compile_seconds']:.1f} s, "
             f"{rec['fish_steps_per_second']:,.0f} fish-steps/s",
             file=sys.stderr,
             flush=True,
@@ -624,8 +801,9 @@ def run(args: argparse.Namespace) -> int:
         for r in records:
             r["vs_reference"] = r["fish_steps_per_second"] / ref["fish_steps_per_second"]
     common = {
-        "mission": args.mission,
-        "strategies": list(args.strategies),
+        "mission": name,
+        "strategies": slots,
+        "fish": mission.num_teams * mission.fish_per_team,
         "physics": args.physics,
         "noise": not args.no_noise,
         "cpu": info["cpu"],
@@ -634,12 +812,7 @@ def run(args: argparse.Namespace) -> int:
     }
     records = [{**common, **r} for r in records]
     print(table(records, info))
-    if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(records, indent=2) + "\n")
-        print(f"wrote {path}")
-    return 0
+    return records
 
 
 def _argv_of(args: argparse.Namespace) -> list[str]:
@@ -647,8 +820,7 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
     argv = [
         "--mission",
         args.mission,
-        "--strategies",
-        *args.strategies,
+        *(["--strategies", *args.strategies] if args.strategies else []),
         "--batch",
         *map(str, args.batch),
         "--cycles",
@@ -672,6 +844,8 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
         argv.append("--breakdown")
     if args.json:
         argv += ["--json", args.json]
+    if args.plot:
+        argv += ["--plot", args.plot]
     if getattr(args, "csharp", None):
         argv += ["--csharp", args.csharp]
     argv += ["--csharp-cycles", str(getattr(args, "csharp_cycles", 200))]
