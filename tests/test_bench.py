@@ -192,18 +192,18 @@ def test_bench_mission_names__all_is_every_mission_and_unknown_is_refused():
         bench.mission_names("nope")
 
 
-def _rec(mission, batch, fsps, peak=None):
-    return {"kind": "jax", "mission": mission, "strategies": ["s"], "fish": 6, "batch": batch,
+def _rec(mission, batch, fsps, peak=None, cores=0.5):
+    return {"kind": "jax", "mission": mission, "strategies": ["s"], "fish": 6, "batch": batch, "cores_used": cores,
             "compile_seconds": 1.0, "fish_steps_per_second": fsps, "peak_bytes_per_match": peak}
 
 
 def test_bench_missions_table__best_batch_and_ratio_to_3v3():
     """Per mission the best B is reported, with its fish-steps/s over match3v3's best."""
-    recs = [_rec("match3v3", 64, 100000.0), _rec("match3v3", 256, 200000.0), _rec("snooker", 64, 50000.0),
+    recs = [_rec("match3v3", 64, 100000.0), _rec("match3v3", 256, 200000.0), _rec("snooker", 64, 50000.0, cores=0.25),
             _rec("snooker", 256, 40000.0), {**_rec("snooker", 1, 10.0), "kind": "reference"}]
     lines = bench.missions_table(recs).splitlines()
-    assert lines[2] == "| match3v3 | s | 6 | 256 | 1.0 | 200 000 | 1.00 |"
-    assert lines[3] == "| snooker | s | 6 | 64 | 1.0 | 50 000 | 0.25 |"
+    assert lines[2] == "| match3v3 | s | 6 | 256 | 1.0 | 200 000 | 1.00 | 400 000 | 1.00 |"
+    assert lines[3] == "| snooker | s | 6 | 64 | 1.0 | 50 000 | 0.25 | 200 000 | 0.50 |"
     assert len(lines) == 4
 
 
@@ -213,4 +213,4 @@ def test_bench_plot__writes_the_scaling_figure(tmp_path):
     path = bench.plot(recs, tmp_path / "scaling.png", "test")
     assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     text = bench.scaling_table(recs)
-    assert "| match3v3 | 1024 | 1 024 000 | 0.101 |" in text
+    assert "| match3v3 | 1024 | 1 024 000 | 2 048 000 | 0.50 | 0.101 |" in text

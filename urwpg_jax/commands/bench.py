@@ -607,14 +607,24 @@ def table(records: list[dict[str, Any]], info: dict[str, Any]) -> str:
     return head + "\n\n" + "\n".join(lines)
 
 
+def per_cpu_second(r: dict[str, Any]) -> float | None:
+    """Fish-steps per CPU-second of the process (fish-steps/s over ``cores_used``): on a machine shared with
+    other jobs, where the process got only part of the cores, the figure to compare runs by."""
+    c = r.get("cores_used")
+    return r["fish_steps_per_second"] / c if c else None
+
+
 def scaling_table(records: list[dict[str, Any]]) -> str:
-    """A Markdown table of the batched records: mission, B, fish-steps/s, peak memory per match [MB]."""
-    lines = ["| mission | B | fish-steps/s | peak MB per match |", "|---|---|---|---|"]
+    """A Markdown table of the batched records: mission, B, fish-steps/s, per CPU-second, cores used, peak
+    memory per match [MB]."""
+    lines = ["| mission | B | fish-steps/s | fish-steps per CPU-s | cores | peak MB per match |",
+             "|---|---|---|---|---|---|"]
     for r in records:
         if r["kind"] != "jax":
             continue
         peak = r.get("peak_bytes_per_match")
         lines.append(f"| {r['mission']} | {r['batch']} | {_fmt(r['fish_steps_per_second'])} | "
+                     f"{_fmt(per_cpu_second(r))} | {_fmt(r.get('cores_used'), 2)} | "
                      f"{_fmt(None if peak is None else peak / 1e6, 3)} |")
     return "\n".join(lines)
 
@@ -628,11 +638,16 @@ def missions_table(records: list[dict[str, Any]]) -> str:
                                    r["fish_steps_per_second"] > best[r["mission"]]["fish_steps_per_second"]):
             best[r["mission"]] = r
     base = best.get("match3v3", {}).get("fish_steps_per_second")
-    lines = ["| mission | strategies | fish | B | compile s | fish-steps/s | vs 3v3 |", "|---|---|---|---|---|---|---|"]
+    base_cpu = per_cpu_second(best["match3v3"]) if "match3v3" in best else None
+    lines = ["| mission | strategies | fish | B | compile s | fish-steps/s | vs 3v3 | fish-steps per CPU-s | "
+             "vs 3v3 per CPU-s |", "|---|---|---|---|---|---|---|---|---|"]
     for name, r in best.items():
         ratio = r["fish_steps_per_second"] / base if base else None
+        cpu = per_cpu_second(r)
+        ratio_cpu = cpu / base_cpu if cpu and base_cpu else None
         lines.append(f"| {name} | {' vs '.join(r['strategies'])} | {r['fish']} | {r['batch']} | "
-                     f"{_fmt(r['compile_seconds'], 1)} | {_fmt(r['fish_steps_per_second'])} | {_fmt(ratio, 2)} |")
+                     f"{_fmt(r['compile_seconds'], 1)} | {_fmt(r['fish_steps_per_second'])} | {_fmt(ratio, 2)} | "
+                     f"{_fmt(cpu)} | {_fmt(ratio_cpu, 2)} |")
     return "\n".join(lines)
 
 
