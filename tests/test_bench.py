@@ -213,4 +213,4 @@ def test_bench_plot__writes_the_scaling_figure(tmp_path):
     path = bench.plot(recs, tmp_path / "scaling.png", "test")
     assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     text = bench.scaling_table(recs)
-    assert "| match3v3 | 1024 | 1 024 000 | 2 048 000 | 0.50 | 0.101 |" in text
+    assert "| match3v3 | 1024 | 1 024 000 | 2 048 000 | 0.50 | 101.0 |" in text

@@ -616,8 +616,8 @@ def per_cpu_second(r: dict[str, Any]) -> float | None:
 
 def scaling_table(records: list[dict[str, Any]]) -> str:
     """A Markdown table of the batched records: mission, B, fish-steps/s, per CPU-second, cores used, peak
-    memory per match [MB]."""
-    lines = ["| mission | B | fish-steps/s | fish-steps per CPU-s | cores | peak MB per match |",
+    memory per match [KB]."""
+    lines = ["| mission | B | fish-steps/s | fish-steps per CPU-s | cores | peak KB per match |",
              "|---|---|---|---|---|---|"]
     for r in records:
         if r["kind"] != "jax":
@@ -625,7 +625,7 @@ def scaling_table(records: list[dict[str, Any]]) -> str:
         peak = r.get("peak_bytes_per_match")
         lines.append(f"| {r['mission']} | {r['batch']} | {_fmt(r['fish_steps_per_second'])} | "
                      f"{_fmt(per_cpu_second(r))} | {_fmt(r.get('cores_used'), 2)} | "
-                     f"{_fmt(None if peak is None else peak / 1e6, 3)} |")
+                     f"{_fmt(None if peak is None else peak / 1e3, 1)} |")
     return "\n".join(lines)
 
 
@@ -652,7 +652,8 @@ def missions_table(records: list[dict[str, Any]]) -> str:
 
 
 def plot(records: list[dict[str, Any]], path: str | Path, title: str = "") -> Path:
-    """``--plot``: fish-steps/s (left) and peak memory per match (right) against B, one line per mission."""
+    """``--plot``: fish-steps/s (left; dashed: per CPU-second, for a machine shared with other jobs) and peak
+    memory per match (right) against B, one line per mission."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -667,11 +668,14 @@ def plot(records: list[dict[str, Any]], path: str | Path, title: str = "") -> Pa
     for name, rs in by.items():
         rs = sorted(rs, key=lambda r: r["batch"])
         bs = [r["batch"] for r in rs]
-        ax1.plot(bs, [r["fish_steps_per_second"] for r in rs], marker="o", label=name)
-        mem = [(r["batch"], r["peak_bytes_per_match"] / 1e6) for r in rs if r.get("peak_bytes_per_match")]
+        line = ax1.plot(bs, [r["fish_steps_per_second"] for r in rs], marker="o", label=name)[0]
+        cpu = [(r["batch"], per_cpu_second(r)) for r in rs if per_cpu_second(r)]
+        if cpu:
+            ax1.plot(*zip(*cpu), marker=".", ls="--", color=line.get_color(), label=f"{name} per CPU-second")
+        mem = [(r["batch"], r["peak_bytes_per_match"] / 1e3) for r in rs if r.get("peak_bytes_per_match")]
         if mem:
             ax2.plot(*zip(*mem), marker="o", label=name)
-    for ax, label in ((ax1, "fish-steps/s"), (ax2, "peak memory per match [MB]")):
+    for ax, label in ((ax1, "fish-steps/s"), (ax2, "peak memory per match [KB] (XLA buffers)")):
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel("matches per batch B")
