@@ -168,7 +168,6 @@ def test_bench_slot_strategies__each_mission_its_baseline_one_slot_per_team():
     """By default every team slot plays the mission's parametric baseline (one slot for a one-team mission);
     one given name fills every slot; a wrong count is refused naming the slots."""
     import strategies
-
     from urwpg_jax import make
 
     m3 = make("match3v3")
@@ -193,14 +192,16 @@ def test_bench_mission_names__all_is_every_mission_and_unknown_is_refused():
 
 
 def _rec(mission, batch, fsps, peak=None, cores=0.5):
-    return {"kind": "jax", "mission": mission, "strategies": ["s"], "fish": 6, "batch": batch, "cores_used": cores,
-            "compile_seconds": 1.0, "fish_steps_per_second": fsps, "peak_bytes_per_match": peak}
+    return {"kind": "jax", "mission": mission, "strategies": ["s"], "fish": 6, "batch": batch,
+            "cores_used": cores, "compile_seconds": 1.0, "fish_steps_per_second": fsps,
+            "peak_bytes_per_match": peak}
 
 
 def test_bench_missions_table__best_batch_and_ratio_to_3v3():
     """Per mission the best B is reported, with its fish-steps/s over match3v3's best."""
-    recs = [_rec("match3v3", 64, 100000.0), _rec("match3v3", 256, 200000.0), _rec("snooker", 64, 50000.0, cores=0.25),
-            _rec("snooker", 256, 40000.0), {**_rec("snooker", 1, 10.0), "kind": "reference"}]
+    recs = [_rec("match3v3", 64, 100000.0), _rec("match3v3", 256, 200000.0),
+            _rec("snooker", 64, 50000.0, cores=0.25), _rec("snooker", 256, 40000.0),
+            {**_rec("snooker", 1, 10.0), "kind": "reference"}]
     lines = bench.missions_table(recs).splitlines()
     assert lines[2] == "| match3v3 | s | 6 | 256 | 1.0 | 200 000 | 1.00 | 400 000 | 1.00 |"
     assert lines[3] == "| snooker | s | 6 | 64 | 1.0 | 50 000 | 0.25 | 200 000 | 0.50 |"

@@ -204,8 +204,8 @@ def _mission(args: argparse.Namespace, name: str | None = None) -> Any:
 
 
 def mission_names(spec: str) -> list[str]:
-    """``--mission``: one name (any alias), several separated by commas, or ``all``: every registered mission in
-    the original's menu order."""
+    """``--mission``: one name (any alias), several separated by commas, or ``all``: every registered mission
+    in the original's menu order."""
     from ..missions import names, resolve_name
 
     if spec == "all":
@@ -215,7 +215,8 @@ def mission_names(spec: str) -> list[str]:
         try:
             out.append(resolve_name(one.strip()))
         except KeyError as exc:
-            raise ValueError(f"--mission {one!r}: unknown mission; give one of {', '.join(names())} or all") from exc
+            raise ValueError(f"--mission {one!r}: unknown mission; give one of {', '.join(names())} or all"
+                             ) from exc
     return out
 
 
@@ -630,8 +631,8 @@ def scaling_table(records: list[dict[str, Any]]) -> str:
 
 
 def missions_table(records: list[dict[str, Any]]) -> str:
-    """Per mission (``--mission all``): its slots' strategies, fish, the best fish-steps/s over B and that over
-    match3v3's (``vs 3v3``; the issue's bound is 0.5)."""
+    """Per mission (``--mission all``): its slots' strategies, fish, the best fish-steps/s over B and that
+    over match3v3's (``vs 3v3``; the issue's bound is 0.5)."""
     best: dict[str, dict[str, Any]] = {}
     for r in records:
         if r["kind"] == "jax" and (r["mission"] not in best or
@@ -646,7 +647,8 @@ def missions_table(records: list[dict[str, Any]]) -> str:
         cpu = per_cpu_second(r)
         ratio_cpu = cpu / base_cpu if cpu and base_cpu else None
         lines.append(f"| {name} | {' vs '.join(r['strategies'])} | {r['fish']} | {r['batch']} | "
-                     f"{_fmt(r['compile_seconds'], 1)} | {_fmt(r['fish_steps_per_second'])} | {_fmt(ratio, 2)} | "
+                     f"{_fmt(r['compile_seconds'], 1)} | {_fmt(r['fish_steps_per_second'])} | "
+                     f"{_fmt(ratio, 2)} | "
                      f"{_fmt(cpu)} | {_fmt(ratio_cpu, 2)} |")
     return "\n".join(lines)
 
@@ -671,10 +673,11 @@ def plot(records: list[dict[str, Any]], path: str | Path, title: str = "") -> Pa
         line = ax1.plot(bs, [r["fish_steps_per_second"] for r in rs], marker="o", label=name)[0]
         cpu = [(r["batch"], per_cpu_second(r)) for r in rs if per_cpu_second(r)]
         if cpu:
-            ax1.plot(*zip(*cpu), marker=".", ls="--", color=line.get_color(), label=f"{name} per CPU-second")
+            ax1.plot(*zip(*cpu, strict=True), marker=".", ls="--", color=line.get_color(),
+                     label=f"{name} per CPU-second")
         mem = [(r["batch"], r["peak_bytes_per_match"] / 1e3) for r in rs if r.get("peak_bytes_per_match")]
         if mem:
-            ax2.plot(*zip(*mem), marker="o", label=name)
+            ax2.plot(*zip(*mem, strict=True), marker="o", label=name)
     for ax, label in ((ax1, "fish-steps/s"), (ax2, "peak memory per match [KB] (XLA buffers)")):
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
