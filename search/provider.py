@@ -40,6 +40,25 @@ class SearchProvider:
         return PolicyStrategy(None, spec=spec, binder=bind)
 
 
+    def export_csharp(self, spec: str, mission: Any) -> Any | None:
+        """The C# export of any spec :func:`load_strategy` resolves: the registered strategy's exporter with
+        the spec's parameters (tuned gains, learned weights), the file they came from named."""
+        if not _is_search_spec(spec):
+            return None
+        from strategies.export import csharp_source
+
+        c = load_strategy(spec, mission=mission)
+        rest = spec.strip()
+        if "=" in rest and not os.path.exists(rest):
+            rest = rest.split("=", 1)[1]
+        origin = rest.split("@", 1)[1] if "@" in rest else (rest if rest.endswith((".json", ".npz")) else None)
+        return csharp_source(c.base, mission, c.params if origin is not None or c.base in learned_families()
+                             else None, origin=origin)
+
+    def exportable(self, mission: Any) -> list[str]:
+        return [*ALIASES, "STRATEGY@TUNED.json", "POLICY.npz"]
+
+
 def provider() -> SearchProvider:
     """The entry point of the search in the ``urwpg_jax.strategies`` group."""
     return SearchProvider()

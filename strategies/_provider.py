@@ -24,3 +24,17 @@ class BuiltinProvider:
             return None
         cls = strategies.istrategy(spec)
         return cls() if isinstance(cls, type) else cls
+
+    def export_csharp(self, spec: str, mission: Any) -> Any | None:
+        """The C# export of a built-in strategy name (aliases and files are the search provider's)."""
+        import strategies
+        from strategies.export import csharp_source
+
+        if spec not in strategies.names():
+            return None
+        return csharp_source(spec, mission)
+
+    def exportable(self, mission: Any) -> list[str]:
+        from strategies.export import exportable
+
+        return list(exportable(mission.name))

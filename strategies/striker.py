@@ -60,6 +60,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.helpers import PoseToPoseGains, dribble, get_angle_degree, pose_to_pose, to_radians
 from urwpg_jax.observe import Observation
 from urwpg_jax.params import FieldGeometry
@@ -264,7 +265,7 @@ def _angle(v: jax.Array) -> jax.Array:
 
 
 def _wrap(a: jax.Array) -> jax.Array:
-    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+    return pm.arctan2(pm.sin(a), pm.cos(a))
 
 
 def hull_pose(view: Any) -> tuple[jax.Array, jax.Array]:
@@ -274,7 +275,7 @@ def hull_pose(view: Any) -> tuple[jax.Array, jax.Array]:
     and the centre 80 mm behind that midpoint."""
     mid = 0.5 * (view.hull[:, 1] + view.hull[:, 6])
     d = _unit(view.hull[:, 0] - mid)
-    return mid - F32(80) * d, jnp.arctan2(d[:, 1], d[:, 0])
+    return mid - F32(80) * d, pm.arctan2(d[:, 1], d[:, 0])
 
 
 AIM_FRACTIONS = (-1.0, -2 / 3, -1 / 3, 0.0, 1 / 3, 2 / 3, 1.0)  # aim z / aim_spread_mm across the mouth
@@ -409,7 +410,7 @@ def plan(g: StrikerGains, obs: Observation, field: FieldGeometry, ball: jax.Arra
     lead = ball[None] + g.push_lead_mm * u[None]
     dev = jnp.clip(g.push_gain * _wrap(_angle(lead - head) - dir_bg), F32(-np.pi / 2), F32(np.pi / 2))
     push_h = dir_bg + dev + g.push_bias_deg * F32(np.pi / 180)
-    push_dest = pos + F32(1000) * jnp.stack([jnp.cos(push_h), jnp.sin(push_h)], -1)
+    push_dest = pos + F32(1000) * jnp.stack([pm.cos(push_h), pm.sin(push_h)], -1)
     steer_dest = jnp.where((mode == MODE_PUSH)[:, None], push_dest,
                            jnp.where((mode == MODE_RAM)[:, None], ram_dest, steer_dest))
     charge = head_d > g.charge_mm
@@ -436,7 +437,7 @@ def steer_codes(pos: jax.Array, theta: jax.Array, dest: jax.Array, vcode: jax.Ar
     (TCode > 7 turns towards larger angles); turn_scale > 1 keeps the 5 deg heading noise from jittering it.
     Args: pos (F, 2) [mm], theta (F,) [rad], dest (F, 2) [mm]; vcode, slow_deg [deg] (F,) or (); turn_scale ().
     """
-    err = _wrap(jnp.arctan2(dest[:, 1] - pos[:, 1], dest[:, 0] - pos[:, 0]) - theta)
+    err = _wrap(pm.arctan2(dest[:, 1] - pos[:, 1], dest[:, 0] - pos[:, 0]) - theta)
     a = jnp.abs(err)
     mag = jnp.zeros_like(err, dtype=I32)
     for step, m in zip(_TURN_STEPS_RAD, _TURN_MAGS, strict=True):
@@ -464,7 +465,7 @@ def _make(field: FieldGeometry) -> Policy:
         obs = dataclasses.replace(obs, own=dataclasses.replace(obs.own, pos=hp, theta=ht))
         p = plan(g, obs, field, ball)
         p2p_gains = dataclasses.replace(PoseToPoseGains(), tmp_ratio=g.pose_reach.astype(jnp.float64))
-        tmp = p.pose_dest - p.pose_dis[:, None] * jnp.stack([jnp.cos(p.pose_dir), jnp.sin(p.pose_dir)], -1)
+        tmp = p.pose_dest - p.pose_dis[:, None] * jnp.stack([pm.cos(p.pose_dir), pm.sin(p.pose_dir)], -1)
         far = _len(tmp - obs.own.pos) > g.reset_mm
         times_in = jnp.where((p.mode != MODE_POSE) | far, I32(0), times)
         pv, pt, times_out = jax.vmap(

@@ -9,7 +9,8 @@ declare themselves as entry points of the group ``urwpg_jax.strategies`` in thei
 
 An entry point is a zero-argument callable returning a :class:`StrategyProvider`. The reference adapter asks
 the providers in ``priority`` order (lower first) for a strategy name or spec it does not handle itself
-(files are handled by :mod:`urwpg_jax.reference.loader`).
+(files are handled by :mod:`urwpg_jax.reference.loader`), and ``urwpg export`` asks them, in the same order,
+for the C# source of a spec (``export_csharp``; the C# code of a strategy lives with the strategy).
 """
 
 from __future__ import annotations
@@ -34,6 +35,15 @@ class StrategyProvider(Protocol):
 
     def istrategy(self, spec: str) -> Any | None:
         """A new IStrategy object for ``spec``, or None when ``spec`` is not one of its specs."""
+
+    # Optional (``urwpg export``, :mod:`urwpg_jax.csharp.export`); a provider without them exports nothing.
+    def export_csharp(self, spec: str, mission: Any) -> Any | None:
+        """The :class:`urwpg_jax.csharp.export.CSharpExport` (the C# ``Strategy.cs`` without its header) of
+        ``spec`` playing the mission object ``mission``, or None when ``spec`` is not one of its specs.
+        Raises ValueError for one of its specs that cannot be exported (naming why)."""
+
+    def exportable(self, mission: Any) -> list[str]:
+        """The names it can export for ``mission`` (for error messages and listings)."""
 
 
 @functools.cache

@@ -7,7 +7,9 @@ cycle, the decisions in force (``TargetTactic``) are compared first, then every 
 first cycle and field that differ are reported (exit code 1), else "identical for N cycles" (exit code 0).
 
 The twin: ``--policy module:attr`` or ``--policy path/to/file.py:attr``, where ``attr`` is a
-:class:`~urwpg_jax.policy.Policy` or a function returning one. Without ``--policy``: for a built-in strategy
+:class:`~urwpg_jax.policy.Policy` or a function returning one, or ``--policy SPEC``, a strategy spec whose
+policy and parameters are the twin (``striker``, ``striker@runs/t1/mean.json``, ``runs/r1/best.npz``: what
+``urwpg export SPEC`` exported). Without ``--policy``: for a built-in strategy
 name, the registry's policy (``strategies.get``); for a strategy file, the file's module-level ``POLICY``;
 for a tuned gains file or a learned policy file (``runs/t1/mean.json``, ``runs/r1/policy.npz``,
 ``BASE@FILE``), the policy with the file's parameters, as the installed strategy providers load it.
@@ -36,8 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the IStrategy: a strategy file (path/to/strategy.py holding a class Strategy), a C# "
                         "strategy (a .cs file or a folder of .cs files) or a built-in strategy name")
     p.add_argument("--policy", default=None, metavar="MODULE:ATTR",
-                   help="its JAX twin: module:attr or file.py:attr (a Policy or a function returning one); "
-                        "default: the built-in's policy, or POLICY in the strategy file")
+                   help="its JAX twin: module:attr or file.py:attr (a Policy or a function returning one), or a "
+                        "strategy spec (striker, striker@runs/t1/mean.json, runs/r1/best.npz; e.g. the spec a "
+                        "Strategy.cs was exported from); default: the built-in's policy, or POLICY in the file")
     p.add_argument("--opponent", default=None, metavar="STRATEGY",
                    help="the other team (file or built-in name, in both forms); default: STRATEGY itself")
     p.add_argument("--opponent-policy", default=None, metavar="MODULE:ATTR", help="the opponent's JAX twin")
@@ -96,10 +99,16 @@ class CompatReport:
         return f"{head} ({per} cycles; decisions and every state field)"
 
 
+def _is_module_attr(spec: str) -> bool:
+    """``module:attr`` or ``file.py:attr`` (else ``--policy`` is a strategy spec: a name or a file)."""
+    mod_part, sep, attr = spec.rpartition(":")
+    return bool(sep and mod_part and attr.isidentifier())
+
+
 def _load_policy_spec(spec: str) -> Any:
     mod_part, sep, attr = spec.rpartition(":")
     if not sep or not mod_part or not attr:
-        raise ValueError(f"--policy {spec!r}: expected module:attr or path/to/file.py:attr")
+        raise ValueError(f"--policy {spec!r}: expected module:attr, path/to/file.py:attr or a strategy spec")
     if mod_part.endswith(".py") or os.sep in mod_part:
         from ..reference.loader import load_module
 
@@ -132,6 +141,13 @@ def resolve_twin(strategy: Any, policy: Any, field: Any, mission: Any = None) ->
     """The JAX policy twin of ``strategy`` (see the module docstring for the rules); ``mission``: the mission
     object built-in policies close over (or only its pool ``field``)."""
     if policy is not None:
+        if isinstance(policy, str) and not _is_module_attr(policy):  # a strategy spec: its policy, its params
+            from ..csharp import is_csharp_spec
+
+            if is_csharp_spec(policy):
+                raise ValueError(f"--policy {policy}: a C# strategy holds no JAX policy; give module:attr or a "
+                                 "strategy spec (striker, striker@runs/t1/mean.json, runs/r1/best.npz)")
+            return _spec_policy(policy, field, mission)
         return _load_policy_spec(policy) if isinstance(policy, str) else _as_policy(policy, "policy")
     if isinstance(strategy, (str, os.PathLike)):
         s = os.fspath(strategy)
@@ -163,6 +179,30 @@ def resolve_twin(strategy: Any, policy: Any, field: Any, mission: Any = None) ->
         except KeyError as exc:
             raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from exc
     raise ValueError("give the twin's policy (policy=...) for a strategy object")
+
+
+def _spec_policy(spec: str, field: Any, mission: Any) -> Any:
+    """The JAX policy (with its parameters as defaults) of a strategy spec, as the strategy providers load it
+    for ``mission`` (a built-in name, an alias, a tuned gains or learned policy file)."""
+    from ..reference.loader import StrategyLoadError, load_strategy
+
+    try:
+        import strategies
+
+        if spec in strategies.names():
+            return strategies.get(spec, field=field, mission=mission)
+    except ImportError:  # pragma: no cover - the package ships with the project
+        pass
+    except KeyError as exc:
+        raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from exc
+    try:
+        obj = load_strategy(spec)
+    except StrategyLoadError as exc:
+        raise ValueError(f"--policy {spec}: {exc}") from exc
+    if not callable(getattr(obj, "bind", None)):
+        raise ValueError(f"--policy {spec}: that strategy has no JAX policy; give module:attr")
+    pol, params = obj.bind(mission)
+    return dataclasses.replace(pol, default_params=params)
 
 
 def _describe(path: str, idx: tuple[int, ...], shape: tuple[int, ...], f: int) -> str:
