@@ -45,13 +45,15 @@ class SearchProvider:
         the spec's parameters (tuned gains, learned weights), the file they came from named."""
         if not _is_search_spec(spec):
             return None
-        from strategies.export import csharp_source
+        from strategies.export import csharp_source, precheck
 
-        c = load_strategy(spec, mission=mission)
         rest = spec.strip()
         if "=" in rest and not os.path.exists(rest):
             rest = rest.split("=", 1)[1]
         origin = rest.split("@", 1)[1] if "@" in rest else (rest if rest.endswith((".json", ".npz")) else None)
+        if rest.endswith(".npz") or rest.split("@", 1)[0] in learned_families():
+            precheck(learned_families()[0], mission)  # the learned export's limits, before the file is read
+        c = load_strategy(spec, mission=mission)
         return csharp_source(c.base, mission, c.params if origin is not None or c.base in learned_families()
                              else None, origin=origin)
 

@@ -29,6 +29,8 @@ _EXPORTERS: dict[str, str] = {
     "demo_1v1": "demos",
     "demo_3v3": "demos",
     "demo_5v5": "demos",
+    "mlp": "learned",
+    "mlp-pose": "learned",
 }
 
 
@@ -55,6 +57,17 @@ def fill(text: str, **values: str) -> str:
     return text
 
 
+def precheck(name: str, mission: Any) -> None:
+    """Refuse early (before a policy file is loaded) what exporter ``name`` cannot export for ``mission``.
+
+    Raises: ValueError naming why."""
+    if name in _EXPORTERS:
+        mod = importlib.import_module(f"{__name__}.{_EXPORTERS[name]}")
+        check = getattr(mod, "check_mission", None)
+        if check is not None:
+            check(mission)
+
+
 def csharp_source(name: str, mission: Any, params: Any = None, origin: str | None = None) -> Any:
     """The :class:`~urwpg_jax.csharp.export.CSharpExport` of built-in strategy ``name`` for ``mission``.
 
@@ -73,4 +86,4 @@ def csharp_source(name: str, mission: Any, params: Any = None, origin: str | Non
     return fn(name, mission, params, origin)
 
 
-__all__ = ["csharp_source", "exportable", "fill", "template"]
+__all__ = ["csharp_source", "exportable", "fill", "precheck", "template"]

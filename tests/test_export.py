@@ -1,0 +1,186 @@
+"""``urwpg export``: strategy specs as one self-contained C# Strategy.cs that decides as its JAX policy.
+
+The C# checks (skipped without Mono) export a strategy, compile it through the C# strategy bridge and play it
+against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 cycles, the half-court
+exchange at cycle 150 included), noise on and off: decisions and every state field must agree every cycle.
+Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable strategy plays with
+and without noise on both halves.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
+from urwpg_jax.csharp import unavailable_reason
+from urwpg_jax.csharp.export import ASSEMBLIES, export_strategy, float_literal, write_strategy
+from urwpg_jax.reference.match import resolve_mission
+
+REPO = Path(__file__).resolve().parents[1]
+TUNED = REPO / "strategies" / "tuned" / "striker_v6.json"
+REASON = unavailable_reason()
+needs_mono = pytest.mark.skipif(REASON is not None, reason=f"C# strategies need Mono: {REASON}")
+SECONDS = 30  # whole matches of 300 cycles
+
+
+@pytest.fixture(scope="module")
+def policy_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """Learned policy files with lively random weights (wide outputs: every mode, anchor and code occurs),
+    relu and tanh, for 1v1 and 3v3."""
+    from strategies import learned as L
+    from urwpg_jax import nn
+
+    out = tmp_path_factory.mktemp("policies")
+    files = {}
+    for fam, act in (("mlp", "relu"), ("mlp-pose", "tanh")):
+        for m in ("match1v1", "match3v3"):
+            spec = L.learned(L.Architecture(family=fam, hidden=(16, 16), activation=act), resolve_mission(m))
+            path = out / f"{fam}_{m}.npz"
+            L.save_policy(str(path), spec, nn.init_mlp(spec.layout, 7, output_scale=3.0), {"note": "test"})
+            files[f"{fam}:{m}"] = str(path)
+    return files
+
+
+# ------------------------------------------------------------------------------------------ without Mono
+def test_float_literals_read_back_as_the_same_float32() -> None:
+    rng = np.random.default_rng(0)
+    values = np.concatenate([rng.standard_normal(2000) * 10.0 ** rng.integers(-8, 8, 2000),
+                             [0.0, -0.0, 1.0, 0.1, 1 / 3, 1e-45, 3.4e38, 2 / 3000]]).astype(np.float32)
+    for v in values:
+        lit = float_literal(v)
+        assert lit.endswith("f")
+        s = lit[:-1]
+        assert np.float32(s) == v and np.float32(float(s)) == v, (v, lit)  # straight, and through double
+        assert np.signbit(np.float32(s)) == np.signbit(v)
+    assert float_literal(np.inf) == "float.PositiveInfinity"
+    with pytest.raises(ValueError, match="NaN"):
+        float_literal(np.nan)
+
+
+def test_export_is_deterministic_and_says_what_it_was_exported_from() -> None:
+    spec = f"striker@{TUNED}"
+    a, b = export_strategy(spec, "match3v3"), export_strategy(spec, "match3v3")
+    assert a == b
+    head = a[: a.index("using System;")]
+    assert f"spec:     {spec}" in head and "mission:  match3v3 (3 fish per team)" in head
+    assert f"urwpg-jax {urwpg_jax.__version__}" in head
+    import hashlib
+
+    assert hashlib.sha256(TUNED.read_bytes()).hexdigest() in head
+    assert "namespace URWPGSim2D.Strategy" in a and "class Strategy : MarshalByRefObject, IStrategy" in a
+    # the gains are the tuned file's, as float32 constants
+    gains = json.loads(TUNED.read_text())["gains"]
+    consts = dict(re.findall(r"const float (\w+) = ([^;]+)f;", a))
+    for k, v in gains.items():
+        assert np.float32(consts[k]) == np.float32(v), k
+    # only the original's assemblies: no Core, no reflection tricks
+    used = set(re.findall(r"^using (?:\w+ = )?([\w.]+);", a, re.M))
+    assert used <= {"System", "System.Collections.Generic", "URWPGSim2D.Common", "URWPGSim2D.StrategyLoader",
+                    "URWPGSim2D.StrategyHelper", "Microsoft.Xna.Framework"}, used
+    code = re.sub(r"//.*", "", a)
+    assert "URWPGSim2D.Core" not in code and "DataBasedOnExperiment" not in code
+
+
+def test_export_defaults_differ_from_a_tuned_file_and_5v5_has_its_zones() -> None:
+    default = export_strategy("striker", "match3v3")
+    assert "const float reach_mm = 90f;" in default
+    five = export_strategy("striker", "match5v5")
+    assert "const int FishPerTeam = 5;" in five and "static readonly int[] Roles = { 0, 2, 1, 1, 1 };" in five
+    assert "ZoneHi = { float.PositiveInfinity, 350f, 350f, float.PositiveInfinity" in five
+
+
+@pytest.mark.parametrize(("spec", "mission", "match"), [
+    ("no_such_strategy", "match3v3", "cannot export strategy spec 'no_such_strategy' for mission match3v3"),
+    ("demo_3v3", "match1v1", "does not play match1v1"),
+    ("striker", "ball_race", "does not play ball_race"),
+    ("demo_ball_race", "ball_race", "has no C# export yet"),
+    ("mlp", "survival", "does not cover survival"),
+    ("", "match3v3", "empty"),
+    ("strategies/csharp/demo_3v3.cs", "match3v3", "already a C# strategy"),
+])
+def test_export_refuses_what_it_cannot_export(spec: str, mission: str, match: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(match)):
+        export_strategy(spec, mission)
+
+
+def test_export_refuses_mismatched_files(tmp_path: Path, policy_files: dict[str, str]) -> None:
+    with pytest.raises(ValueError, match="trained for mission 'match1v1', not 'match3v3'"):
+        export_strategy(policy_files["mlp:match1v1"], "match3v3")
+    with pytest.raises(ValueError, match="holds a 'mlp' policy, not 'mlp-pose'"):
+        export_strategy(f"mlp-pose@{policy_files['mlp:match3v3']}", "match3v3")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "urwpg-tuned-gains/1", "strategy": "striker", "gains": {"nope": 1.0}}))
+    with pytest.raises(ValueError, match="nope"):
+        export_strategy(str(bad), "match3v3")
+    with pytest.raises(FileNotFoundError):
+        export_strategy("striker@missing/mean.json", "match3v3")
+
+
+def test_cli_export_writes_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from urwpg_jax.cli import main
+
+    out = tmp_path / "team" / "Strategy.cs"
+    assert main(["export", "striker", "--mission", "match1v1", "-o", str(out)]) == 0
+    assert out.read_text(encoding="utf-8") == export_strategy("striker", "match1v1")
+    assert "urwpg compat" in capsys.readouterr().err
+    assert main(["export", "nonsense", "--mission", "match1v1"]) == 2
+    assert "cannot export strategy spec 'nonsense'" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------- with Mono
+@needs_mono
+def test_exports_compile_as_csharp3_against_the_original_assemblies_only(tmp_path: Path,
+                                                                        policy_files: dict[str, str]) -> None:
+    """mcs -langversion:3, referencing the facade's Common, StrategyLoader, StrategyHelper and Xna only."""
+    from urwpg_jax.csharp.toolchain import facade_dir
+
+    fdir = facade_dir()
+    refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
+    specs = [("striker", "match5v5"), (f"striker@{TUNED}", "match3v3"), ("demo_1v1", "match1v1"),
+             (policy_files["mlp:match3v3"], "match3v3"), (policy_files["mlp-pose:match1v1"], "match1v1")]
+    for k, (spec, mission) in enumerate(specs):
+        src = write_strategy(spec, mission, tmp_path / f"s{k}.cs")
+        out = subprocess.run([shutil.which("mcs") or "mcs", "-langversion:3", "-target:library",
+                              f"-out:{tmp_path / f's{k}.dll'}", *refs, src], capture_output=True, text=True)
+        assert out.returncode == 0, (spec, out.stdout, out.stderr)
+
+
+# (mission, slot-0 spec, slot-1 spec, noise): every export plays both noise settings; slot 1 is checked too.
+PAIRS = [
+    ("match3v3", "striker", "demo_3v3", True),
+    ("match3v3", "demo_3v3", "striker", False),
+    ("match3v3", "tuned", "striker", True),
+    ("match3v3", "striker", "tuned", False),
+    ("match1v1", "striker", "demo_1v1", False),
+    ("match1v1", "demo_1v1", "striker", True),
+    ("match5v5", "striker", "demo_5v5", True),
+    ("match5v5", "demo_5v5", "striker", False),
+    ("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True),
+    ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
+]
+
+
+@needs_mono
+@pytest.mark.parametrize(("mission", "a", "b", "noise"), PAIRS, ids=[f"{m}-{a}-{b}-{'noise' if n else 'exact'}"
+                                                                     for m, a, b, n in PAIRS])
+def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_files: dict[str, str], mission: str,
+                                                     a: str, b: str, noise: bool) -> None:
+    from urwpg_jax.commands.compat import check
+
+    def spec(s: str) -> str:
+        return f"striker@{TUNED}" if s == "tuned" else policy_files.get(s, s)
+
+    sim = resolve_mission(mission, noise, "urwpg", total_seconds=SECONDS)
+    ca = write_strategy(spec(a), sim, tmp_path / "a" / "Strategy.cs")
+    cb = write_strategy(spec(b), sim, tmp_path / "b" / "Strategy.cs")
+    report = check(ca, spec(a), mission=sim, opponent=cb, opponent_policy=spec(b), seeds=(3,),
+                   cycles=SECONDS * 10, noise=noise)
+    assert report.identical, str(report)
+    assert report.cycles == (SECONDS * 10,)
