@@ -48,6 +48,9 @@ CMA-ES search space, with bounds from :func:`bounds`. The policy state (:func:`i
 PoseToPose ``times`` counters, reset whenever a fish stops using PoseToPose or its temporary point moves
 ``reset_mm`` away (the original never resets it itself, and a stale counter locks PoseToPose in its phase 2),
 and the ball estimate.
+
+Arithmetic: float32, with ``sin``/``cos``/``arctan2`` from :mod:`urwpg_jax.portable_math` (float64, rounded), so
+the C# export (``urwpg export striker``, ``strategies/export/striker.cs.in``) takes the same decisions.
 """
 
 from __future__ import annotations

@@ -164,14 +164,16 @@ PAIRS = [
     ("match5v5", "demo_5v5", "striker", False),
     ("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True),
     ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
+    ("obstacle_race", "obstacle_racer", None, True),  # one team; not bit-exact by construction (docs/export.md)
+    ("obstacle_race", "obstacle_racer", None, False),
 ]
 
 
 @needs_mono
-@pytest.mark.parametrize(("mission", "a", "b", "noise"), PAIRS, ids=[f"{m}-{a}-{b}-{'noise' if n else 'exact'}"
+@pytest.mark.parametrize(("mission", "a", "b", "noise"), PAIRS, ids=[f"{m}-{a}-{b or 'alone'}-{'noise' if n else 'exact'}"
                                                                      for m, a, b, n in PAIRS])
 def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_files: dict[str, str], mission: str,
-                                                     a: str, b: str, noise: bool) -> None:
+                                                     a: str, b: str | None, noise: bool) -> None:
     from urwpg_jax.commands.compat import check
 
     def spec(s: str) -> str:
@@ -179,8 +181,8 @@ def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_file
 
     sim = resolve_mission(mission, noise, "urwpg", total_seconds=SECONDS)
     ca = write_strategy(spec(a), sim, tmp_path / "a" / "Strategy.cs")
-    cb = write_strategy(spec(b), sim, tmp_path / "b" / "Strategy.cs")
-    report = check(ca, spec(a), mission=sim, opponent=cb, opponent_policy=spec(b), seeds=(3,),
-                   cycles=SECONDS * 10, noise=noise)
+    cb = None if b is None else write_strategy(spec(b), sim, tmp_path / "b" / "Strategy.cs")
+    report = check(ca, spec(a), mission=sim, opponent=cb, opponent_policy=None if b is None else spec(b),
+                   seeds=(3,), cycles=SECONDS * 10, noise=noise)
     assert report.identical, str(report)
     assert report.cycles == (SECONDS * 10,)

@@ -31,6 +31,7 @@ _EXPORTERS: dict[str, str] = {
     "demo_5v5": "demos",
     "mlp": "learned",
     "mlp-pose": "learned",
+    "obstacle_racer": "pushers",
 }
 
 

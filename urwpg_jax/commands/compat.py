@@ -198,7 +198,8 @@ def _spec_policy(spec: str, field: Any, mission: Any) -> Any:
     try:
         obj = load_strategy(spec)
     except StrategyLoadError as exc:
-        raise ValueError(f"--policy {spec}: {exc}") from exc
+        raise ValueError(f"--policy {spec!r}: expected module:attr, path/to/file.py:attr or a strategy spec "
+                         f"({exc})") from exc
     if not callable(getattr(obj, "bind", None)):
         raise ValueError(f"--policy {spec}: that strategy has no JAX policy; give module:attr")
     pol, params = obj.bind(mission)
