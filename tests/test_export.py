@@ -155,9 +155,8 @@ def test_exports_compile_as_csharp3_against_the_original_assemblies_only(tmp_pat
 # (mission, slot-0 spec, slot-1 spec, noise): every export plays both noise settings; slot 1 is checked too.
 PAIRS = [
     ("match3v3", "striker", "demo_3v3", True),
-    ("match3v3", "demo_3v3", "striker", False),
+    ("match3v3", "demo_3v3", "tuned", False),
     ("match3v3", "tuned", "striker", True),
-    ("match3v3", "striker", "tuned", False),
     ("match1v1", "striker", "demo_1v1", False),
     ("match1v1", "demo_1v1", "striker", True),
     ("match5v5", "striker", "demo_5v5", True),
@@ -166,6 +165,8 @@ PAIRS = [
     ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
     ("obstacle_race", "obstacle_racer", None, True),  # one team; not bit-exact by construction (docs/export.md)
     ("obstacle_race", "obstacle_racer", None, False),
+    ("relay", "relay_runner", None, True),
+    ("relay", "relay_runner", None, False),
 ]
 
 

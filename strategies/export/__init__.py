@@ -32,6 +32,7 @@ _EXPORTERS: dict[str, str] = {
     "mlp": "learned",
     "mlp-pose": "learned",
     "obstacle_racer": "pushers",
+    "relay_runner": "pushers",
 }
 
 
