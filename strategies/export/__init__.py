@@ -1,7 +1,7 @@
 """C# exports of the built-in strategies: one exporter per strategy, next to the strategies it mirrors.
 
-An exporter is ``export(mission, params, origin) -> urwpg_jax.csharp.export.CSharpExport``: ``mission`` the
-mission object the strategy plays, ``params`` the policy's parameter pytree (None: its defaults), ``origin``
+An exporter is ``export(name, mission, params, origin) -> urwpg_jax.csharp.export.CSharpExport``: ``name`` the
+strategy, ``mission`` the mission object it plays, ``params`` the policy's parameter pytree (None: its defaults), ``origin``
 the file they came from (or None). Its C# text lives beside it as ``<name>.cs.in`` with ``@NAME@``
 placeholders that the exporter fills with constants (:func:`fill`). :func:`csharp_source` is what the
 strategy providers call (``strategies._provider``, ``search.provider``); ``urwpg export`` and
@@ -41,7 +41,8 @@ def exportable(mission: str | None = None) -> tuple[str, ...]:
     import strategies
 
     names = set(_EXPORTERS) & set(strategies.names(mission) if mission else strategies.names())
-    return tuple(sorted(names | ({"mlp", "mlp-pose"} & set(_EXPORTERS))))
+    learned = {"mlp", "mlp-pose"} if mission is None or mission in strategies.WATER_POLO else set()
+    return tuple(sorted(names | learned))
 
 
 def template(name: str) -> str:
