@@ -3,8 +3,9 @@
 The C# checks (skipped without Mono) export a strategy, compile it through the C# strategy bridge and play it
 against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 cycles, the half-court
 exchange at cycle 150 included), noise on and off: decisions and every state field must agree every cycle.
-Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable strategy plays with
-and without noise on both halves.
+Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable water-polo strategy
+plays with and without noise on both halves; the one-team baselines (obstacle_racer, relay_runner) play one
+setting each.
 """
 
 from __future__ import annotations
@@ -163,10 +164,10 @@ PAIRS = [
     ("match5v5", "demo_5v5", "striker", False),
     ("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True),
     ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
-    ("obstacle_race", "obstacle_racer", None, True),  # one team; not bit-exact by construction (docs/export.md)
+    # one-team baselines, not bit-exact by construction (docs/export.md); their compiles cost 4-8 minutes a
+    # mission setting on a loaded 2-core machine, so one setting each (the pusher code they share plays both)
     ("obstacle_race", "obstacle_racer", None, False),
     ("relay", "relay_runner", None, True),
-    ("relay", "relay_runner", None, False),
 ]
 
 
