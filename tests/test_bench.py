@@ -133,7 +133,6 @@ def test_bench_command__unknown_strategy_is_a_clear_error(capsys):
     assert rc == 2 and "unknown strategy 'nope'" in err and "striker" in err
 
 
-@pytest.mark.slow
 def test_bench_command__quick_json_records(tmp_path):
     """`urwpg bench --quick --json F` on 2 host devices writes jax and reference records (required keys)."""
     out = tmp_path / "bench.json"

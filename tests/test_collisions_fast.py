@@ -385,7 +385,8 @@ def test_resolve_batch_fast__obstacle_race_round_obstacles_and_throws() -> None:
 
 
 @SLOW
-@pytest.mark.parametrize("name", [m for m in OBSTACLE_MISSIONS if m != "obstacle_race"])
+@pytest.mark.parametrize("name", [pytest.param(m, marks=() if m == "rainbow_ball_race" else pytest.mark.slow)
+                                  for m in OBSTACLE_MISSIONS if m != "obstacle_race"])
 def test_resolve_batch_fast__every_obstacle_mission(name: str) -> None:
     """Each mission with obstacles or several balls: its recorded scenes and random crowds, equal to the
     reference bit for bit (positions, velocities, every contact flag, held polygons, aborted)."""
@@ -393,6 +394,7 @@ def test_resolve_batch_fast__every_obstacle_mission(name: str) -> None:
 
 
 @SLOW
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["obstacle_race", "rainbow_ball_race"])
 def test_resolve_batch_fast__obstacle_missions_clean_physics(name: str) -> None:
     """The same in "clean" physics (round obstacles by the polygon-circle test, no throw)."""

@@ -171,9 +171,15 @@ PAIRS = [
 ]
 
 
+# The default run checks the first water-polo pair and the learned pair; the rest are the slow tier
+# (`pytest -m slow`): each costs a whole-match compile of its own.
+DEFAULT_PAIRS = (0, PAIRS.index(("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True)))
+
+
 @needs_mono
-@pytest.mark.parametrize(("mission", "a", "b", "noise"), PAIRS, ids=[f"{m}-{a}-{b or 'alone'}-{'noise' if n else 'exact'}"
-                                                                     for m, a, b, n in PAIRS])
+@pytest.mark.parametrize(("mission", "a", "b", "noise"), [
+    pytest.param(*pair, id=f"{pair[0]}-{pair[1]}-{pair[2] or 'alone'}-{'noise' if pair[3] else 'exact'}",
+                 marks=() if k in DEFAULT_PAIRS else pytest.mark.slow) for k, pair in enumerate(PAIRS)])
 def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_files: dict[str, str], mission: str,
                                                      a: str, b: str | None, noise: bool) -> None:
     from urwpg_jax.commands.compat import check

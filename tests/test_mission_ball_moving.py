@@ -184,6 +184,7 @@ def test_match__plays_from_a_given_placement(bare):
     assert result.cycles == 3 and result.scores == (1,) and result.measure[0] > 1
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 水中搬运 hole_pusher --seconds 1`` plays the 10 cycles and prints the result
     with the mission's measure."""
@@ -191,6 +192,7 @@ def test_cli__play_prints_the_result(capsys):
     assert "ball_moving: " in out and "balls in holes: " in out and "after 10 cycles" in out
 
 
+@pytest.mark.slow
 def test_parametric__puts_balls_in_holes(mission):
     """hole_pusher with its default gains gets balls into holes in a 60-s match (noise off); the same policy
     with every speed gain 0 (doing nothing) gets none."""

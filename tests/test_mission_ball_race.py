@@ -213,6 +213,7 @@ def test_match__plays_from_a_given_placement(bare):
     assert result.cycles == 3 and result.scores == (1, 0)
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 抢球大作战 pocket_pusher demo_ball_race --seconds 1`` plays and prints the score
     (a 1 s match ends 0 : 0 and goes to clutch-shot time, so it stops at the cycle cap, unfinished)."""
@@ -224,6 +225,7 @@ def test_cli__play_prints_the_result(capsys):
                    "known gap (issue #13): pocket_pusher pockets no ball yet: its fish get pinned on wall "
                    "ends and pocket blocks or circle their approach point (the harness's own C# route scored "
                    "nothing in the recorded 600 cycles either)"))
+@pytest.mark.slow
 def test_parametric__scores_against_the_template(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 template: it pockets a ball within 40 s from the kick-off."""
     traj = runner.play(mission.init(jax.random.key(0)), 400)

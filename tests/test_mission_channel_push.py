@@ -190,6 +190,7 @@ def test_match__plays_from_a_given_placement():
     assert result.cycles == 3 and result.scores == (0,) and result.measure == (0.0,)
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 协作过孔 channel_pusher --seconds 1`` plays the 10 cycles and prints the result
     with the mission's measure."""
@@ -197,6 +198,7 @@ def test_cli__play_prints_the_result(capsys):
     assert "channel_push: " in out and "stages: " in out and "after 10 cycles" in out
 
 
+@pytest.mark.slow
 def test_parametric__scores_a_stage(mission):
     """channel_pusher with its default gains scores a stage in a 3-minute match (noise off; the fish need most
     of a minute to reach the ball through the three gaps); the same policy with every speed gain 0 (doing

@@ -138,6 +138,7 @@ def test_obstacle_dribble__conformance():
     check_mission(urwpg_jax.make(NAME, collide=no_collisions))
 
 
+@pytest.mark.slow
 def test_parametric__does_better_than_idling():
     """With the original's rules the strategy is only called in cycles where the fish touches something. The
     fish's tail starts overlapping the left wall, so the server's V0/T7 first cycle is a contact (as recorded:
@@ -172,6 +173,7 @@ def test_reference_match__initial_placement(mission):
             np.testing.assert_array_equal(traj.issued[c - 1], traj.issued[c - 2])
 
 
+@pytest.mark.slow
 def test_obstacle_dribble__names_and_cli(capsys):
     """make() by registry, class and menu name; ``urwpg play --mission 带球避障 dribbler`` plays a short match
     and prints the measure and the thrown cycles. The fish touches nothing in cycle 30 (RemainingCycles 0), so

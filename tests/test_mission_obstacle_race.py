@@ -171,6 +171,7 @@ def test_obstacle_race__conformance():
     check_mission(urwpg_jax.make(NAME, collide=no_collisions))
 
 
+@pytest.mark.slow
 def test_parametric__does_better_than_idling():
     """The obstacle_racer baseline reaches at least the first stage (touching ball 0) in 3 minutes, where
     an idle fish (nothing ever moves) stays at 0."""
@@ -180,6 +181,7 @@ def test_parametric__does_better_than_idling():
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
 
 
+@pytest.mark.slow
 def test_obstacle_race__names_and_cli(capsys):
     """make() by registry, class and menu name; ``urwpg play --mission 障碍越野 obstacle_racer`` plays a short
     match through reference.Match and prints the mission's measure."""

@@ -240,6 +240,7 @@ def test_cli__play_prints_the_result(capsys):
 @pytest.mark.xfail(run=False, reason=(
                    "known gap (issue #13): pocket_pusher pockets no ball yet (pinned on wall ends and pocket "
                    "blocks, or circling its approach point)"))
+@pytest.mark.slow
 def test_parametric__scores_against_the_sample(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 sample: it scores within 40 s from the kick-off."""
     traj = runner.play(mission.init(jax.random.key(0)), 400)

@@ -120,6 +120,7 @@ def test_demo__twin_matches_its_policy():
 @pytest.mark.xfail(run=False, reason="known gap (issue #13): relay_runner never gets the ball out of its start "
                    "corner between the centre block and the channel wall (a pushed ball slides along the block "
                    "face), so it finishes no trip; a planned approach up the block face is still to be written")
+@pytest.mark.slow
 def test_parametric__does_better_than_idling():
     """The relay_runner baseline finishes at least one trip in 5 minutes; an idle team finishes none."""
     m = urwpg_jax.make(NAME, noise=False, minutes=5)
@@ -140,6 +141,7 @@ def test_reference_match__initial_placement(mission):
     assert result.cycles == 10 and traj.decisions.shape[1:] == (1, 2, 2) and len(result.measure) == 1
 
 
+@pytest.mark.slow
 def test_relay__names_and_cli(capsys):
     """make() by registry, class and menu name; ``urwpg play --mission 带球接力 relay_runner`` plays a short
     match and prints the measure. At time-up the original only shows a message box, so the server's loop

@@ -184,6 +184,7 @@ def test_match__plays_from_a_given_placement(mission):
     assert result.cycles == 3 and result.scores == (1, 0)
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 急速救援 rescuer rescuer --seconds 1`` plays the 10 cycles and prints the result
     (0 : 0, no rescue times noted: a draw)."""
@@ -202,6 +203,7 @@ def test_rescue__names_and_scene(mission):
 @pytest.mark.xfail(run=False, reason=(
                    "known gap (issue #13): rescuer rescues no ball yet (the shared pushing route circles its "
                    "approach point at V2 with a hard turn)"))
+@pytest.mark.slow
 def test_parametric__rescues_balls_pushed_from_near_the_zone(mission, runner):
     """The rescuer brings both balls, placed in the right bay, into the zone and ends the half (idle opponent)."""
     s0 = mission.place(mission.init(jax.random.key(0)), balls=[[1500.0, 500.0], [1300.0, -400.0]])

@@ -122,6 +122,7 @@ def test_demo__twin_matches_its_policy():
     assert report.identical, report
 
 
+@pytest.mark.slow
 def test_parametric__does_better_than_idling():
     """The pocketer baseline pots at least one ball in 5 minutes; an idle fish pots none (score 0)."""
     m = urwpg_jax.make(NAME, noise=False, minutes=5)
@@ -143,6 +144,7 @@ def test_reference_match__initial_placement(mission):
     assert result.cycles == 10 and len(result.measure) == 1
 
 
+@pytest.mark.slow
 def test_snooker__names_and_cli(capsys):
     """make() by registry, class and menu name; ``urwpg play --mission 水球斯诺克 pocketer`` plays a short
     match and prints the measure. At time-up the original only shows a message box, so the server's loop

@@ -232,6 +232,7 @@ def test_match__plays_from_a_given_placement(bare):
     assert result.cycles == 3 and result.scores == (1, 0) and result.measure[0] > 1 and result.measure[1] == 0
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 生存挑战 survival_hunter demo_survival --seconds 1`` plays both 5-cycle halves
     and prints the result with the mission's measure."""
@@ -239,6 +240,7 @@ def test_cli__play_prints_the_result(capsys):
     assert "survival: " in out and "catches: " in out and "after 10 cycles" in out
 
 
+@pytest.mark.slow
 def test_parametric__hunter_catches_fish(mission):
     """survival_hunter with its default gains catches fish in its 30-s half against the same strategy
     defending (noise off); with every speed gain 0 (doing nothing) nobody catches anything."""

@@ -181,6 +181,7 @@ def test_match__plays_from_a_given_placement():
     assert result.cycles == 3 and len(result.measure) == 1 and 0 <= result.measure[0] <= 1
 
 
+@pytest.mark.slow
 def test_cli__play_prints_the_result(capsys):
     """``urwpg play --mission 花样游泳 synchro_formation --seconds 1`` plays the 10 cycles and prints the
     result with the mission's measure."""
@@ -188,6 +189,7 @@ def test_cli__play_prints_the_result(capsys):
     assert "synchronised_swimming: " in out and "clean swimming: " in out and "after 10 cycles" in out
 
 
+@pytest.mark.slow
 def test_parametric__swims_cleaner_than_doing_nothing(mission):
     """synchro_formation with its default gains keeps most fish swimming without contacts (noise off, fish 0
     as recorded does not move: server_drive off, V0/T7); with its speed gains 0 the measure is 0."""

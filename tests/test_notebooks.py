@@ -32,7 +32,6 @@ def test_notebook__valid_clean_and_imports_urwpg_first(path):
     assert "URWPG_NOTEBOOK_QUICK" in first, "the first cell must read the quick-budget switch"
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=NAMES)
 def test_notebook__runs_top_to_bottom_on_a_small_budget(path, tmp_path):
     """Execute the notebook with nbclient (URWPG_NOTEBOOK_QUICK=1): no cell raises."""
