@@ -339,7 +339,7 @@ def recorded_scenes(name: str, b: int, seed: int):  # noqa: ANN201
 def mission_crowd(mission, seed: int, b: int):  # noqa: ANN001, ANN201
     """B random scenes of the mission's fish and balls piled at its obstacles (edges, corners, round ones)
     and at its walls (:func:`obstacle_crowd` with the mission's objects, clipped to its pool)."""
-    obst, fd = mission.obstacles, mission.params.field
+    obst, fd = mission.obstacles or R.Obstacles.empty(), mission.params.field
     rects = tuple(R.RectSpec("", float(c[0]), float(c[1]), int(ln), int(wd)) for c, ln, wd in zip(
         np.asarray(obst.rect_center), np.asarray(obst.rect_length), np.asarray(obst.rect_width)))
     rounds = tuple(R.RoundSpec("", float(c[0]), float(c[1]), int(r)) for c, r in zip(
