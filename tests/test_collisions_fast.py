@@ -367,7 +367,8 @@ def _mission_case(name: str, physics: str = "urwpg", b: int = 24) -> np.ndarray:
             want = reference_with(params, obst, radii, fish, balls, order)
             assert_same(got, want)
             c = got[2]
-            seen |= [np.asarray(c.fish_obstacle).any(), np.asarray(c.ball_fish).any() or not radii,
+            has_obst = obst is not None and (obst.rect.shape[0] + obst.round_center.shape[0]) > 0
+            seen |= [np.asarray(c.fish_obstacle).any() or not has_obst, np.asarray(c.ball_fish).any() or not radii,
                      np.asarray(c.fish_fish).any() or mission.fish_per_team * mission.num_teams < 2,
                      np.asarray(c.fish_pool).any()]
             aborted.append(np.asarray(c.aborted))
