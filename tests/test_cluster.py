@@ -221,7 +221,8 @@ def test_train_cli__on_ray_equals_the_local_run(cluster: str, cache_dir: Path, t
     assert main(_train_cli(local, [])) == 0
     remote = tmp_path / "ray"
     env = {**os.environ, "URWPG_CACHE_DIR": str(cache_dir)}
-    cmd = [sys.executable, "-m", "urwpg_jax.cli", *_train_cli(remote, ["--backend", "ray", "--address", cluster])]
+    ray_args = ["--backend", "ray", "--address", cluster]
+    cmd = [sys.executable, "-m", "urwpg_jax.cli", *_train_cli(remote, ray_args)]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "Ray backend: 2 workers" in done.stderr

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-
 from ._options import add_backend, add_mission, add_no_noise, add_search_outputs, open_backend
 
 NAME = "train"
