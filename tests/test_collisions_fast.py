@@ -225,6 +225,7 @@ def _assert_exercised(contacts, what: tuple[str, ...]) -> None:  # noqa: ANN001
         assert np.asarray(getattr(contacts, name)).any(), f"no {name} contact: the scene tests nothing"
 
 
+@pytest.mark.slow  # compiles the unrolled reference pass (minutes); the demo twins' compat cross-checks it
 def test_resolve_batch_fast__balls_of_three_radii_and_rectangles() -> None:
     """2v2 among 3 balls of radii 38, 78, 58 and 2 rectangles: ball-rectangle (before ball-ball and after
     ball-border), ball-ball with unequal radii, fish-rectangle, fish-ball with each ball's radius: every output
@@ -377,6 +378,7 @@ def _mission_case(name: str, physics: str = "urwpg", b: int = 24) -> np.ndarray:
     return np.concatenate(aborted)
 
 
+@pytest.mark.slow  # compiles the unrolled reference pass (minutes); the demo twins' compat cross-checks it
 def test_resolve_batch_fast__obstacle_race_round_obstacles_and_throws() -> None:
     """障碍越野: its rectangles and three round obstacles, recorded scenes (the original's throwing runs among
     them) and crowds at the obstacles: every leaf equal to the reference, the aborted cycles included (the
