@@ -50,6 +50,7 @@ import numpy as np
 from ..match_state import MatchState
 from ..ops import where
 from ..params import FIELD_3000_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import message_box
 from ..state import F32, I32
 from .base import Mission
@@ -175,17 +176,13 @@ class Match1V1Moving(Mission):
         return (n + where(n > 0, frac, F32(0)))[None]
 
     def progress(self, state: MatchState) -> jax.Array:
-        """(1,) float32 in [0, 1], a dense signal for shaped search losses: 0.8 x how close the balls are to
-        their own holes (1 - mean distance / the pool's diagonal) + 0.2 x how close each fish is to its
-        nearest ball not yet in a hole (so a learner that has not touched a ball yet still has a slope)."""
-        fd = self.params.field
-        diag = F32(float(np.hypot(fd.length_x, fd.length_z)))
-        d = jnp.sqrt(jnp.sum(jnp.square(state.balls.pos - jnp.asarray(self.holes)), axis=-1))
-        balls = F32(1) - jnp.mean(d) / diag
-        fb = jnp.sqrt(jnp.sum(jnp.square(state.fish.pos[:, None, :] - state.balls.pos[None]), axis=-1))
-        fb = jnp.where(state.rules.in_hole[None, :] > 0, diag, fb)  # (F, 6): balls in holes do not attract
-        near = jnp.where(jnp.all(state.rules.in_hole > 0), F32(1), F32(1) - jnp.mean(jnp.min(fb, axis=1)) / diag)
-        return (F32(0.8) * balls + F32(0.2) * near)[None]
+        """(1,) float32 in [0, 1], a dense signal for shaped search losses (:mod:`urwpg_jax.rules.shaping`):
+        0.8 x how close the balls are to their own holes (the mean closeness) + 0.2 x how close each fish is to
+        its nearest ball not yet in a hole (so a learner that has not touched a ball yet still has a slope)."""
+        scale = shaping.diagonal(self.params.field)
+        balls = jnp.mean(shaping.closeness(state.balls.pos, jnp.asarray(self.holes), scale))
+        near = shaping.approach(state.fish.pos, state.balls.pos, state.rules.in_hole == 0, scale)
+        return shaping.blend(balls, near)[None]
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()

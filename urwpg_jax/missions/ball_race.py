@@ -48,6 +48,7 @@ from ..collisions import Obstacles, RectSpec
 from ..match_state import MatchState
 from ..ops import where
 from ..params import FIELD_3000_NO_GOALS, FieldGeometry, Params
+from ..rules import shaping
 from ..rules.common import (CLUTCH_SHOT_TIME, NORMAL_TIME, PI_F, fish_is_left, fish_j, is_half_time, left_slot,
                             message_box, reset_locomotion, select, set_clock)
 from ..state import F32, I32
@@ -173,6 +174,35 @@ class PocketMission(Mission):
         in_l = lp.contains(state.balls.pos, radii)
         return in_l, ~in_l & rp.contains(state.balls.pos, radii)
 
+    def ball_values(self) -> tuple[int, ...]:
+        """(M,) what each ball is worth in a pocket (the weights of :meth:`progress`)."""
+        return (1,) * self.num_balls
+
+    def scored(self, state: MatchState) -> tuple[jax.Array, jax.Array]:
+        """((M,) bool, (M,) bool): balls that can no longer score for the left / right pocket's team because
+        they already did (a latching rule); default none: a ball counts while it lies in a pocket."""
+        none = jnp.zeros((self.num_balls,), bool)
+        return none, none
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(2,) float32 in [-1, 1] per slot, the dense signal of :mod:`urwpg_jax.rules.shaping`: each half's
+        0.8 x value-weighted closeness of the balls to its pocket (a ball that already scored there counts 1)
+        + 0.2 x its fish's approach to the balls still open to it; a slot gets its half's signal minus the
+        other half's (the halves swap with the teams at the exchange)."""
+        scale = shaping.diagonal(self.field)
+        w = jnp.asarray(self.ball_values(), F32)
+        done = self.scored(state)
+        f = self.fish_per_team
+        fish = state.fish.pos.reshape(2, f, 2)
+        ls = left_slot(state)
+        value = []
+        for side, (pocket, fish_side) in enumerate(zip(self.pockets, (fish[ls], fish[1 - ls]), strict=True)):
+            centre = jnp.asarray([(pocket.x_min + pocket.x_max) / 2, (pocket.z_min + pocket.z_max) / 2], F32)
+            c = jnp.where(done[side], F32(1), shaping.closeness(state.balls.pos, centre, scale))
+            balls = jnp.sum(w * c) / jnp.sum(w)
+            value.append(shaping.blend(balls, shaping.approach(fish_side, state.balls.pos, ~done[side], scale)))
+        return by_half(state, value[0] - value[1], value[1] - value[0]).astype(F32)
+
     def kickoff(self, state: MatchState) -> MatchState:
         """``ResetTeamsAndFishes`` (by half) then ``ResetSomeLocomotionPara`` (every fish and ball at rest)."""
         left, right = kickoff_layout(self.params)
@@ -232,6 +262,9 @@ class BallRace(PocketMission):
     ball_positions: ClassVar[tuple[tuple[float, float], ...]] = tuple(
         (40.0 * (i - 3), 120.0 * (j - 1)) for i in (0, 3, 6) for j in range(3))
     ball_colors: ClassVar[tuple[str, ...]] = ("#ffc0cb",) * 4 + ("#ff8c00",) + ("#ffc0cb",) * 4
+
+    def ball_values(self) -> tuple[int, ...]:
+        return BALL_RACE_WEIGHTS
 
     def apply_rules(self, state: MatchState) -> MatchState:
         """Score, game over, exchange (``ProcessControlRules``)."""

@@ -62,6 +62,7 @@ from ..collisions import Obstacles, RectSpec, rect_vertices
 from ..match_state import MatchState
 from ..ops import where
 from ..params import FIELD_3000, FieldGeometry
+from ..rules import shaping
 from ..state import F32, I32
 from .base import Mission
 
@@ -189,6 +190,32 @@ class TwoFishPushBallViaChannel(Mission):
         ms = r.remaining_ms_scored[jnp.clip(total - 1, 0, STAGES - 1)]
         frac = jnp.maximum(ms, 0).astype(F32) / F32(self.total_seconds * 1000 + 1)
         return (total.astype(F32) + where(total > 0, frac, F32(0)))[None]
+
+    def waypoints(self) -> np.ndarray:
+        """(4, 2) float32 [mm] where the ball heads in each task (``ExecutingTaskNo`` 1..4): just past each
+        wall's gap (its passing line, mid-gap in z), then the goal mouth."""
+        fd, r = self.field, self.ball_radii[0]
+        lines = self.stage_lines()
+        pts = []
+        for spec, line in zip(self.wall_specs(), lines[:3], strict=True):
+            top, bottom = spec.z - spec.width / 2, spec.z + spec.width / 2
+            gap_z = (fd.top + top) / 2 if top > fd.top else (bottom + fd.bottom) / 2
+            pts.append((line - r, gap_z))
+        pts.append((lines[3] - r, 0.0))
+        return np.array(pts, np.float32)
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1] (:mod:`urwpg_jax.rules.shaping`): (tasks passed + the current task's
+        progress) / 4, the task's being 0.8 x the ball's closeness to the task's waypoint (:meth:`waypoints`)
+        + 0.2 x the two fish's approach to the ball (both must touch it in every stage)."""
+        scale = shaping.diagonal(self.field)
+        r = state.rules
+        done = jnp.where(r.completed & (state.balls.pos[0, 0] + F32(self.ball_radii[0])
+                                        < F32(self.stage_lines()[-1])), STAGES, r.task - 1)
+        ball = state.balls.pos[0]
+        target = jnp.asarray(self.waypoints())[jnp.clip(r.task - 1, 0, STAGES - 1)]
+        near = jnp.mean(shaping.closeness(state.fish.pos, ball, scale))
+        return shaping.staged(done, shaping.blend(shaping.closeness(ball, target, scale), near), STAGES)[None]
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()

@@ -56,6 +56,7 @@ import numpy as np
 from ..collisions import Obstacles, RectSpec
 from ..match_state import MatchState
 from ..params import FIELD_3000_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import PI_F, select
 from ..state import F32, I32
 from .base import Mission
@@ -219,6 +220,31 @@ class ObstacleDribble(Mission):
         left = state.remaining_cycles.astype(F32) / F32(self.total_cycles)
         bonus = jnp.where(r.over_line, F32(1) + jnp.maximum(left, F32(0)), F32(0))
         return (r.count.astype(F32) + bonus)[None]
+
+    def waypoints(self) -> np.ndarray:
+        """(5, 2) float32 [mm] the shaping targets by one-way count: the fish past the left passage (z < -510
+        at x = -480), then past the right one (z > 510 at x = 480); then the ball back through the right
+        passage, through the left one and over the black line."""
+        bl = self.params.fish.body_length
+        r = self.ball_radii[0]
+        x0, x9 = RECTS[0].x, RECTS[9].x
+        fd = self.field
+        up, low = (RECTS[4].z + fd.top) / 2, (RECTS[9].z + fd.bottom) / 2  # mid-passage z
+        return np.array([[x0 + bl + 20, up], [x9 + bl + 20, low], [x9 - 2 * r - 20, low],
+                         [x0 - 2 * r - 20, up], [BLACK_LINE_X - r - 20, up]], np.float32)
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1] (:mod:`urwpg_jax.rules.shaping`): (one-way trips + over the line + the current
+        leg's closeness) / 5: the fish's to its waypoint on the way out (:meth:`waypoints`), then 0.8 x the
+        ball's to its waypoint + 0.2 x the fish's approach to the ball on the way back."""
+        scale = shaping.diagonal(self.field)
+        r = state.rules
+        done = r.count + r.over_line.astype(I32)
+        target = jnp.asarray(self.waypoints())[jnp.clip(r.count, 0, 4)]
+        fish, ball = state.fish.pos[0], state.balls.pos[0]
+        back = shaping.blend(shaping.closeness(ball, target, scale), shaping.closeness(fish, ball, scale))
+        within = jnp.where(r.count < 2, shaping.closeness(fish, target, scale), back)
+        return shaping.staged(done, within, 5)[None]
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()

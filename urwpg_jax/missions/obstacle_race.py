@@ -44,6 +44,7 @@ from .. import collisions
 from ..collisions import Obstacles, RectSpec, RoundSpec
 from ..match_state import MatchState
 from ..params import FIELD_4500_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import PI_F, message_box, select
 from ..state import F32, I32
 from .base import Mission
@@ -157,6 +158,19 @@ class ObstacleRace(Mission):
         stages = (r.touch.sum() + r.goal.sum()).astype(F32)
         left = F32(1) - r.finished_cycle.astype(F32) / F32(self.total_cycles)
         return (stages + jnp.where(r.goal[1] == 1, left, F32(0)))[None]
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1] (:mod:`urwpg_jax.rules.shaping`): (stages done + the current stage's
+        closeness) / 4, the closeness being the fish's to the ball to touch (stages 1, 3) or the ball's to its
+        target (stages 2, 4)."""
+        scale = shaping.diagonal(self.field)
+        r = state.rules
+        done = r.touch.sum() + r.goal.sum()
+        k = jnp.clip(done // 2, 0, 1)  # the ball of the current stage
+        ball = state.balls.pos[k]
+        within = jnp.where(done % 2 == 0, shaping.closeness(state.fish.pos[0], ball, scale),
+                           shaping.closeness(ball, jnp.asarray(TARGETS, F32)[k], scale))
+        return shaping.staged(done, within, 4)[None]
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()

@@ -99,6 +99,13 @@ class RainbowBallRace(PocketMission):
     def ball_radii(self) -> tuple[int, ...]:
         return BALL_RADII
 
+    def ball_values(self) -> tuple[int, ...]:
+        return BALL_VALUES
+
+    def scored(self, state: MatchState) -> tuple[jax.Array, jax.Array]:
+        """``ballleft``/``ballright``: each ball scores once per pocket."""
+        return state.rules.ball_left > 0, state.rules.ball_right > 0
+
     def initial_rules(self) -> RainbowRules:
         return RainbowRules.zeros()
 

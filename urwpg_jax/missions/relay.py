@@ -39,6 +39,7 @@ import numpy as np
 from ..collisions import Obstacles, RectSpec
 from ..match_state import MatchState
 from ..params import FIELD_3000_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import PI_F, message_box
 from ..state import F32, I32
 from .base import Mission
@@ -179,6 +180,17 @@ class Relay(Mission):
         r = state.rules
         left = r.trip_remaining[3].astype(F32) / F32(self.total_cycles)
         return (r.trips.astype(F32) + jnp.where(r.trips == 4, left, F32(0)))[None]
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1] (:mod:`urwpg_jax.rules.shaping`): (trips + the current trip's progress) / 4,
+        the trip's being 0.8 x the ball's closeness to the zone it must reach (the right one in trips 1 and 3,
+        the left one in 2 and 4) + 0.2 x the nearer fish's approach to the ball."""
+        scale = shaping.diagonal(self.field)
+        trips = state.rules.trips
+        zone = jnp.stack([jnp.where(trips % 2 == 0, F32(self.zone_x() / 2), F32(-self.zone_x() / 2)), F32(0)])
+        ball = state.balls.pos[0]
+        near = jnp.max(shaping.closeness(state.fish.pos, ball, scale))
+        return shaping.staged(trips, shaping.blend(shaping.closeness(ball, zone, scale), near), 4)[None]
 
     def scene(self) -> dict[str, Any]:
         s = super().scene()

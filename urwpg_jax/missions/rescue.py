@@ -51,6 +51,7 @@ import numpy as np
 from ..collisions import Obstacles, RectSpec, detect_fish_ball
 from ..match_state import MatchState
 from ..params import FIELD_4500_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import PI_F, box_contains, left_slot, message_box, reset_locomotion, select
 from ..state import F32, I32
 from .ball_race import place_halves
@@ -183,6 +184,20 @@ class Rescue(Mission):
                             theta=fish.theta.at[parked].set(F32(0)), v=fish.v.at[parked].set(F32(0)),
                             omega=fish.omega.at[parked].set(F32(0)))
         return state.replace(fish=fish)
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(2,) float32 in [-1, 1] per slot (:mod:`urwpg_jax.rules.shaping`): for the team rescuing in this
+        half, 0.8 x the balls' closeness to the rescue zone's centre (a rescued ball counts 1) + 0.2 x its
+        fish's approach to the balls not yet rescued; the blocking team gets the negative."""
+        scale = shaping.diagonal(self.field)
+        team = left_slot(state)
+        x0, x1, z0, z1 = ZONE
+        done = state.rules.rescued[team] > 0
+        c = jnp.where(done, F32(1), shaping.closeness(state.balls.pos, jnp.asarray([(x0 + x1) / 2, (z0 + z1) / 2],
+                                                                                   F32), scale))
+        fish = state.fish.pos.reshape(2, self.fish_per_team, 2)[team]
+        value = shaping.blend(jnp.mean(c), shaping.approach(fish, state.balls.pos, ~done, scale))
+        return jnp.where(jnp.arange(2) == team, value, -value).astype(F32)
 
     def winner(self, state: MatchState) -> jax.Array:
         """() int32 the slot ahead (the winner once ``done``), -1 when level: the scores, then the original's

@@ -41,6 +41,7 @@ import numpy as np
 from ..collisions import Obstacles, RectSpec
 from ..match_state import MatchState
 from ..params import FIELD_4500_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import message_box
 from ..state import F32, I32
 from .base import Mission
@@ -196,6 +197,32 @@ class Snooker(Mission):
         cleared = rules.flag == 0
         s = message_box(s, cleared | (s.remaining_cycles <= 0))
         return s.replace(done=s.done | cleared)
+
+    def pocket_centres(self) -> np.ndarray:
+        """(6, 2) float32 [mm] the middle of each pocket's mouth (:meth:`holes`), for :meth:`progress`."""
+        h = self.holes()
+        xs = ((h["left_xl"] + h["left_xr"]) / 2, 0.0, (h["right_xl"] + h["right_xr"]) / 2)
+        return np.array([[x, z] for z in (h["top_z"], h["bottom_z"]) for x in xs], np.float32)
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(1,) float32 in [0, 1] (:mod:`urwpg_jax.rules.shaping`): 0.8 x the closeness to its nearest pocket
+        of the best-placed ball that may be potted next (a red first and after a colour, a colour after a red
+        while reds are left, then the colours in order) + 0.2 x the fish's approach to those balls; 1 once
+        the table is cleared."""
+        scale = shaping.diagonal(self.field)
+        rl = state.rules
+        ids = jnp.arange(self.num_balls, dtype=I32)
+        on_table = ((rl.flag >> ids) & 1) > 0
+        red = ids <= 5
+        reds_left = (rl.flag & RED_BITS) > 0
+        colour_due = reds_left & (rl.last >= 0) & (rl.last <= 5)
+        lowest = ids == jnp.argmax(on_table)
+        nxt = on_table & jnp.where(reds_left, jnp.where(colour_due, ~red, red), lowest)
+        pockets = jnp.asarray(self.pocket_centres())
+        c = jnp.max(shaping.closeness(state.balls.pos[:, None, :], pockets[None], scale), axis=1)  # (10,)
+        best = jnp.max(jnp.where(nxt, c, F32(0)))
+        value = shaping.blend(best, shaping.approach(state.fish.pos, state.balls.pos, nxt, scale))
+        return jnp.where(rl.flag == 0, F32(1), value)[None]
 
     # ------------------------------------------------------------------------------------ what others read
     def mission_variables(self, state: MatchState) -> dict[str, str]:

@@ -69,6 +69,7 @@ from ..fish import set_decisions as clamp_decisions
 from ..match_state import MatchState
 from ..ops import where
 from ..params import FIELD_4500_NO_GOALS, FieldGeometry
+from ..rules import shaping
 from ..rules.common import PI_F, fish_is_left, fish_j, message_box, reset_locomotion, team_of
 from ..state import F32, I32, FishState
 from .base import Mission
@@ -248,6 +249,18 @@ class MatchTransfer(Mission):
         s, t = state.scores, state.rules.catch_ms
         by_time = where(t[0] < t[1], 0, where(t[0] > t[1], 1, -1))
         return where(s[0] > s[1], 0, where(s[1] > s[0], 1, by_time)).astype(I32)
+
+    def progress(self, state: MatchState) -> jax.Array:
+        """(2,) float32 in [-1, 1] per slot (:mod:`urwpg_jax.rules.shaping`): the hunter's closeness to the
+        nearest prey not yet caught, for the hunting slot, and its negative for the hunted one."""
+        scale = shaping.diagonal(self.field)
+        f = self.fish_per_team
+        hunter_slot = where(state.exchanged, 1, 0).astype(I32)
+        pos = state.fish.pos.reshape(2, f, 2)
+        prey = pos[1 - hunter_slot, 1:]
+        open_ = state.rules.caught[1 - hunter_slot] == 0
+        value = shaping.approach(pos[hunter_slot, :1], prey, open_, scale)
+        return jnp.where(jnp.arange(2) == hunter_slot, value, -value).astype(F32)
 
     def measure(self, state: MatchState) -> jax.Array:
         """(2,) float32 catches per slot, + 0.5 x the fraction of a half left at the last catch."""
