@@ -169,6 +169,19 @@ def test_feature_signature__per_mission_sizes():
     }
 
 
+def test_feature_signature__every_mission_traces_its_features():
+    """Every mission's features trace (obstacle missions build their scene's points from concrete values
+    inside the trace): one anchor per target, and the sizes the signature records are the mission's."""
+    for n in urwpg_jax.missions.names():
+        m = urwpg_jax.make(n)
+        sig = feature_signature(m)
+        assert sig["names"] and sig["anchors"] >= 1, n
+        assert (sig["fish_per_team"], sig["num_balls"], sig["num_teams"]) == (m.fish_per_team, m.num_balls,
+                                                                               m.num_teams), n
+        if m.obstacles is not None:
+            assert sig["anchors"] >= m.obstacles.rect.shape[0], n  # each obstacle is a target
+
+
 # ------------------------------------------------------------------------------------------ families
 def test_steer__turns_towards_the_target_with_cosine_thresholds():
     """Facing +x: a target straight ahead is TCode 7 at the given VCode; 15 degrees to the right (+z) is a

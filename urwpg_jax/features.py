@@ -114,16 +114,14 @@ def _ego(pos: jax.Array, head: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
     return dx * hx + dz * hz, dz * hx - dx * hz, jnp.sqrt(dx * dx + dz * dz)
 
 
-def default_targets(mission: Any, obs: Observation) -> jax.Array:
-    """(K, 2) float32 [mm] world points of interest from the mission's static scene: the mouths of the goal
-    the team attacks and of its own goal when the pool has goal blocks, then the centres of the scene's zones
-    (polygon centroids or circle centres), then the round and rectangular obstacles' centres."""
-    scene = mission.scene()
-    pts: list[Any] = []
-    if scene["field"].get("goal_blocks"):
-        lx = F32(mission.field.length_x / 2)
-        side = frame_sign(obs)
-        pts += [jnp.stack([side * lx, F32(0)]), jnp.stack([-side * lx, F32(0)])]
+def scene_points(mission: Any) -> tuple[bool, np.ndarray]:
+    """(whether the pool has goal blocks, (K, 2) float32 [mm] the scene's static points of interest): the
+    centres of its zones (polygon centroids or circle centres), then of the round and rectangular obstacles.
+
+    The scene is built from concrete values even when called while tracing (a policy's features are traced in
+    every rollout; the obstacles' vertices are computed with jnp), so it is plain numpy here."""
+    with jax.ensure_compile_time_eval():
+        scene = mission.scene()
     static: list[list[float]] = []
     for z in scene.get("zones", []):
         if "center" in z:
@@ -134,6 +132,18 @@ def default_targets(mission: Any, obs: Observation) -> jax.Array:
     static += [
         np.asarray(o["vertices"], np.float64).mean(0).tolist() for o in scene.get("rect_obstacles", [])
     ]
+    return bool(scene["field"].get("goal_blocks")), np.asarray(static, np.float32).reshape(-1, 2)
+
+
+def default_targets(mission: Any, obs: Observation) -> jax.Array:
+    """(K, 2) float32 [mm] world points of interest from the mission's static scene: the mouths of the goal
+    the team attacks and of its own goal when the pool has goal blocks, then :func:`scene_points`."""
+    goals, static = scene_points(mission)
+    pts: list[Any] = []
+    if goals:
+        lx = F32(mission.field.length_x / 2)
+        side = frame_sign(obs)
+        pts += [jnp.stack([side * lx, F32(0)]), jnp.stack([-side * lx, F32(0)])]
     pts += [jnp.asarray(p, F32) for p in static]
     return jnp.stack(pts) if pts else jnp.zeros((0, 2), F32)
 
