@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 import pathlib
 
-import urwpg_jax  # noqa: F401  (XLA flags before jax)
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import urwpg_jax  # noqa: F401  (XLA flags before jax)
 from urwpg_jax import ball as BA
 from urwpg_jax import collisions as C
 from urwpg_jax import fish as FI
@@ -346,7 +345,7 @@ def test_resolve_batch__equals_resolve_match_by_match() -> None:
 
     Reuses the batch-40 program of the recorded-cycle test (no new compile): batch element i of the mixed
     batch must equal a batch made of 40 copies of match i, so no batch element leaks into another. (The
-    unbatched program is checked against the original by the URWPG_SLOW replay below.)
+    unbatched program is checked against the original by the slow-tier replay below.)
     """
     cs = _cases("match3v3_crowd_600")
     args = (cs["fish"], cs["balls"], cs["dec"], cs["order"])
@@ -541,7 +540,7 @@ def test_resolve__coincident_centres_give_no_nan() -> None:
 # --------------------------------------------------------------------------------------------------------
 # Long open-loop replay (slow)
 # --------------------------------------------------------------------------------------------------------
-@pytest.mark.skipif(not os.environ.get("URWPG_SLOW"), reason="compiles the whole pass (~2 min); URWPG_SLOW=1")
+@pytest.mark.slow  # compiles the whole pass (~2 min)
 def test_resolve__replays_demo_match_open_loop_until_the_exchange() -> None:
     """Open-loop replay of match3v3_demo_600 from its start: fish, ball and flags exact for cycles 1..299."""
     from urwpg_jax import shapes as SH

@@ -3,12 +3,11 @@
 The reference compiles for ~1.5 min (its vmapped jit even crashes XLA's compiler), so it is jitted once per
 match shape for ONE match and run match by match; the fast pass runs batched (~30-50 s compile on the loaded
 2-core machine). Both are compiled once for the module, so the crowded 3v3 comparisons run by default; the
-other variants (more compiles) need URWPG_SLOW=1.
+other variants (more compiles) are in the slow tier (`-m slow`).
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
@@ -22,7 +21,7 @@ from urwpg_jax import collisions_fast as CF
 from urwpg_jax.params import FIELD_4500, Params
 from urwpg_jax.state import BallState, FishState
 
-SLOW = pytest.mark.skipif(not os.environ.get("URWPG_SLOW"), reason="reference compile ~2 min; URWPG_SLOW=1")
+SLOW = pytest.mark.slow  # each compiles the reference pass (~2 min)
 P = Params.default(pose_noise=False, obs_noise=False)
 
 

@@ -3,13 +3,12 @@
 The Match tests use the 3v3 mission with the collision pass switched off (``engine.no_collisions``): what is
 tested here is the adapter (decision timing, teamId and half-court mapping, the views, faults), and the pass
 only changes positions. Compiling the full collision pass takes minutes on this machine; the full-physics
-golden comparison is ``test_match__template_demo_reproduces_golden_positions``, run with ``URWPG_SLOW=1``.
+golden comparison is ``test_match__template_demo_reproduces_golden_positions``, in the slow tier (``-m slow``).
 """
 
 from __future__ import annotations
 
 import math
-import os
 import textwrap
 import warnings
 from pathlib import Path
@@ -432,12 +431,11 @@ def test_match__unusable_decisions_raise_strategy_error(sim: Any, kind: str, pro
     assert m.cycle == 4 and (m.record()[1].decisions[3, 1] == 9).all()
 
 
+@pytest.mark.slow  # compiles the full collision pass (minutes)
 def test_match__template_demo_reproduces_golden_positions() -> None:
     """With the full physics and no noise, the template match reproduces the recorded poses for 600 cycles."""
     from urwpg_jax.reference import Match
 
-    if not os.environ.get("URWPG_SLOW"):
-        pytest.skip("compiles the full collision pass (minutes); set URWPG_SLOW=1 to run")
     m = Match("match3v3", [TEMPLATES / "strategy3v3.py"] * 2, noise=False, total_seconds=60)
     _, traj = m.run(600)
     trace = load("match3v3_demo_600")["trace"]

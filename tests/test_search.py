@@ -223,9 +223,7 @@ def test_gain_space__roundtrip_fixed_and_integer_gains(tmp_path) -> None:
         sp.from_dict({"k": 1})
 
 
-@pytest.mark.skipif(
-    os.environ.get("URWPG_SLOW") != "1", reason="compiles a real 3v3 rollout (minutes on CPU)"
-)
+@pytest.mark.slow  # compiles a real 3v3 rollout (minutes on CPU)
 def test_tune_and_tournament_cli__real_matches_end_to_end(tmp_path) -> None:
     """`urwpg tune` on short real matches writes a resumable folder whose mean.json plays in a tournament."""
     from urwpg_jax.cli import main

@@ -1,5 +1,5 @@
 """``urwpg train`` on the real simulator: the generation evaluator against direct rollouts, a one-team run,
-the learned policy in the reference adapter (compat), and (URWPG_SLOW=1) the command end to end with a
+the learned policy in the reference adapter (compat), and (slow tier) the command end to end with a
 tournament."""
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ def test_learned_policy_file__plays_identically_in_the_reference_adapter(tmp_pat
         assert rep.identical, (family, rep.difference)
 
 
-@pytest.mark.skipif(os.environ.get("URWPG_SLOW") != "1", reason="compiles real 1v1 rollouts (minutes on CPU)")
+@pytest.mark.slow  # compiles real 1v1 rollouts (minutes on CPU)
 def test_train_cli__resumes_and_its_policy_plays_a_tournament(tmp_path):
     """`urwpg train` writes a resumable folder whose policy.npz plays in `urwpg tournament`."""
     from urwpg_jax.cli import main
