@@ -1,4 +1,5 @@
-"""The official sample strategies of 生存挑战, 花样游泳, 协作过孔 and 水中搬运 are the bare template: their
+"""The official sample strategies of 生存挑战, 花样游泳, 协作过孔, 水中搬运, 带球接力, 水球斯诺克, 抢球博弈 (and
+the 抢球大作战 backup template) are the bare template: their
 ``GetDecision`` allocates ``new Decision[FishCntPerTeam]`` once and returns it unfilled, so every fish gets the
 C# struct default V0/T0 every cycle (no speed, the sharpest left turn code). This builds the batch policy and
 the ``IStrategy`` twin of such a template for one team name.

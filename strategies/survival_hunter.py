@@ -25,6 +25,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.observe import Observation
 from urwpg_jax.params import FIELD_4500_NO_GOALS, FieldGeometry
 from urwpg_jax.policy import Policy
@@ -125,7 +126,7 @@ def _make(field: FieldGeometry) -> Policy:
         # hunter: nearest free prey, led by its velocity
         prey = opp[1:]
         ov, od = obs.opp.v[1:], obs.opp.vdir[1:]
-        vel = jnp.stack([ov * jnp.cos(od), ov * jnp.sin(od)], -1)
+        vel = jnp.stack([ov * pm.cos(od), ov * pm.sin(od)], -1)  # portable: the C# export's trig
         free = ~opp_caught & (prey[:, 1] < F32(PARKED_Z))
         d = _len(prey - pos[0])
         k = jnp.argmin(jnp.where(free, d, F32(jnp.inf)))

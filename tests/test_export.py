@@ -5,7 +5,7 @@ against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 c
 exchange at cycle 150 included), noise on and off: decisions and every state field must agree every cycle.
 Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable water-polo strategy
 plays with and without noise on both halves; the one-team baselines (obstacle_racer, relay_runner) play one
-setting each.
+setting each, and 生存挑战's survival_hunter plays itself with noise.
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ def test_export_defaults_differ_from_a_tuned_file_and_5v5_has_its_zones() -> Non
     ("no_such_strategy", "match3v3", "cannot export strategy spec 'no_such_strategy' for mission match3v3"),
     ("demo_3v3", "match1v1", "does not play match1v1"),
     ("striker", "ball_race", "does not play ball_race"),
-    ("demo_ball_race", "ball_race", "has no C# export yet"),
+    ("synchro_formation", "synchronised_swimming", "has no C# export yet"),
     ("mlp", "survival", "does not cover survival"),
     ("", "match3v3", "empty"),
     ("strategies/csharp/demo_3v3.cs", "match3v3", "already a C# strategy"),
@@ -145,7 +145,12 @@ def test_exports_compile_as_csharp3_against_the_original_assemblies_only(tmp_pat
     fdir = facade_dir()
     refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
     specs = [("striker", "match5v5"), (f"striker@{TUNED}", "match3v3"), ("demo_1v1", "match1v1"),
-             (policy_files["mlp:match3v3"], "match3v3"), (policy_files["mlp-pose:match1v1"], "match1v1")]
+             (policy_files["mlp:match3v3"], "match3v3"), (policy_files["mlp-pose:match1v1"], "match1v1"),
+             ("survival_hunter", "survival"), ("obstacle_racer", "obstacle_race"), ("relay_runner", "relay")]
+    import strategies
+    from strategies.export import TEMPLATE_DEMOS
+
+    specs += [(name, strategies.entry(name).missions[0]) for name in TEMPLATE_DEMOS]
     for k, (spec, mission) in enumerate(specs):
         src = write_strategy(spec, mission, tmp_path / f"s{k}.cs")
         out = subprocess.run([shutil.which("mcs") or "mcs", "-langversion:3", "-target:library",
@@ -168,6 +173,10 @@ PAIRS = [
     # mission setting on a loaded 2-core machine, so one setting each (the pusher code they share plays both)
     ("obstacle_race", "obstacle_racer", None, False),
     ("relay", "relay_runner", None, True),
+    # 生存挑战: both slots the exported hunter (each attacks one half), bit for bit with noise
+    ("survival", "survival_hunter", "survival_hunter", True),
+    # the bare-template samples (one C# file for all of them): 抢球博弈's, against itself
+    ("rainbow_ball_race", "demo_rainbow_ball_race", "demo_rainbow_ball_race", False),
 ]
 
 

@@ -23,16 +23,22 @@ from typing import Any
 
 HERE = Path(__file__).resolve().parent
 
+# the official samples that are the bare template (strategies._empty_template), exported by ``demos``
+TEMPLATE_DEMOS = ("demo_ball_moving", "demo_ball_race", "demo_channel_push", "demo_rainbow_ball_race",
+                  "demo_relay", "demo_snooker", "demo_survival", "demo_synchronised_swimming")
+
 # strategy name -> module of this package holding its ``export`` (imported when needed)
 _EXPORTERS: dict[str, str] = {
     "striker": "striker",
     "demo_1v1": "demos",
     "demo_3v3": "demos",
     "demo_5v5": "demos",
+    **{name: "demos" for name in TEMPLATE_DEMOS},
     "mlp": "learned",
     "mlp-pose": "learned",
     "obstacle_racer": "pushers",
     "relay_runner": "pushers",
+    "survival_hunter": "survival_hunter",
 }
 
 
@@ -89,4 +95,4 @@ def csharp_source(name: str, mission: Any, params: Any = None, origin: str | Non
     return fn(name, mission, params, origin)
 
 
-__all__ = ["csharp_source", "exportable", "fill", "precheck", "template"]
+__all__ = ["TEMPLATE_DEMOS", "csharp_source", "exportable", "fill", "precheck", "template"]
