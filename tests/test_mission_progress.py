@@ -25,7 +25,6 @@ def test_ball_moving__progress_rises_as_balls_near_their_holes():
     p_on, p_far, p_sw, p0 = (float(m.progress(x)[0]) for x in (on, far, swapped, s))
     assert p_on == 1.0
     assert 0.0 <= p_far < p_on and p_sw < p_on
-    diag = np.hypot(3000.0, 2000.0)
     assert p0 < p_on
     balls = np.asarray(s.balls.pos)
     fish = np.asarray(s.fish.pos)

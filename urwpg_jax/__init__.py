@@ -8,4 +8,4 @@ from . import _xla_setup  # noqa: F401  (must run before JAX starts)
 
 __version__ = "0.1.0"
 
-from .missions import make  # noqa: E402  (after _xla_setup)
+from .missions import make  # noqa: E402, F401  (after _xla_setup; the package API)

@@ -173,7 +173,6 @@ def fish_points(px: jax.Array, pz: jax.Array, o: dict[str, jax.Array]) -> dict[s
     Returns: dict of (x, z) float32 pairs: the polygon vertices (``p1``, ``ahead``, ...), ``root``, ``body``,
       ``tail`` (circle centres), in the original's operation order.
     """
-    hs, hc = o["hs"], o["hc"]
     p: dict[str, Pt] = {}
     p2x, p2z = px + o["blhc"], pz + o["blhs"]
     p["p1"] = (p2x + o["bwhs"], p2z - o["bwhc"])
