@@ -56,6 +56,7 @@ def multi_policy(policies: tuple[Any, ...]) -> Any:
         decide=decide,
         init_state=init_state,
         default_params=(jnp.int32(0), tuple(p.default_params for p in policies)),
+        members=tuple(policies),
     )
 
 

@@ -34,12 +34,16 @@ class Policy:
       decide: the pure decision function (see module docstring).
       init_state: ``fish_per_team -> policy_state`` at kick-off (a pytree of arrays with fixed shapes).
       default_params: the policy's default parameter pytree (arrays; ``()`` when it has none).
+      members: for a policy that plays one of several policies per match (``search.evaluate.multi_policy``:
+        params ``(idx, (params_0, ...))``, state the tuple of the members' states), the members; rollouts
+        then run each member's own program on the matches that pick it (:mod:`urwpg_jax.programs`).
     """
 
     name: str
     decide: DecideFn
     init_state: Callable[[int], Any] = _no_state
     default_params: Any = ()
+    members: tuple[Policy, ...] | None = None
 
     def __hash__(self) -> int:  # identity hash: policies are static arguments of jitted rollouts
         return id(self)

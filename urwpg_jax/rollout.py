@@ -34,6 +34,9 @@ from .policy import Policy
 from .state import I32
 
 DEFAULT_GOAL_CAPACITY = 32
+# Closed-loop rollouts without a trajectory run as separately compiled programs (urwpg_jax.programs); False:
+# everything as one scan program per (policies, B, T), as before (kept for record=True and open-loop replay).
+SPLIT_PROGRAMS = True
 
 
 @jax.tree_util.register_dataclass
@@ -229,8 +232,16 @@ class _Rollout:
         key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
         hit = self._compiled.get(key)
         if hit is None:
+            import time
+
+            from .programs import COMPILE_LOG
+
+            t0 = time.perf_counter()
             with _gspmd() if self._multi else contextlib.nullcontext():
                 hit = self._fn.lower(*args).compile()
+            COMPILE_LOG.append({"program": "rollout", "seconds": time.perf_counter() - t0, "mission": "",
+                                "shard": int(leaves[0].shape[0]) if leaves else 0,
+                                "devices": len(leaves[0].sharding.device_set) if self._multi else 1})
             self._compiled[key] = hit
         return hit
 
@@ -358,6 +369,17 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
         batched = (False,) * nt if policy_params_batched is None else tuple(bool(x) for x in policy_params_batched)
         if len(batched) != nt:
             raise ValueError(f"rollout: policy_params_batched has {len(batched)} entries; give one per slot ({nt})")
+    if not open_loop and not record and SPLIT_PROGRAMS:
+        # closed loop without a trajectory: physics, policies and bookkeeping as separate programs, so a new
+        # strategy pair, batch size or match length reuses the mission's compiled physics (urwpg_jax.programs)
+        from . import programs
+
+        split_devices(b, devices)  # refuses more devices than JAX has
+        n_dev = len(jax.local_devices()) if devices is None else int(devices)
+        s, w, gc, gs, fouls, done, final, traj, measure, prog = programs.run(
+            mission, pols, pp, batched, keys, t, initial_decisions, goal_capacity, n_dev, bool(progress))
+        return RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done,
+                             final=final, trajectory=None, measure=measure, progress=prog)
     n_dev = split_devices(b, devices)
     fn, shardings = _compiled(mission, pols, t, record, initial_decisions, goal_capacity, batched,
                               open_loop, n_dev, bool(progress))

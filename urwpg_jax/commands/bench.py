@@ -8,8 +8,11 @@ rules are exercised. One-team missions have one slot. ``--mission all`` measures
 in one run and adds a table of fish-steps/s per mission next to match3v3's (``vs 3v3``). The batch is split across the host's CPU devices (``--devices``): XLA
 is asked for that many host devices before JAX starts, and each runs its share under ``shard_map``.
 
-* ``compile_seconds``: trace + lower + XLA compile of the rollout (once per B); for the reference row, its
-  first cycle (the adapter's one-off JIT of its per-cycle function).
+* ``compile_seconds``: trace + lower + XLA compile of what this B needed (``compile_seconds_per_program``:
+  ``init``, ``physics``, ``policy:NAME`` each, ``finish``; :mod:`urwpg_jax.programs`), plus one cycle; a B
+  whose shard size an earlier B already compiled needs nothing. ``--one-program`` also times the whole rollout
+  as one scan program (kind ``jax:one``, compiled per strategies, B and T, as before issue 19). For the
+  reference row, its first cycle (the adapter's one-off JIT of its per-cycle function).
 * ``match_steps_per_second`` = B * T / run time (median of ``--repeats`` runs after compiling);
   ``fish_steps_per_second`` = that times the fish per match.
 * ``realtime_factor``: match-steps per second / the original's 10 cycles per second (``1000 / MsPerCycle``):
@@ -107,6 +110,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--viewer-cycles", type=int, default=6000,
                    help="cycles of the --viewer match (6000 = 10 min)")
+    p.add_argument(
+        "--one-program",
+        action="store_true",
+        help="also time, at each batch size, the rollout compiled as one scan program per (strategies, B, T) "
+        "(the design before separately compiled physics and policies; kind jax:one), for a before/after in "
+        "one run",
+    )
     p.add_argument(
         "--breakdown",
         action="store_true",
@@ -294,30 +304,57 @@ def measure_batch(
     devices: int,
     repeats: int = 3,
     seed: int = 0,
+    one_program: bool = False,
 ) -> dict[str, Any]:
-    """Compile once and time ``repeats`` rollouts of ``batch`` matches x ``cycles`` cycles."""
+    """Compile once and time ``repeats`` rollouts of ``batch`` matches x ``cycles`` cycles.
+
+    The rollout is what :func:`urwpg_jax.rollout.rollout` runs: separately compiled programs
+    (:mod:`urwpg_jax.programs`; ``compile_seconds_per_program`` says what this batch size compiled, nothing
+    for a program an earlier batch size of the same shard size already built), or with ``one_program`` the
+    whole rollout as one scan program per (strategies, B, T) (the design before issue 19; kind ``jax:one``).
+    """
     import jax
+
+    from .. import programs
+    from ..rollout import compiled_rollout, split_devices
 
     if batch % devices:
         raise ValueError(
             f"--batch {batch} is not a multiple of --devices {devices}; use e.g. "
             f"{-(-batch // devices) * devices}"
         )
-    from ..rollout import compiled_rollout, split_devices
-
     split_devices(batch, devices)  # refuses more devices than JAX has
-    fn, shardings = compiled_rollout(mission, policies, cycles, devices)
-    args = (jax.random.split(jax.random.PRNGKey(seed), batch), *(p.default_params for p in policies))
-    if shardings is not None:
-        args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings))
-    t0 = time.perf_counter()
-    compiled = fn.compile(*args)
-    compile_s = time.perf_counter() - t0
+    keys = jax.random.split(jax.random.PRNGKey(seed), batch)
+    params = tuple(p.default_params for p in policies)
+    per_program: dict[str, float] = {}
+    if one_program:
+        fn, shardings = compiled_rollout(mission, policies, cycles, devices)
+        args = (keys, *params)
+        if shardings is not None:
+            args = tuple(jax.device_put(a, sh) for a, sh in zip(args, shardings, strict=True))
+        t0 = time.perf_counter()
+        compiled = fn.compile(*args)
+        compile_s = time.perf_counter() - t0
+        per_program["rollout"] = compile_s
+
+        def play() -> Any:
+            return compiled(*args)
+    else:
+        batched = (False,) * len(policies)
+        t0 = time.perf_counter()
+        logged = programs.warm(mission, policies, params, batched, keys, devices, reuse_shards=False)
+        compile_s = time.perf_counter() - t0  # trace + lower + compile of every program, and one cycle
+        per_program = {k: v for k, v in programs.compile_summary(logged).items() if k != "total"}
+        compiled = None
+
+        def play() -> Any:
+            return programs.run(mission, policies, params, batched, keys, cycles, devices=devices,
+                                reuse_shards=False)
     times = []
     cpu0, wall0 = _cpu_seconds(), time.perf_counter()
     for _ in range(max(1, repeats)):
         t = time.perf_counter()
-        out = compiled(*args)
+        out = play()
         scores, done = out[0], out[5]
         jax.block_until_ready((scores, done))
         times.append(time.perf_counter() - t)
@@ -325,13 +362,20 @@ def measure_batch(
     run_s = statistics.median(times)
     n_fish = mission.num_teams * mission.fish_per_team
     msps = batch * cycles / run_s
-    peak = _peak_bytes(compiled)
+    if compiled is None:  # the largest program of the shard (the physics: the state in and out, temporaries)
+        shard, _ = programs.shard_plan(batch, devices)
+        sizes = [_peak_bytes(c) for c in programs.executables(mission, shard, devices)]
+        sizes = [x for x in sizes if x]
+        peak = max(sizes) * batch / shard if sizes else None
+    else:
+        peak = _peak_bytes(compiled)
     return {
-        "kind": "jax",
+        "kind": "jax:one" if one_program else "jax",
         "batch": batch,
         "cycles": cycles,
         "devices": devices,
         "compile_seconds": compile_s,
+        "compile_seconds_per_program": per_program,
         "run_seconds": run_s,
         "match_steps_per_second": msps,
         "fish_steps_per_second": msps * n_fish,
@@ -804,14 +848,17 @@ def _run_mission(args: argparse.Namespace, name: str, n_dev: int, given: list[st
     if args.reference_cycles > 0:
         ref = measure_reference(mission, slots, args.reference_cycles, args.seed)
     for b in args.batch:
-        rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed)
-        print(
-            f"  {name} B={b}: compile {rec['compile_seconds']:.1f} s, "
-            f"{rec['fish_steps_per_second']:,.0f} fish-steps/s",
-            file=sys.stderr,
-            flush=True,
-        )
-        records.append(rec)
+        for one in (False, True) if getattr(args, "one_program", False) else (False,):
+            rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed,
+                                one_program=one)
+            parts = ", ".join(f"{k} {v:.1f}" for k, v in rec["compile_seconds_per_program"].items())
+            print(
+                f"  {name} B={b}{' (one program)' if one else ''}: compile {rec['compile_seconds']:.1f} s "
+                f"({parts or 'nothing new'}), {rec['fish_steps_per_second']:,.0f} fish-steps/s",
+                file=sys.stderr,
+                flush=True,
+            )
+            records.append(rec)
     if args.breakdown:
         records += breakdown(mission, policies, max(args.batch), args.cycles, n_dev, args.repeats, args.seed)
     if getattr(args, "csharp", None):
@@ -864,6 +911,8 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
         argv.append("--quick")
     if args.breakdown:
         argv.append("--breakdown")
+    if getattr(args, "one_program", False):
+        argv.append("--one-program")
     if args.json:
         argv += ["--json", args.json]
     if args.plot:

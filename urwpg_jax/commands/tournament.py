@@ -9,6 +9,7 @@ their results join the same cross table and ratings.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from ._options import add_backend, add_cycle_timeout, add_mission, add_no_noise, add_search_outputs, open_backend
@@ -80,6 +81,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_search_outputs(p, plots="heatmap.png")
 
 
+def compile_line(records: list[dict[str, Any]]) -> str:
+    """The log line of what the matches compiled in this process: seconds per program (``physics`` once per
+    shard size, one ``policy:NAME`` per distinct policy) and the total (:mod:`urwpg_jax.programs`; compiles
+    on Ray workers are theirs, not counted here)."""
+    from ..programs import compile_summary
+
+    if not records:
+        return "compile: nothing new (every program already compiled in this process)"
+    summary = compile_summary(records)
+    total = summary.pop("total")
+    parts = ", ".join(f"{k} {v:.1f} s" for k, v in summary.items())
+    shards = sorted({r["shard"] for r in records if r["program"] == "physics"})
+    return (f"compile: {parts}; total {total:.1f} s over {len(records)} programs"
+            + (f" (shard size {', '.join(map(str, shards))})" if shards else ""))
+
+
 def run(args: argparse.Namespace) -> int:
     with open_backend(args) as backend:  # Ray starts at the first batch of matches
         return _run(args, backend)
@@ -117,6 +134,9 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
             f"tournament: --html-match {bad[0]} does not exist; this tournament plays matches "
             f"0..{n_matches - 1} (rows of matches.csv)"
         )
+    from .. import programs
+
+    n_compiled = len(programs.COMPILE_LOG)
     play_fn = simulator_play_fn(
         mission,
         field_,
@@ -144,6 +164,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
             "noise": not args.no_noise,
         },
     )
+    print(compile_line(programs.compile_log(n_compiled)), file=sys.stderr, flush=True)
     result.save(args.out, plots=not args.no_plots)
     print(result.report(), end="")
     if args.html_match:
@@ -175,6 +196,9 @@ def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: li
     if getattr(args, "anchor", None):
         raise ValueError(f"tournament: --anchor does not apply to {mission.name}, a one-team mission (every "
                          "strategy plays alone on the same seeds)")
+    from .. import programs
+
+    n_compiled = len(programs.COMPILE_LOG)
     play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.total_cycles, seed=args.seed,
                                      chunk=args.chunk or backend.default_chunk(len(field_) * args.seeds),
                                      progress=not args.no_progress, backend=backend)
@@ -182,6 +206,7 @@ def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: li
                          bootstrap=args.bootstrap, level=args.level,
                          settings={"mission": args.mission, "seconds": args.seconds, "seed": args.seed,
                                    "num_cycles": mission.total_cycles, "noise": not args.no_noise})
+    print(compile_line(programs.compile_log(n_compiled)), file=sys.stderr, flush=True)
     result.save(args.out, plots=not args.no_plots)
     print(result.report(), end="")
     print(f"wrote {args.out}/ranking.json, runs.csv, report.txt" + ("" if args.no_plots else ", ranking.png"))

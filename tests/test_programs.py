@@ -1,0 +1,166 @@
+"""Rollouts from separately compiled programs (urwpg_jax/programs.py): the same results as the one-program
+scan, and one physics program per mission and shard size, whatever the strategies and the match length.
+
+The default tier uses a stand-in collision pass (cheap to compile) that still scores goals, with noise on, so
+keys, goal tables, the done mask, padding, batched and mixed policies are all exercised; the real collision
+pass is compared in the slow tier."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import urwpg_jax
+from search.evaluate import multi_policy, play
+from search.loading import Contestant
+from urwpg_jax import programs
+from urwpg_jax import rollout as ro
+from urwpg_jax.policy import Policy, constant_policy
+from urwpg_jax.state import Contacts
+
+
+def _teleporter():  # noqa: ANN202
+    """A fake collision pass: the ball jumps into the right goal while slot 0's fish 0 is on the left half
+    (a new function each call: a mission of its own for the program caches, so tests do not share them)."""
+    def teleport(params, fish, balls, order, obstacles=None, ball_radii=None):  # noqa: ANN001, ANN202
+        go = fish.pos[0, 0] < -300
+        pos = jnp.where(go, jnp.array([[1420.0, 0.0]], jnp.float32), balls.pos)
+        return fish, balls.replace(pos=pos), Contacts.none(fish, 1)
+
+    return teleport
+
+
+def _gear_decide(params, obs, key, state):  # noqa: ANN001, ANN202
+    # the gear depends on the noisy observation, so the keys and the observation path matter
+    turn = jnp.where(obs.own.pos[:, 1] > obs.ball_pos[0, 1], 3, 11).astype(jnp.int32)
+    return jnp.stack([jnp.full_like(turn, params["gear"]), turn], axis=-1), state + 1
+
+
+GEAR = Policy(name="gear", decide=_gear_decide, init_state=lambda f: jnp.zeros((f,), jnp.int32),
+              default_params={"gear": jnp.int32(9)})
+CRUISE = constant_policy(12, 5, name="cruise")
+
+
+def _mission(seconds: int = 6, collide: object = None) -> urwpg_jax.missions.base.Mission:
+    return urwpg_jax.make("match1v1", total_seconds=seconds, collide=collide or _teleporter())
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, *args: object, **kw: object) -> tuple[object, object]:
+    monkeypatch.setattr(ro, "SPLIT_PROGRAMS", True)
+    new = ro.rollout(*args, **kw)
+    monkeypatch.setattr(ro, "SPLIT_PROGRAMS", False)
+    old = ro.rollout(*args, **kw)
+    return new, old
+
+
+def _assert_equal(new: ro.RolloutResult, old: ro.RolloutResult) -> None:
+    assert new.trajectory is None and old.trajectory is None
+    fields = ("scores", "winner", "goal_cycles", "goal_slots", "fouls", "done", "measure", "progress")
+    for f in fields:
+        a, b = getattr(new, f), getattr(old, f)
+        assert (a is None) == (b is None), f
+        if a is not None:
+            assert np.array_equal(np.asarray(a), np.asarray(b)), f
+    for a, b in zip(jax.tree.leaves(new.final), jax.tree.leaves(old.final), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_programs__same_results_as_the_one_program_scan(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Batched params in one slot, a mixed (multi-policy) slot, padding (B=3 in a shard of 4), goals and the
+    final whistle within T, the progress mean, and the first decisions from the initial state: every output
+    equals the scan's."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(7), 3)
+    gears = {"gear": jnp.array([4, 9, 14], jnp.int32)}
+    new, old = _both(monkeypatch, m, (GEAR, CRUISE), (gears, ()), keys, 70,
+                     policy_params_batched=(True, False), progress=True)
+    _assert_equal(new, old)
+    assert np.asarray(new.scores)[:, 0].max() > 0 and np.asarray(new.done).all()  # goals, then the whistle
+    assert (np.asarray(new.goal_cycles) > 0).sum() > 3
+    mp = multi_policy((GEAR, CRUISE))
+    idx = np.array([1, 0, 1], np.int32)
+    pp = (idx, ({"gear": np.array([5, 6, 7], np.int32)}, ()))
+    new, old = _both(monkeypatch, m, (mp, mp), (pp, pp), keys, 40, policy_params_batched=(True, True),
+                     initial_decisions="observe")
+    _assert_equal(new, old)
+
+
+def test_programs__shards_sort_mixed_slots_and_drop_padding(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Above the largest shard the batch is cut into shards, matches sorted by who plays each slot and put
+    back in order; a shard runs only the policies its matches play."""
+    monkeypatch.setattr(programs, "MAX_SHARD_PER_DEVICE", 2)
+    m = _mission()
+    keys = jax.random.split(jax.random.key(3), 5)
+    mp = multi_policy((GEAR, CRUISE))
+    idx = np.array([1, 0, 1, 1, 0], np.int32)
+    pp = (idx, ({"gear": np.array([5, 6, 7, 8, 9], np.int32)}, ()))
+    n0 = len(programs.COMPILE_LOG)
+    new, old = _both(monkeypatch, m, (mp, CRUISE), (pp, ()), keys, 30, policy_params_batched=(True, False))
+    _assert_equal(new, old)
+    assert programs.shard_plan(5, 1) == (2, 3)
+    assert {r["shard"] for r in programs.compile_log(n0) if r["program"] != "rollout"} == {2}
+
+
+def test_programs__one_physics_program_for_every_pair_and_length() -> None:
+    """A 3-entrant round robin compiles one physics program and one program per distinct policy; another
+    pair, another match length (a new mission object) and another batch size in the same shard size
+    compile nothing new."""
+    m = _mission(4)
+    field = [Contestant(label="g3", base="gear", policy=GEAR, params={"gear": jnp.int32(3)}, spec="g3"),
+             Contestant(label="g12", base="gear", policy=GEAR, params={"gear": jnp.int32(12)}, spec="g12"),
+             Contestant(label="cruise", base="cruise", policy=CRUISE, params=(), spec="cruise")]
+    a, b = np.array([0, 1, 0, 2, 1, 2]), np.array([1, 0, 2, 0, 2, 1])  # every pair, both sides
+    keys = np.asarray(jax.random.split(jax.random.PRNGKey(0), 6))
+    n0 = len(programs.COMPILE_LOG)
+    first = play(m, field, a, b, keys, m.total_cycles)
+    built = [r["program"] for r in programs.compile_log(n0)]
+    assert built.count("physics") == 1, built
+    assert sorted(built) == ["finish", "init", "physics", "policy:cruise", "policy:gear"], built
+    n1 = len(programs.COMPILE_LOG)
+    longer = _mission(8, m.collide)  # another match length (a new mission): only its init and finish are new
+    play(longer, field, a, b, keys, longer.total_cycles)
+    assert sorted(r["program"] for r in programs.compile_log(n1)) == ["finish", "init"]
+    n2 = len(programs.COMPILE_LOG)
+    again = play(m, field, a[:5], b[:5], keys[:5], m.total_cycles)  # fewer pairs, B=5: the same shard of 8
+    play(m, field, a[2:4], b[2:4], keys[2:4], 7)  # g3 v cruise only, 7 cycles, B=2 (a shard of 2)
+    assert np.array_equal(again, first[:5])
+    built = programs.compile_log(n2)
+    assert all(r["shard"] == 2 for r in built), built  # nothing for the shard of 8
+    assert sorted(r["program"] for r in built) == ["finish", "init", "physics", "policy:cruise",
+                                                    "policy:gear"]
+
+
+def test_programs__shard_plan() -> None:
+    """Per device the next power of two, at most MAX_SHARD_PER_DEVICE, then several shards."""
+    cap = programs.MAX_SHARD_PER_DEVICE
+    assert programs.shard_plan(1, 1) == (1, 1) and programs.shard_plan(3, 1) == (4, 1)
+    assert programs.shard_plan(1000, 2) == (1024, 1) and programs.shard_plan(1024, 2) == (1024, 1)
+    assert programs.shard_plan(2 * cap + 1, 2) == (2 * cap, 2)
+    assert programs.shard_plan(4096, 2) == (4096, 1)
+    # a shard size already compiled serves a batch it pads to at most twice the fresh size's padding
+    assert programs.choose_shard(192, 1, [128]) == (128, 2)
+    assert programs.choose_shard(1500, 2, [1024]) == (1024, 2)
+    assert programs.choose_shard(300, 2, [1024]) == (1024, 1)
+    assert programs.choose_shard(4, 1, [2048]) == (4, 1)  # too small for that shard: a new one
+    assert programs.choose_shard(3000, 2, [64, 1024]) == (1024, 3)
+
+
+@pytest.mark.slow
+def test_programs__real_physics_and_strategies_equal_the_scan(monkeypatch: pytest.MonkeyPatch) -> None:
+    """match3v3 with the real collision pass, noise, striker against the demo and a mixed slot: bit-identical
+    to the one-program scan."""
+    import strategies
+
+    m = urwpg_jax.make("match3v3", total_seconds=60)
+    s, d = strategies.get("striker", mission=m), strategies.get("demo_3v3", mission=m)
+    keys = jax.random.split(jax.random.key(5), 5)
+    new, old = _both(monkeypatch, m, (s, d), None, keys, 120, progress=True)
+    _assert_equal(new, old)
+    mp = multi_policy((s, d))
+    sub = jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (5, *np.shape(x))),
+                       (s.default_params, d.default_params))
+    pp = (np.array([0, 1, 1, 0, 1], np.int32), sub)
+    new, old = _both(monkeypatch, m, (mp, mp), (pp, pp), keys, 120, policy_params_batched=(True, True))
+    _assert_equal(new, old)

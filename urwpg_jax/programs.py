@@ -1,0 +1,474 @@
+"""Closed-loop rollouts from separately compiled programs, so a mission compiles its physics once.
+
+A rollout of B matches runs as a host loop over cycles of four kinds of jitted program, each compiled once
+per (mission, shard size, devices) and reused by every strategy pair and every match length:
+
+* ``init``: the kick-off states and the per-match key streams;
+* ``physics``: one server cycle of the whole shard (:func:`urwpg_jax.engine.step_batch`), the scoring-event
+  table and the progress sum updated in place;
+* ``policy``: one strategy's decisions for the slots it plays (its own program per policy, so a new
+  opponent compiles only its policy), merged into the decisions in force where the match plays it;
+* ``finish``: scores, winner, measure, fouls and the mean progress from the last state.
+
+The match length is the number of loop iterations, so it is no part of any program. The batch is cut into
+shards of a power-of-two size per device (at most :data:`MAX_SHARD_PER_DEVICE`; several shards above it),
+the last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
+collision narrow phase) and dropped from the results. Every match keeps its own keys, so the results are
+those of the one-program scan (:func:`urwpg_jax.rollout._run_batch`), bit for bit
+(``tests/test_programs.py``).
+
+Why a host loop: a program compiled for (strategy pair, B, T) as one scan paid the whole collision pass's
+compile (most of it) for every new pair, batch and length. Each cycle here costs one dispatch per program
+(tens of microseconds) against milliseconds of work at the batch sizes search plays.
+
+Every compile is recorded in :data:`COMPILE_LOG` (program, seconds), which ``urwpg bench`` and ``urwpg
+tournament`` report.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import engine
+from .match_state import MatchState
+from .observe import observe
+from .policy import Policy
+from .state import I32
+
+MAX_SHARD_PER_DEVICE = 2048  # fish-steps per CPU-second stop growing around here (benchmarks/README.md)
+
+# One entry per compiled program: {"program", "seconds", "mission", "shard", "devices"} (see compile_log()).
+COMPILE_LOG: list[dict[str, Any]] = []
+
+
+def compile_log(since: int = 0) -> list[dict[str, Any]]:
+    """The compiles recorded after the first ``since`` (``len(COMPILE_LOG)`` taken before some work)."""
+    return [dict(r) for r in COMPILE_LOG[since:]]
+
+
+def compile_summary(records: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """Seconds by program name (summed over shard sizes) and ``total``."""
+    out: dict[str, float] = {}
+    for r in records:
+        out[r["program"]] = out.get(r["program"], 0.0) + float(r["seconds"])
+    out["total"] = float(sum(float(r["seconds"]) for r in records))
+    return out
+
+
+def shard_plan(batch: int, devices: int) -> tuple[int, int]:
+    """(matches per shard, shards) for ``batch`` matches on ``devices`` devices: per device the next power of
+    two at or above the device's share, at most :data:`MAX_SHARD_PER_DEVICE` (then several shards)."""
+    per_dev = -(-int(batch) // int(devices))
+    size = 1
+    while size < per_dev and size < MAX_SHARD_PER_DEVICE:
+        size *= 2
+    shard = size * int(devices)
+    return shard, -(-int(batch) // shard)
+
+
+def choose_shard(batch: int, devices: int, compiled: Sequence[int] = ()) -> tuple[int, int]:
+    """(matches per shard, shards) to play ``batch`` matches with: the largest shard size already
+    ``compiled`` that is at least a quarter of :func:`shard_plan`'s fresh size (smaller shards run slower per
+    match) and pads the batch to at most twice the fresh size's total (the padding matches start finished
+    and cost a fraction of a live one); else :func:`shard_plan`. Why: a new shard size compiles the physics
+    again, most of a rollout's compile."""
+    shard, n = shard_plan(batch, devices)
+    for c in sorted(set(compiled), reverse=True):
+        m = -(-int(batch) // c)
+        if 4 * c >= shard and m * c <= 2 * shard * n:
+            return c, m
+    return shard, n
+
+
+# ------------------------------------------------------------------------------------------------ programs
+class _Program:
+    """A jitted function compiled ahead of time once per argument signature, its compile timed and logged."""
+
+    def __init__(self, name: str, fn: Any, mission: Any, shard: int, devices: int) -> None:
+        self.name, self._fn, self.shard, self.devices = name, fn, shard, devices
+        self.mission, self.mission_name = mission, mission.name
+        self._compiled: dict[Any, Any] = {}
+
+    def compile(self, *args: Any) -> Any:
+        leaves, tree = jax.tree_util.tree_flatten(args)
+        key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
+        hit = self._compiled.get(key)
+        if hit is None:
+            from .rollout import _gspmd
+
+            t0 = time.perf_counter()
+            with _gspmd() if self.devices > 1 else contextlib.nullcontext():
+                hit = self._fn.lower(*args).compile()
+            COMPILE_LOG.append({"program": self.name, "seconds": time.perf_counter() - t0,
+                                "mission": self.mission_name, "shard": self.shard, "devices": self.devices})
+            self._compiled[key] = hit
+        return hit
+
+    def __call__(self, *args: Any) -> Any:
+        return self.compile(*args)(*args)
+
+
+_PROGRAMS: dict[Any, _Program] = {}
+_MESHES: dict[int, Any] = {}
+_TWINS: dict[Any, Any] = {}
+
+
+def _value_key(x: Any) -> Any:
+    """A hashable stand-in for a mission field: the value where it hashes, else its pytree structure and
+    leaf bytes (``Params`` holds its tables as arrays), else its identity."""
+    try:
+        hash(x)
+        return x
+    except TypeError:
+        pass
+    try:
+        leaves, tree = jax.tree_util.tree_flatten(x)
+        return (tree, tuple((np.asarray(a).dtype.str, np.shape(a), np.asarray(a).tobytes()) for a in leaves))
+    except Exception:  # noqa: BLE001  (anything else: no sharing)
+        return ("id", id(x))
+
+
+def physics_twin(mission: Any) -> Any:
+    """The mission that keys the physics and policy programs: equal missions (by field values) that differ
+    only in ``total_seconds`` share one. The engine's step reads the match length from the state
+    (``remaining_cycles``, ``total_seconds``), never from the mission, so the programs serve every length;
+    ``init`` and ``finish`` (the measure's time bonus) are keyed on the mission itself."""
+    key = (type(mission),) + tuple((f.name, _value_key(getattr(mission, f.name)))
+                                   for f in dataclasses.fields(mission) if f.name != "total_seconds")
+    twin = _TWINS.get(key)
+    if twin is None:
+        twin = _TWINS[key] = mission
+    return twin
+
+
+def _mesh(devices: int) -> Any:
+    if devices not in _MESHES:
+        from jax.sharding import Mesh
+
+        _MESHES[devices] = Mesh(np.array(jax.local_devices()[:devices]), ("batch",))
+    return _MESHES[devices]
+
+
+def _spec(batched: bool | tuple[bool, ...]) -> Any:
+    """The shard_map spec of an argument (a tuple of flags: one spec per element, e.g. per-slot params)."""
+    from jax.sharding import PartitionSpec as P
+
+    if isinstance(batched, tuple):
+        return tuple(_spec(b) for b in batched)
+    return P("batch") if batched else P()
+
+
+def _program(key: Any, name: str, fn: Any, mission: Any, shard: int, devices: int,
+             in_batched: tuple[bool | tuple[bool, ...], ...], donate: tuple[int, ...] = ()) -> _Program:
+    """The cached program for ``key``: ``fn`` jitted, under ``shard_map`` over ``devices`` devices when more
+    than one (arguments split on their leading axis where ``in_batched``, else replicated; outputs split)."""
+    hit = _PROGRAMS.get(key)
+    if hit is None:
+        if devices == 1:
+            jitted = jax.jit(fn, donate_argnums=donate)
+        else:
+            from jax.sharding import PartitionSpec as P
+
+            specs = tuple(_spec(b) for b in in_batched)
+            # check_vma=False: the loops start from replicated constants that become per-match values
+            jitted = jax.jit(jax.shard_map(fn, mesh=_mesh(devices), in_specs=specs, out_specs=P("batch"),
+                                           check_vma=False), donate_argnums=donate)
+        hit = _PROGRAMS[key] = _Program(name, jitted, mission, shard, devices)
+    return hit
+
+
+def _init_program(mission: Any, shard: int, devices: int) -> _Program:
+    f, nt = mission.fish_per_team, mission.num_teams
+
+    def init(keys: jax.Array, pad: jax.Array) -> Any:
+        split3 = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+        state0 = jax.vmap(mission.init)(split3[:, 0])
+        state0 = state0.replace(done=state0.done | pad)  # padding: finished from the start
+        b = keys.shape[0]
+        rest = jnp.tile(jnp.array([0, 7], I32), (b, nt, f, 1))
+        return state0, split3[:, 1], split3[:, 2], rest, jnp.zeros((b,), I32)
+
+    return _program(("init", mission, shard, devices), "init", init, mission, shard, devices, (True, True))
+
+
+def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _Program:
+    nt = mission.num_teams
+
+    def physics(state: MatchState, d: jax.Array, k_run: jax.Array, t: jax.Array, goal_cycles: jax.Array,
+                goal_slots: jax.Array, n_goals: jax.Array, acc: jax.Array) -> Any:
+        # the cycle's key: split(k_run, T)[t], which is fold_in(k_run, t) for any T (threefry, partitionable)
+        k = jax.vmap(jax.random.fold_in)(k_run, t)
+        kk = jax.vmap(jax.random.split)(k)
+        new = engine.step_batch(mission, kk[:, 0], state, d)
+        # scoring events in (cycle, slot) order, as rollout._goal_table orders them
+        rows = jnp.arange(goal_cycles.shape[0])
+        for s in range(nt):
+            rose = new.scores[:, s] > state.scores[:, s]
+            at = jnp.where(rose, n_goals, capacity)  # past the end: dropped
+            goal_cycles = goal_cycles.at[rows, at].set(t + 1, mode="drop")
+            goal_slots = goal_slots.at[rows, at].set(jnp.int32(s), mode="drop")
+            n_goals = n_goals + rose.astype(I32)
+        acc = acc + jax.vmap(mission.progress)(new)
+        return new, kk[:, 1], t + 1, goal_cycles, goal_slots, n_goals, acc
+
+    # the state and the bookkeeping are updated in place (donated); the decisions stay for the policies
+    return _program(("physics", mission, shard, devices, capacity), "physics", physics, mission, shard,
+                    devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
+
+
+def _finish_program(mission: Any, shard: int, devices: int) -> _Program:
+    nt = mission.num_teams
+
+    def finish(final: MatchState, t: jax.Array, acc: jax.Array) -> Any:
+        b = t.shape[0]
+        winner = jax.vmap(mission.winner)(final).astype(I32)
+        fouls = getattr(final.rules, "fouls", None)
+        fouls = jnp.zeros((b, nt), I32) if fouls is None else fouls
+        measure = jax.vmap(mission.measure)(final)
+        return winner, fouls, measure, acc / t.astype(jnp.float32)[:, None]
+
+    return _program(("finish", mission, shard, devices), "finish", finish, mission, shard, devices,
+                    (True, True, True))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Group:
+    """One policy's part of a rollout: the slots it plays (both through one vmapped instance when ``shared``),
+    each slot's params (batched: a leading B axis) and which matches it decides for in each slot."""
+
+    policy: Policy
+    slots: tuple[int, ...]
+    params: tuple[Any, ...]
+    batched: tuple[bool, ...]
+    use: np.ndarray | None  # (B, S) bool, None: every match in its slots
+
+    @property
+    def shared(self) -> bool:
+        return len(self.slots) == 2
+
+
+def _policy_program(mission: Any, g: _Group, shard: int, devices: int) -> _Program:
+    pol, slots, shared = g.policy, g.slots, g.shared
+    p_axes = tuple(0 if b else None for b in g.batched)
+
+    def one(pp: tuple[Any, ...], st: MatchState, key: jax.Array, ps: tuple[Any, ...]) -> Any:
+        keys = jax.random.split(key, 4)  # slot s: observation noise keys[2s], policy keys[2s + 1]
+        info = mission.public_info(st)
+        obs = [observe(mission.params, st, s, keys[2 * s], info) for s in slots]
+        if shared:  # as rollout._decide: one vmapped instance for both slots
+            def stack(*xs: Any) -> Any:
+                return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *xs)
+
+            d, new_ps = jax.vmap(pol.decide)(stack(*pp), stack(*obs), keys[1::2], stack(*ps))
+            return jnp.asarray(d).astype(I32), (jax.tree_util.tree_map(lambda x: x[0], new_ps),
+                                                jax.tree_util.tree_map(lambda x: x[1], new_ps))
+        d, new_ps = pol.decide(pp[0], obs[0], keys[2 * slots[0] + 1], ps[0])
+        return jnp.asarray(d).astype(I32)[None], (new_ps,)
+
+    def decide(state: MatchState, k_dec: jax.Array, d: jax.Array, use: jax.Array, pp: tuple[Any, ...],
+               ps: tuple[Any, ...]) -> Any:
+        b = k_dec.shape[0]
+        d_new, ps_new = jax.vmap(one, in_axes=(p_axes, 0, 0, 0))(pp, state, k_dec, ps)
+        take = use
+        if mission.can_abort:  # a cycle that threw calls no strategy: decisions and memory stay
+            ab = state.contacts.aborted
+            take = take & ~ab[:, None]
+            ps_new = jax.tree_util.tree_map(
+                lambda o, n_: jnp.where(ab.reshape((b,) + (1,) * (o.ndim - 1)), o, n_), ps, ps_new)
+        for i, s in enumerate(slots):
+            d = d.at[:, s].set(jnp.where(take[:, s, None, None], d_new[:, i], d[:, s]))
+        return d, ps_new
+
+    name = f"policy:{pol.name}"
+    key = ("policy", mission, pol, slots, g.batched, shard, devices)
+    return _program(key, name, decide, mission, shard, devices, (True, True, True, True, g.batched, True),
+                    donate=(2, 5))
+
+
+# ------------------------------------------------------------------------------------------------ groups
+def _members(policy: Policy, params: Any, batch: int) -> list[tuple[Policy, Any, np.ndarray | None]]:
+    """A slot's (member policy, its params, which matches play it or None for all) entries: a multi-policy
+    (``Policy.members``, params ``(idx, (params_k, ...))``) splits into its members."""
+    if policy.members is None:
+        return [(policy, params, None)]
+    idx, sub = params
+    idx = np.broadcast_to(np.asarray(idx), (batch,))
+    return [(m, sub[k], idx == k) for k, m in enumerate(policy.members)]
+
+
+def _groups(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
+            batch: int) -> list[_Group]:
+    """The policy programs a rollout runs each cycle: one per distinct policy, deciding both slots in one
+    vmapped instance where it plays both with params of the same structure (as :func:`rollout._decide`)."""
+    from .rollout import _same_structure
+
+    nt = mission.num_teams
+    by: dict[int, list[tuple[int, Policy, Any, bool, np.ndarray | None]]] = {}
+    order: list[int] = []
+    for s in range(nt):
+        for pol, pp, mask in _members(policies[s], params[s], batch):
+            if id(pol) not in by:
+                by[id(pol)] = []
+                order.append(id(pol))
+            by[id(pol)].append((s, pol, pp, batched[s], mask))
+    out = []
+    for pid in order:
+        entries = by[pid]
+        pol = entries[0][1]
+
+        def use_of(chosen: list[Any]) -> np.ndarray | None:
+            if all(e[4] is None for e in chosen) and {e[0] for e in chosen} == set(range(nt)):
+                return None
+            u = np.zeros((batch, nt), bool)
+            for s, _, _, _, mask in chosen:
+                u[:, s] = True if mask is None else mask
+            return u
+
+        if (len(entries) == 2 and entries[0][3] == entries[1][3]
+                and _same_structure(entries[0][2], entries[1][2])):
+            out.append(_Group(pol, (0, 1), (entries[0][2], entries[1][2]), (entries[0][3], entries[1][3]),
+                              use_of(entries)))
+        else:
+            for e in entries:
+                out.append(_Group(pol, (e[0],), (e[2],), (e[3],), use_of([e])))
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ running
+def _put(x: Any, batched: bool, devices: int) -> Any:
+    if devices == 1:
+        return jax.device_put(x)
+    from jax.sharding import NamedSharding
+
+    return jax.device_put(x, NamedSharding(_mesh(devices), _spec(batched)))
+
+
+def _pad_rows(tree: Any, rows: np.ndarray) -> Any:
+    return jax.tree_util.tree_map(lambda x: np.take(np.asarray(x), rows, axis=0), tree)
+
+
+def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
+        keys: Any, num_cycles: int, initial_decisions: str = "rest", goal_capacity: int = 32,
+        devices: int = 1, progress: bool = False, reuse_shards: bool = True) -> tuple[Any, ...]:
+    """Play ``len(keys)`` matches for ``num_cycles`` cycles (see the module docstring); the same arguments
+    and outputs as :func:`urwpg_jax.rollout._run_batch` without the trajectory: (scores, winner,
+    goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). ``reuse_shards``: play
+    on a shard size compiled before where :func:`choose_shard` allows (False: always :func:`shard_plan`'s,
+    as ``urwpg bench`` measures each B)."""
+    keys = jnp.asarray(keys)
+    b = int(keys.shape[0])
+    twin = physics_twin(mission)
+    built = [p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
+             and k[4] == goal_capacity and p._compiled]
+    shard, n_shards = choose_shard(b, devices, built if reuse_shards else ())
+    total = shard * n_shards
+    groups = _groups(mission, policies, params, batched, b)
+    order = np.arange(b)
+    if n_shards > 1 and any(g.use is not None for g in groups):
+        # several policies share a slot: sort the matches by who plays each slot, so that each shard runs
+        # the programs of few policies (a shard skips a policy none of its matches plays)
+        picks = [np.broadcast_to(np.asarray(params[s][0]), (b,)) if policies[s].members is not None
+                 else np.zeros(b, np.int64) for s in range(mission.num_teams)]
+        order = np.lexsort(picks[::-1])
+    rows = order[np.minimum(np.arange(total), b - 1)]  # padding repeats the last match (then starts finished)
+    pad = np.arange(total) >= b
+    keys_np = np.asarray(jax.random.key_data(keys)) if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key) \
+        else np.asarray(keys)
+    typed = jnp.issubdtype(keys.dtype, jax.dtypes.prng_key)
+    impl = jax.random.key_impl(keys) if typed else None
+    f = mission.fish_per_team
+
+    init_p = _init_program(mission, shard, devices)
+    phys_p = _physics_program(twin, shard, devices, goal_capacity)
+    fin_p = _finish_program(mission, shard, devices)
+    pol_p = [_policy_program(twin, g, shard, devices) for g in groups]
+
+    shards = []
+    for i in range(n_shards):
+        sl = rows[i * shard:(i + 1) * shard]
+        k = keys_np[sl]
+        k_dev = _put(jax.random.wrap_key_data(k, impl=impl) if typed else k, True, devices)
+        state, k_first, k_run, d, t = init_p(k_dev, _put(pad[i * shard:(i + 1) * shard], True, devices))
+        gp: list[Any] = []
+        for g in groups:
+            if g.use is not None and not g.use[sl].any():
+                gp.append(None)  # no match of this shard plays it
+                continue
+            pp = tuple(_put(_pad_rows(p, sl) if bt else p, bt, devices) for p, bt in
+                       zip(g.params, g.batched, strict=True))
+            use = np.ones((shard, mission.num_teams), bool) if g.use is None else g.use[sl]
+            ps = tuple(jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (shard, *np.shape(x))),
+                                              g.policy.init_state(f)) for _ in g.slots)
+            gp.append((_put(use, True, devices), pp, _put(ps, True, devices)))
+        goal = (_put(np.full((shard, goal_capacity), -1, np.int32), True, devices),
+                _put(np.full((shard, goal_capacity), -1, np.int32), True, devices))
+        n_goals = _put(np.zeros((shard,), np.int32), True, devices)
+        acc = _put(np.zeros((shard, mission.num_teams), np.float32), True, devices)
+        shards.append([state, k_first, k_run, d, t, goal, n_goals, acc, gp])
+
+    exes: dict[Any, Any] = {}  # (shard, program) -> executable: resolved once, then called directly
+
+    def call(i: int, prog: _Program, *args: Any) -> Any:
+        exe = exes.get((i, prog))
+        if exe is None:
+            exe = exes[(i, prog)] = prog.compile(*args)
+        return exe(*args)
+
+    def decide_all(i: int, sh: list[Any], state: Any, k_dec: Any) -> None:
+        d = sh[3]
+        for j, prog in enumerate(pol_p):
+            if sh[8][j] is None:
+                continue
+            use, pp, ps = sh[8][j]
+            d, ps = call(i, prog, state, k_dec, d, use, pp, ps)
+            sh[8][j] = (use, pp, ps)
+        sh[3] = d
+
+    if initial_decisions == "observe":
+        for i, sh in enumerate(shards):
+            decide_all(i, sh, sh[0], sh[1])
+    for _ in range(int(num_cycles)):
+        for i, sh in enumerate(shards):
+            state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[3], sh[2], sh[4], sh[5][0],
+                                                             sh[5][1], sh[6], sh[7])
+            sh[0], sh[5] = state, (gc, gs)
+            decide_all(i, sh, state, k_dec)
+    outs = []
+    for sh in shards:
+        winner, fouls, measure, prog = fin_p(sh[0], sh[4], sh[7])
+        final = sh[0]
+        outs.append((final.scores, winner, sh[5][0], sh[5][1], fouls, final.done, final, measure, prog))
+    if n_shards == 1 and total == b:
+        s, w, gc, gs, fouls, done, final, measure, prog = outs[0]
+    else:  # concatenate the shards, drop the padding, undo the sorting: on the host (no compile per B)
+        back = np.argsort(order)
+        host = jax.device_get(outs)
+        cat = jax.tree_util.tree_map(lambda *xs: jnp.asarray(np.concatenate(xs)[:b][back]), *host)
+        s, w, gc, gs, fouls, done, final, measure, prog = cat
+    return s, w, gc, gs, fouls, done, final, None, measure, (prog if progress else None)
+
+
+def executables(mission: Any, shard: int, devices: int) -> list[Any]:
+    """The compiled executables built so far for ``mission`` at this shard size (for memory analysis)."""
+    return [c for p in _PROGRAMS.values() if p.mission is mission and p.shard == shard
+            and p.devices == devices for c in p._compiled.values()]
+
+
+def warm(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
+         keys: Any, devices: int = 1, goal_capacity: int = 32, reuse_shards: bool = True
+         ) -> list[dict[str, Any]]:
+    """Compile every program a rollout of these arguments runs (by running it for one cycle); returns the
+    compiles this caused (see :data:`COMPILE_LOG`), for callers that time compiles apart (``urwpg bench``)."""
+    n0 = len(COMPILE_LOG)
+    out = run(mission, policies, params, batched, keys, 1, goal_capacity=goal_capacity, devices=devices,
+              reuse_shards=reuse_shards)
+    jax.block_until_ready(out[0])
+    return compile_log(n0)
