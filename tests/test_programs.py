@@ -105,8 +105,8 @@ def test_programs__shards_sort_mixed_slots_and_drop_padding(monkeypatch: pytest.
 
 def test_programs__one_physics_program_for_every_pair_and_length() -> None:
     """A 3-entrant round robin compiles one physics program and one program per distinct policy; another
-    pair, another match length (a new mission object) and another batch size in the same shard size
-    compile nothing new."""
+    pair, another match length (a new mission object: only its init and finish) and smaller batches (padded
+    into the shard already built) compile nothing new."""
     m = _mission(4)
     field = [Contestant(label="g3", base="gear", policy=GEAR, params={"gear": jnp.int32(3)}, spec="g3"),
              Contestant(label="g12", base="gear", policy=GEAR, params={"gear": jnp.int32(12)}, spec="g12"),
@@ -124,12 +124,11 @@ def test_programs__one_physics_program_for_every_pair_and_length() -> None:
     assert sorted(r["program"] for r in programs.compile_log(n1)) == ["finish", "init"]
     n2 = len(programs.COMPILE_LOG)
     again = play(m, field, a[:5], b[:5], keys[:5], m.total_cycles)  # fewer pairs, B=5: the same shard of 8
-    play(m, field, a[2:4], b[2:4], keys[2:4], 7)  # g3 v cruise only, 7 cycles, B=2 (a shard of 2)
+    short = play(m, field, a[2:4], b[2:4], keys[2:4], 7)  # g3 v cruise only, 7 cycles, B=2: padded to 8
     assert np.array_equal(again, first[:5])
-    built = programs.compile_log(n2)
-    assert all(r["shard"] == 2 for r in built), built  # nothing for the shard of 8
-    assert sorted(r["program"] for r in built) == ["finish", "init", "physics", "policy:cruise",
-                                                    "policy:gear"]
+    assert programs.compile_log(n2) == []
+    alone = ro.rollout(m, (GEAR, CRUISE), ({"gear": jnp.int32(3)}, ()), jnp.asarray(keys[2:4]), 7)
+    assert np.array_equal(short[0], np.asarray(alone.scores)[0])  # g3 in slot 0 against cruise
 
 
 def test_programs__shard_plan() -> None:
@@ -144,6 +143,8 @@ def test_programs__shard_plan() -> None:
     assert programs.choose_shard(1500, 2, [1024]) == (1024, 2)
     assert programs.choose_shard(300, 2, [1024]) == (1024, 1)
     assert programs.choose_shard(4, 1, [2048]) == (4, 1)  # too small for that shard: a new one
+    assert programs.choose_shard(4, 1, [2048], cycles=50) == (2048, 1)  # unless the padding plays quickly
+    assert programs.choose_shard(12, 2, [128, 4096], cycles=600) == (128, 1)
     assert programs.choose_shard(3000, 2, [64, 1024]) == (1024, 3)
 
 

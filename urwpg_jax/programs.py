@@ -74,16 +74,20 @@ def shard_plan(batch: int, devices: int) -> tuple[int, int]:
     return shard, -(-int(batch) // shard)
 
 
-def choose_shard(batch: int, devices: int, compiled: Sequence[int] = ()) -> tuple[int, int]:
-    """(matches per shard, shards) to play ``batch`` matches with: the largest shard size already
-    ``compiled`` that is at least a quarter of :func:`shard_plan`'s fresh size (smaller shards run slower per
-    match) and pads the batch to at most twice the fresh size's total (the padding matches start finished
-    and cost a fraction of a live one); else :func:`shard_plan`. Why: a new shard size compiles the physics
-    again, most of a rollout's compile."""
+PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (a few seconds of play, < a compile)
+
+
+def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles: int = 0) -> tuple[int, int]:
+    """(matches per shard, shards) to play ``batch`` matches of ``cycles`` cycles with: the largest shard size
+    already ``compiled`` that is at least a quarter of :func:`shard_plan`'s fresh size (smaller shards run
+    slower per match) and either pads the batch to at most twice the fresh size's total or adds at most
+    :data:`PAD_BUDGET` padding match-cycles (padding matches start finished and cost a fraction of a live
+    one); else :func:`shard_plan`. Why: a new shard size compiles the physics again, most of a rollout's
+    compile."""
     shard, n = shard_plan(batch, devices)
     for c in sorted(set(compiled), reverse=True):
         m = -(-int(batch) // c)
-        if 4 * c >= shard and m * c <= 2 * shard * n:
+        if 4 * c >= shard and (m * c <= 2 * shard * n or 0 < cycles * (m * c - batch) <= PAD_BUDGET):
             return c, m
     return shard, n
 
@@ -250,16 +254,23 @@ class _Group:
     batched: tuple[bool, ...]
     use: np.ndarray | None  # (B, S) bool, None: every match in its slots
 
+    def packed(self) -> tuple[tuple[_Layout, ...], tuple[tuple[np.ndarray, ...], ...]]:
+        """Each slot's params packed (:class:`_Layout`): the layouts and the arrays."""
+        out = [_Layout.of(p, 1 if bt else 0) for p, bt in zip(self.params, self.batched, strict=True)]
+        return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
     @property
     def shared(self) -> bool:
         return len(self.slots) == 2
 
 
-def _policy_program(mission: Any, g: _Group, shard: int, devices: int) -> _Program:
+def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard: int, devices: int
+                    ) -> _Program:
     pol, slots, shared = g.policy, g.slots, g.shared
     p_axes = tuple(0 if b else None for b in g.batched)
 
-    def one(pp: tuple[Any, ...], st: MatchState, key: jax.Array, ps: tuple[Any, ...]) -> Any:
+    def one(packed: tuple[Any, ...], st: MatchState, key: jax.Array, ps: tuple[Any, ...]) -> Any:
+        pp = tuple(lay.unpack(pk) for lay, pk in zip(layouts, packed, strict=True))
         keys = jax.random.split(key, 4)  # slot s: observation noise keys[2s], policy keys[2s + 1]
         info = mission.public_info(st)
         obs = [observe(mission.params, st, s, keys[2 * s], info) for s in slots]
@@ -288,9 +299,41 @@ def _policy_program(mission: Any, g: _Group, shard: int, devices: int) -> _Progr
         return d, ps_new
 
     name = f"policy:{pol.name}"
-    key = ("policy", mission, pol, slots, g.batched, shard, devices)
+    key = ("policy", mission, pol, slots, g.batched, layouts, shard, devices)
     return _program(key, name, decide, mission, shard, devices, (True, True, True, True, g.batched, True),
                     donate=(2, 5))
+
+
+# ------------------------------------------------------------------------------------------------ packing
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """How a params pytree is packed into one flat array per dtype (``lead`` leading axes kept), so that a
+    policy program takes a few arguments instead of one per gain: each call costs per argument."""
+
+    tree: Any
+    leaves: tuple[tuple[str, tuple[int, ...], int, int], ...]  # (dtype, shape, offset, size) per leaf
+    dtypes: tuple[str, ...]
+
+    @staticmethod
+    def of(tree: Any, lead: int) -> tuple[_Layout, tuple[np.ndarray, ...]]:
+        leaves, treedef = jax.tree_util.tree_flatten(tree)
+        arrs = [np.asarray(x) for x in leaves]
+        dtypes = tuple(sorted({a.dtype.str for a in arrs}))
+        offs = dict.fromkeys(dtypes, 0)
+        spec = []
+        for a in arrs:
+            size = int(np.prod(a.shape[lead:], dtype=np.int64))
+            spec.append((a.dtype.str, a.shape[lead:], offs[a.dtype.str], size))
+            offs[a.dtype.str] += size
+        packed = tuple(np.concatenate([a.reshape(a.shape[:lead] + (-1,)) for a in arrs if a.dtype.str == dt],
+                                      axis=-1) for dt in dtypes)
+        return _Layout(treedef, tuple(spec), dtypes), packed
+
+    def unpack(self, packed: tuple[jax.Array, ...]) -> Any:
+        """The pytree of one match (no leading axes) from its packed arrays."""
+        by = dict(zip(self.dtypes, packed, strict=True))
+        leaves = [by[dt][off:off + size].reshape(shape) for dt, shape, off, size in self.leaves]
+        return jax.tree_util.tree_unflatten(self.tree, leaves)
 
 
 # ------------------------------------------------------------------------------------------------ groups
@@ -351,10 +394,6 @@ def _put(x: Any, batched: bool, devices: int) -> Any:
     return jax.device_put(x, NamedSharding(_mesh(devices), _spec(batched)))
 
 
-def _pad_rows(tree: Any, rows: np.ndarray) -> Any:
-    return jax.tree_util.tree_map(lambda x: np.take(np.asarray(x), rows, axis=0), tree)
-
-
 def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
         keys: Any, num_cycles: int, initial_decisions: str = "rest", goal_capacity: int = 32,
         devices: int = 1, progress: bool = False, reuse_shards: bool = True) -> tuple[Any, ...]:
@@ -368,7 +407,7 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     twin = physics_twin(mission)
     built = [p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
              and k[4] == goal_capacity and p._compiled]
-    shard, n_shards = choose_shard(b, devices, built if reuse_shards else ())
+    shard, n_shards = choose_shard(b, devices, built if reuse_shards else (), int(num_cycles))
     total = shard * n_shards
     groups = _groups(mission, policies, params, batched, b)
     order = np.arange(b)
@@ -389,7 +428,8 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     init_p = _init_program(mission, shard, devices)
     phys_p = _physics_program(twin, shard, devices, goal_capacity)
     fin_p = _finish_program(mission, shard, devices)
-    pol_p = [_policy_program(twin, g, shard, devices) for g in groups]
+    packs = [g.packed() for g in groups]
+    pol_p = [_policy_program(twin, g, lay, shard, devices) for g, (lay, _) in zip(groups, packs, strict=True)]
 
     shards = []
     for i in range(n_shards):
@@ -398,12 +438,12 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
         k_dev = _put(jax.random.wrap_key_data(k, impl=impl) if typed else k, True, devices)
         state, k_first, k_run, d, t = init_p(k_dev, _put(pad[i * shard:(i + 1) * shard], True, devices))
         gp: list[Any] = []
-        for g in groups:
+        for g, (_, packed) in zip(groups, packs, strict=True):
             if g.use is not None and not g.use[sl].any():
                 gp.append(None)  # no match of this shard plays it
                 continue
-            pp = tuple(_put(_pad_rows(p, sl) if bt else p, bt, devices) for p, bt in
-                       zip(g.params, g.batched, strict=True))
+            pp = tuple(_put(tuple(a[sl] for a in p) if bt else p, bt, devices) for p, bt in
+                       zip(packed, g.batched, strict=True))
             use = np.ones((shard, mission.num_teams), bool) if g.use is None else g.use[sl]
             ps = tuple(jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (shard, *np.shape(x))),
                                               g.policy.init_state(f)) for _ in g.slots)

@@ -1,4 +1,9 @@
-"""Batched, fixed-length match rollouts: ``lax.scan`` over cycles, ``vmap`` over matches.
+"""Batched, fixed-length match rollouts: a loop over cycles, ``vmap`` over matches.
+
+A closed-loop rollout without a trajectory (what search and tournaments play) runs as separately compiled
+programs in a host loop (:mod:`urwpg_jax.programs`: the mission's physics compiled once per shard size,
+one program per policy, any match length); with ``record=True`` or open-loop ``decisions`` the whole
+rollout is one ``lax.scan`` program (:func:`_run_batch`). Both give the same results, bit for bit.
 
 With several local devices (the ``urwpg`` command makes one host CPU device per core) the batch is split
 across them with ``shard_map``; the results are the same, since matches never interact.
