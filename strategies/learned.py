@@ -127,9 +127,13 @@ class LearnedSpec:
 
 
 def learned(arch: Architecture, mission: Any) -> LearnedSpec:
-    """The learned policy of architecture ``arch`` for ``mission`` (the same object for the same arguments, so
-    rollouts compile once per architecture and mission)."""
-    return _learned(arch, mission)
+    """The learned policy of architecture ``arch`` for ``mission``: the same policy object for missions equal
+    but for their length (:func:`urwpg_jax.programs.physics_twin`; its features read the length from the
+    observation), so rollouts compile its program once per architecture and mission."""
+    from urwpg_jax.programs import physics_twin
+
+    shared = _learned(arch, physics_twin(mission))
+    return shared if shared.mission is mission else dataclasses.replace(shared, mission=mission)
 
 
 @functools.lru_cache(maxsize=64)

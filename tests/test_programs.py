@@ -165,3 +165,16 @@ def test_programs__real_physics_and_strategies_equal_the_scan(monkeypatch: pytes
     pp = (np.array([0, 1, 1, 0, 1], np.int32), sub)
     new, old = _both(monkeypatch, m, (mp, mp), (pp, pp), keys, 120, policy_params_batched=(True, True))
     _assert_equal(new, old)
+
+
+def test_tournament_compile_line__per_program_and_total() -> None:
+    """`urwpg tournament` logs what its matches compiled: seconds per program, the total, the shard sizes."""
+    from urwpg_jax.commands.tournament import compile_line
+
+    recs = [{"program": "physics", "seconds": 12.04, "shard": 256}, {"program": "policy:striker", "seconds": 3.0,
+             "shard": 256}, {"program": "policy:striker", "seconds": 1.0, "shard": 512},
+            {"program": "init", "seconds": 0.45, "shard": 256}]
+    line = compile_line(recs)
+    assert line == ("compile: physics 12.0 s, policy:striker 4.0 s, init 0.5 s; total 16.5 s over 4 programs "
+                    "(shard size 256)")
+    assert "nothing new" in compile_line([])

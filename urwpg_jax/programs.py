@@ -74,7 +74,7 @@ def shard_plan(batch: int, devices: int) -> tuple[int, int]:
     return shard, -(-int(batch) // shard)
 
 
-PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (a few seconds of play, < a compile)
+PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (seconds of play, < a compile)
 
 
 def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles: int = 0) -> tuple[int, int]:
@@ -140,13 +140,14 @@ def _value_key(x: Any) -> Any:
         return ("id", id(x))
 
 
-def physics_twin(mission: Any) -> Any:
+def physics_twin(mission: Any, keep_length: bool = False) -> Any:
     """The mission that keys the physics and policy programs: equal missions (by field values) that differ
     only in ``total_seconds`` share one. The engine's step reads the match length from the state
     (``remaining_cycles``, ``total_seconds``), never from the mission, so the programs serve every length;
-    ``init`` and ``finish`` (the measure's time bonus) are keyed on the mission itself."""
-    key = (type(mission),) + tuple((f.name, _value_key(getattr(mission, f.name)))
-                                   for f in dataclasses.fields(mission) if f.name != "total_seconds")
+    ``init`` and ``finish`` (the measure's time bonus) are keyed with the length (``keep_length``)."""
+    key = (type(mission), keep_length and mission.total_seconds) + tuple(
+        (f.name, _value_key(getattr(mission, f.name))) for f in dataclasses.fields(mission)
+        if f.name != "total_seconds")
     twin = _TWINS.get(key)
     if twin is None:
         twin = _TWINS[key] = mission
@@ -425,9 +426,10 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     impl = jax.random.key_impl(keys) if typed else None
     f = mission.fish_per_team
 
-    init_p = _init_program(mission, shard, devices)
+    same = physics_twin(mission, keep_length=True)
+    init_p = _init_program(same, shard, devices)
     phys_p = _physics_program(twin, shard, devices, goal_capacity)
-    fin_p = _finish_program(mission, shard, devices)
+    fin_p = _finish_program(same, shard, devices)
     packs = [g.packed() for g in groups]
     pol_p = [_policy_program(twin, g, lay, shard, devices) for g, (lay, _) in zip(groups, packs, strict=True)]
 
@@ -498,7 +500,8 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
 
 def executables(mission: Any, shard: int, devices: int) -> list[Any]:
     """The compiled executables built so far for ``mission`` at this shard size (for memory analysis)."""
-    return [c for p in _PROGRAMS.values() if p.mission is mission and p.shard == shard
+    ours = (physics_twin(mission), physics_twin(mission, keep_length=True))
+    return [c for p in _PROGRAMS.values() if any(p.mission is m for m in ours) and p.shard == shard
             and p.devices == devices for c in p._compiled.values()]
 
 
