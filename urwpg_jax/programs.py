@@ -13,9 +13,9 @@ per (mission, shard size, devices) and reused by every strategy pair and every m
 The match length is the number of loop iterations, so it is no part of any program. The batch is cut into
 shards of a power-of-two size per device (at most :data:`MAX_SHARD_PER_DEVICE`; several shards above it),
 the last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
-collision narrow phase) and dropped from the results. Every match keeps its own keys, so the results are
-those of the one-program scan (:func:`urwpg_jax.rollout._run_batch`), bit for bit
-(``tests/test_programs.py``).
+collision narrow phase, though the policies still run on them) and dropped from the results. Every match
+keeps its own keys, so the results are those of the one-program scan (:func:`urwpg_jax.rollout._run_batch`),
+bit for bit (``tests/test_programs.py``).
 
 Why a host loop: a program compiled for (strategy pair, B, T) as one scan paid the whole collision pass's
 compile (most of it) for every new pair, batch and length. Each cycle here costs one dispatch per program
@@ -81,9 +81,9 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
     """(matches per shard, shards) to play ``batch`` matches of ``cycles`` cycles with: the largest shard size
     already ``compiled`` that is at least a quarter of :func:`shard_plan`'s fresh size (smaller shards run
     slower per match) and either pads the batch to at most twice the fresh size's total or adds at most
-    :data:`PAD_BUDGET` padding match-cycles (padding matches start finished and cost a fraction of a live
-    one); else :func:`shard_plan`. Why: a new shard size compiles the physics again, most of a rollout's
-    compile."""
+    :data:`PAD_BUDGET` padding match-cycles (padding matches start finished, so they skip the collision
+    narrow phase, but the policies run on them); else :func:`shard_plan`. Why: a new shard size compiles the
+    physics and the policies again."""
     shard, n = shard_plan(batch, devices)
     for c in sorted(set(compiled), reverse=True):
         m = -(-int(batch) // c)
