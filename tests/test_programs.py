@@ -171,10 +171,57 @@ def test_tournament_compile_line__per_program_and_total() -> None:
     """`urwpg tournament` logs what its matches compiled: seconds per program, the total, the shard sizes."""
     from urwpg_jax.commands.tournament import compile_line
 
-    recs = [{"program": "physics", "seconds": 12.04, "shard": 256}, {"program": "policy:striker", "seconds": 3.0,
-             "shard": 256}, {"program": "policy:striker", "seconds": 1.0, "shard": 512},
+    recs = [{"program": "physics", "seconds": 12.04, "shard": 256},
+            {"program": "policy:striker", "seconds": 3.0, "shard": 256},
+            {"program": "policy:striker", "seconds": 1.0, "shard": 512},
             {"program": "init", "seconds": 0.45, "shard": 256}]
     line = compile_line(recs)
     assert line == ("compile: physics 12.0 s, policy:striker 4.0 s, init 0.5 s; total 16.5 s over 4 programs "
                     "(shard size 256)")
     assert "nothing new" in compile_line([])
+
+
+_TWO_DEVICES = r"""
+from urwpg_jax._xla_setup import set_host_device_count
+set_host_device_count(2)
+import jax, jax.numpy as jnp, numpy as np
+import urwpg_jax
+from search.evaluate import multi_policy
+from urwpg_jax import programs, rollout as ro
+from urwpg_jax.policy import constant_policy
+from urwpg_jax.state import Contacts
+import test_programs as tp
+assert len(jax.local_devices()) == 2
+m = tp._mission()
+keys = jax.random.split(jax.random.key(11), 5)
+mp = multi_policy((tp.GEAR, tp.CRUISE))
+pp = (np.array([0, 1, 1, 0, 1], np.int32), ({"gear": np.array([4, 6, 8, 10, 12], np.int32)}, ()))
+args = (m, (mp, tp.CRUISE), (pp, ()), keys, 60)
+kw = dict(policy_params_batched=(True, False), progress=True)
+two = ro.rollout(*args, **kw)                 # 5 matches on 2 devices: a shard of 8 (4 per device)
+one = ro.rollout(*args, devices=1, **kw)
+ro.SPLIT_PROGRAMS = False
+old = ro.rollout(*args, devices=1, **kw)
+assert {r["devices"] for r in programs.COMPILE_LOG if r["program"] == "physics"} == {1, 2}
+assert np.asarray(two.scores).sum() > 0
+for a, b, c in zip(jax.tree.leaves(two), jax.tree.leaves(one), jax.tree.leaves(old), strict=True):
+    assert np.array_equal(np.asarray(a), np.asarray(b)) and np.array_equal(np.asarray(b), np.asarray(c))
+print("ok")
+"""
+
+
+def test_programs__two_devices_change_nothing(tmp_path) -> None:  # noqa: ANN001
+    """With two host devices each shard is split across them (shard_map): every output equals one device's
+    and the scan's."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(here.parent), str(here),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    env["XLA_FLAGS"] = " ".join(f for f in env.get("XLA_FLAGS", "").split() if "device_count" not in f)
+    out = subprocess.run([sys.executable, "-c", _TWO_DEVICES], env=env, capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
