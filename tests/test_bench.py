@@ -48,6 +48,7 @@ def test_bench_argv__round_trips_through_the_parser():
         "3",
         "--quick",
         "--breakdown",
+        "--one-program",
         "--json",
         "x.json",
         "--plot",
@@ -157,6 +158,8 @@ def test_bench_command__quick_json_records(tmp_path):
         assert r["match_steps_per_second"] > 0 and r["compile_seconds"] > 0
     jax_rec = records[0]
     assert jax_rec["devices"] == 2 and jax_rec["batch"] == 4 and jax_rec["cycles"] == 8
+    per = jax_rec["compile_seconds_per_program"]  # what this B compiled, program by program
+    assert {"init", "physics", "policy:striker", "finish"} <= set(per) and per["physics"] > 0
     assert jax_rec["vs_reference"] == pytest.approx(
         jax_rec["fish_steps_per_second"] / records[1]["fish_steps_per_second"]
     )

@@ -22,8 +22,9 @@ is asked for that many host devices before JAX starts, and each runs its share u
   (their IStrategy form; :class:`PushersStrategy`, PoseToPose/Dribble through ``reference.Helpers``, for a
   strategy that exists only as a batch policy, such as ``striker``).
 * ``cores_used``: process CPU time / wall time during the runs (2.0 = both cores busy).
-* ``peak_bytes_per_match``: XLA's memory analysis of the compiled rollout (arguments + outputs + temporaries,
-  aliased buffers counted once) over B: the device memory one match needs at that batch size.
+* ``peak_bytes_per_match``: XLA's memory analysis (arguments + outputs + temporaries, aliased buffers
+  counted once) of the largest program of the rollout (the physics; for ``jax:one`` the whole scan, which
+  also holds the per-cycle scores) over B: the device memory one match needs at that batch size.
 * ``--plot FILE``: fish-steps/s and peak memory per match against B (log axes, one line per mission), via
   matplotlib (a PNG or SVG by the file's suffix).
 * ``--csharp [FILE.cs]``: a reference match with a C# strategy (default ``strategies/csharp/pushers.cs``) in
