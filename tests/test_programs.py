@@ -87,6 +87,20 @@ def test_programs__same_results_as_the_one_program_scan(monkeypatch: pytest.Monk
     _assert_equal(new, old)
 
 
+def test_programs__cycles_that_threw_keep_decisions_and_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A one-team mission whose step can throw (障碍越野): in a cycle that threw, no strategy is called, so the
+    decisions and the policy state stay; the programs agree with the scan on every output."""
+    def throwing(params, fish, balls, order, obstacles=None, ball_radii=None):  # noqa: ANN001, ANN202
+        c = Contacts.none(fish, balls.pos.shape[-2])
+        return fish, balls, c.replace(aborted=(fish.pos[0, 0].astype(jnp.int32) % 3) == 0)
+
+    m = urwpg_jax.make("obstacle_race", total_seconds=60, collide=throwing)
+    keys = jax.random.split(jax.random.key(2), 3)
+    new, old = _both(monkeypatch, m, (GEAR,), ({"gear": jnp.array([6, 10, 14], jnp.int32)},), keys, 50,
+                     policy_params_batched=(True,), progress=True)
+    _assert_equal(new, old)
+
+
 def test_programs__shards_sort_mixed_slots_and_drop_padding(monkeypatch: pytest.MonkeyPatch) -> None:
     """Above the largest shard the batch is cut into shards, matches sorted by who plays each slot and put
     back in order; a shard runs only the policies its matches play."""
