@@ -1,18 +1,20 @@
 """A parametric 带球接力 baseline: fish 0 carries the ball left -> right through the upper channel (trips 1
 and 3), fish 1 right -> left through the lower channel (trips 2 and 4); the other fish waits on its side.
 
-The ball follows a route of waypoints (``BALL_ROUTES``: out of the centre, into the channel, along it, out and
-into the far zone) and the active fish pushes it at the current one (:func:`strategies._pusher.strike`); the
-route index (policy state) moves on when the ball is within ``reach_mm`` of its waypoint and restarts with
-each trip (``FinishedSingleTripCount`` from ``obs.info``). Each fish keeps out of the other's channel (the
-rules' foul 1), and the ball goes through the channel its trip allows (foul 2). A ball wedged between a
-channel wall and the centre block (where it starts) is first pushed into the corner, which squeezes it out
-along the wall. Gains: :data:`GAINS`.
+The ball follows a route of waypoints (``BALL_ROUTES``: out of the centre, into the channel, along it, down at
+the far end and into the far zone) and the active fish pushes it at the current one (:func:`carry_codes`:
+the push of 水中搬运's hole_pusher); the route index (policy state) moves on when the ball is within
+``reach_mm`` of its waypoint and restarts with each trip (``FinishedSingleTripCount`` from ``obs.info``).
+Each fish keeps out of the other's channel (the rules' foul 1), and the ball goes through the channel its
+trip allows (foul 2). A ball beside the centre block (where it starts, and the foul spots) is first kicked
+into the block's corner (:func:`kick_codes`, the recording harness's wedge kick), which squeezes it out along
+the wall. The idle fish waits off the routes (``WAIT``). Gains: :data:`GAINS`.
 """
 
 from __future__ import annotations
 
 import functools
+from types import SimpleNamespace
 from typing import Any
 
 import jax
@@ -24,18 +26,29 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
-from ._pusher import PUSH_GAINS, gains_table, goto, length, make_gains_class, strike
+from . import pushing
+from ._pusher import PUSH_GAINS, gains_table, goto, length, make_gains_class
+from .hole_pusher import push_plan
+from .striker import hull_pose, steer_codes
 
 NAME = "relay_runner"
 # (trip parity, waypoint, [x, z]): the rightward route (trips 1, 3) uses the upper channel (z < 0); the
 # leftward route (trips 2, 4) mirrors it through the lower channel.
-_RIGHT = np.float32([[-900, -300], [-950, -800], [0, -800], [900, -800], [950, -300], [480, -80]])
+_RIGHT = np.float32([[-1000, -250], [-1050, -800], [0, -800], [950, -800], [950, -150], [480, -80]])
 BALL_ROUTES = np.stack([_RIGHT, -_RIGHT])  # (2, K, 2)
-WAIT = np.float32([[-1250, -200], [1250, 200]])  # where the idle fish waits
+# where the idle fish waits: fish 0 after delivering to the right zone (top right, off every route); fish 1
+# before its first trip (right) and after delivering to the left zone (bottom left)
+WAIT = np.float32([[[1250, -650], [1250, 200]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
 GAINS = gains_table(PUSH_GAINS, {
     "lane_z_mm": (800.0, 700.0, 900.0),  # the channel's centre line |z|
     "wait_vcode": (6.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
-    "wedge_x_mm": (340.0, 260.0, 450.0),  # a ball beside the centre block (200 < |x| < this) is squeezed out
+    "slow_deg": (50.0, 15.0, 120.0),  # carry: heading error above which the pushing fish turns at V1
+    "turn_scale": (0.6, 0.3, 3.0),  # carry: scales steer_codes' turn thresholds
+    "corner_x_mm": (330.0, 270.0, 360.0),  # a ball with 200 < |x| < this (beside the centre block) is kicked:
+    "kick_x_mm": (140.0, 0.0, 200.0),  # ... pushed towards (sx this, sz kick_z_mm) inside the corner
+    "kick_z_mm": (430.0, 380.0, 520.0),
+    "kick_behind_mm": (200.0, 100.0, 350.0),  # ... approach point of the kick
+    "kick_vcode": (14.0, 6.0, 14.0),
 })
 RelayGains = make_gains_class("RelayGains", GAINS)
 
@@ -49,6 +62,38 @@ def init_state(fish_per_team: int) -> tuple[jax.Array, jax.Array]:
     """(trips seen () int32, ball-route index () int32)."""
     del fish_per_team
     return jnp.zeros((), I32), jnp.zeros((), I32)
+
+
+def kick_codes(g: Any, fish: Any, ball: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(vcode, tcode) kicking a ball out of its corner between the centre block and a channel wall: the
+    harness's wedge kick (HStrike at ``kick_vcode``, approach ``kick_behind_mm``) at the point
+    (sx ``kick_x_mm``, sz ``kick_z_mm``) inside the corner (sx, sz the signs of the ball's x and z). Pushed
+    into the corner, the ball is squeezed out along the wall by the collision pass, away from the block."""
+    sx = jnp.where(ball[0] >= 0, F32(1), F32(-1))
+    # in a corner: into it; on the block face between the corners: down the face (ball bounces go to +z)
+    sz = jnp.where((ball[1] >= 0) | (ball[1] > F32(-280)), F32(1), F32(-1))
+    aim = jnp.stack([sx * g.kick_x_mm, sz * g.kick_z_mm])
+    dest, push, near = pushing.push_target(fish.pos[None], ball[None], aim[None], g.kick_behind_mm,
+                                           jnp.asarray(60.0, F32), jnp.asarray(0.45, F32))
+    along = (fish.pos - ball) @ pushing.unit(aim - ball)
+    v = jnp.where(push[0], jnp.where(along < F32(-250), g.kick_vcode, jnp.minimum(g.kick_vcode, F32(10))),
+                  jnp.where(near[0], jnp.minimum(g.kick_vcode, F32(6)), g.kick_vcode))
+    dec = pushing.codes(fish.pos[None], fish.theta[None], dest, v, jnp.asarray(7.0, F32))[0]
+    return dec[0], dec[1]
+
+
+def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.hole_pusher.push_plan`
+    (the push that scores in 水中搬运) steered by :func:`strategies.striker.steer_codes`, from the exact hull
+    pose."""
+    pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))
+    pg = SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
+                         cone_k=jnp.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
+                         lead_mm=g.lead_mm,
+                         push_gain=g.push_gain, push_vcode=g.push_vcode, approach_vcode=g.approach_vcode)
+    dest, v, _ = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
+    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, g.turn_scale)
+    return vc[0], tc[0]
 
 
 def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Array, Any]:
@@ -65,19 +110,25 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     cur = route[jnp.clip(idx, 0, k - 1)]
     idx = jnp.where((length(cur - ball) < g.reach_mm) & (idx < k - 1), idx + 1, idx)
     wp = route[jnp.clip(idx, 0, k - 1)]
-    # A ball wedged under a channel wall beside the centre block (its start and its foul spots) cannot be
-    # pushed away from the block by a fish (it would have to be inside it); pushed into the corner, the
-    # collision pass squeezes it out along the wall (recorded in the harness's relay run).
+    # along a channel, a ball on the channel wall's outer face (|z| < 700) is pushed level, at its own depth:
+    # every wall bounce sends a ball towards +z, so it stays on the face, and an aim off the face would put
+    # the approach point inside the wall
+    in_channel = (idx >= 2) & (idx <= 3) & (jnp.abs(ball[1]) < F32(700))
+    wp = jnp.where(in_channel, jnp.stack([wp[0], ball[1]]), wp)
+    # A ball beside the centre block (its start and its foul spots lie in the corners between the block and
+    # a channel wall) cannot be pushed away from the block: the fish would have to be inside it. It is
+    # kicked into the corner instead (kick_codes), which squeezes it out along the wall.
     ax, az = jnp.abs(ball[0]), jnp.abs(ball[1])
-    wedged = (ax > F32(200)) & (ax < g.wedge_x_mm) & (az < F32(375)) & (idx == 0)
-    corner = jnp.stack([jnp.sign(ball[0]) * F32(140), jnp.sign(lane) * F32(430)])
-    wp = jnp.where(wedged, corner, wp)
+    corner = (ax > F32(200)) & (ax < g.corner_x_mm) & (az < F32(360)) & (idx == 0)
     out = []
     for j in range(2):
         fish = fish_of(obs.own, j)
-        sv, st, _ = strike(g, fish, ball, wp)
-        wv, wt = goto(g, fish, jnp.asarray(WAIT[j], F32), g.wait_vcode)
-        near = length(fish.pos - jnp.asarray(WAIT[j], F32)) < g.reach_mm
+        sv, st = carry_codes(g, fish, ball, wp)
+        uv, ut = kick_codes(g, fish, ball)
+        sv, st = jnp.where(corner, uv, sv), jnp.where(corner, ut, st)
+        wait = jnp.asarray(WAIT, F32)[jnp.minimum(trips, 1), j]
+        wv, wt = goto(g, fish, wait, g.wait_vcode)
+        near = length(fish.pos - wait) < g.reach_mm
         wv, wt = jnp.where(near, 0, wv), jnp.where(near, 7, wt)
         active = parity == j
         out.append(jnp.stack([jnp.where(active, sv, wv), jnp.where(active, st, wt)]))

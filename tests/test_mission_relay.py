@@ -117,16 +117,20 @@ def test_demo__twin_matches_its_policy():
     assert report.identical, report
 
 
-@pytest.mark.xfail(run=False, reason="known gap (issue #13): relay_runner never gets the ball out of its start "
-                   "corner between the centre block and the channel wall (a pushed ball slides along the block "
-                   "face), so it finishes no trip; a planned approach up the block face is still to be written")
 @pytest.mark.slow
 def test_parametric__does_better_than_idling():
-    """The relay_runner baseline finishes at least one trip in 5 minutes; an idle team finishes none."""
+    """The relay_runner baseline finishes at least one trip in 5 minutes (the ball kicked out of its start
+    corner beside the centre block, carried through the upper channel and into the right zone); an idle team
+    (V0/T7) finishes none."""
+    from urwpg_jax.policy import constant_policy
+
     m = urwpg_jax.make(NAME, noise=False, minutes=5)
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
-    res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))
+    keys = jax.random.split(jax.random.key(0), 1)
+    res = rollout(m, (pol,), keys=keys)
     assert float(res.measure[0, 0]) >= 1.0, np.asarray(res.measure).tolist()
+    idle = rollout(m, (constant_policy(0, 7),), keys=keys)
+    assert float(idle.measure[0, 0]) == 0.0, np.asarray(idle.measure).tolist()
 
 
 def test_reference_match__initial_placement(mission):

@@ -45,10 +45,12 @@ def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
         routes = np.asarray(R.BALL_ROUTES, np.float32)
         body = fill(template("relay_runner.cs.in"), RX0=float_array(routes[0, :, 0]), RX1=float_array(routes[1, :, 0]),
                     RZ0=float_array(routes[0, :, 1]), RZ1=float_array(routes[1, :, 1]),
-                    WX=float_array(R.WAIT[:, 0]), WZ=float_array(R.WAIT[:, 1]), TEAM=team)
+                    WX0=float_array(R.WAIT[0, :, 0]), WZ0=float_array(R.WAIT[0, :, 1]),
+                    WX1=float_array(R.WAIT[1, :, 0]), WZ1=float_array(R.WAIT[1, :, 1]), TEAM=team)
         return (_gains(params, R.RelayGains), body,
                 "The parametric relay_runner of urwpg-jax (strategies/relay_runner.py): the fish of the trip's "
-                "parity pushes the ball along its channel route, the other waits at its point.")
+                "parity kicks the ball out of the block's corner and pushes it along its channel route, the "
+                "other waits at its point.")
     raise ValueError(f"no pusher export for {name!r}")
 
 
