@@ -3,13 +3,14 @@
 The team on the LEFT half rescues (both fish, fish j fetching ball j); on the RIGHT half the team has one
 active fish, which holds still (V0/T7) so it never frees a ball for the rescuers. The pool is cut into four
 bays by the walls: x < -550 | -550..0 | 0..550 | x > 550, with gates at x = -+550 (|z| < 400) and at
-x = 0 (|z| > 550). A ball is pushed (:func:`strategies.pushing.push_target`, the harness's HStrike) to the
-gate of its bay towards the zone, ``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1):
-(-550 + lead, s_j ``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then
-into the zone at (``zone_x_mm``, s_j ``zone_z_mm``). A fish in another bay than its ball swims through the
-gates first (to ``fish_gate_mm`` past each one). A ball already in the zone is left alone (its fish waits at
-(1300, s_j 300)). The gains (:class:`RescueGains`, :func:`bounds`) are the ``urwpg tune`` search space; the
-defaults are hand-set.
+x = 0 (|z| > 550). A ball is pushed (:func:`strategies.hole_pusher.push_plan`, the push that scores in
+水中搬运, steered by :func:`strategies.striker.steer_codes`) to the gate of its bay towards the zone,
+``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1): (-550 + lead, s_j
+``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then into the zone
+at (``zone_x_mm``, s_j ``zone_z_mm``). A fish in another bay than its ball swims through the gates first (to
+``fish_gate_mm`` past each one). A ball already in the zone is left alone (its fish waits at (1300, s_j
+300)). Fish poses come from the hulls (exact). The gains (:class:`RescueGains`, :func:`bounds`) are the
+``urwpg tune`` search space; the defaults are hand-set.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
-from .striker import hull_pose
+from .hole_pusher import push_plan
+from .striker import hull_pose, steer_codes
 
 NAME = "rescuer"
 MISSIONS = ("rescue",)
@@ -34,19 +36,23 @@ GATES_X = (-550.0, 0.0, 550.0)
 ZONE = (1850.0, 2250.0, -500.0, 500.0)
 
 _GAINS: dict[str, tuple[float, float, float]] = {
-    "behind_mm": (170.0, 80.0, 400.0),  # approach point this far behind the ball on its route
-    "lead_mm": (60.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
-    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + 25 mm
-    "push_vcode": (8.0, 3.0, 14.0),
+    "behind_mm": (120.0, 80.0, 400.0),  # approach point this far behind the ball on its route
+    "lead_mm": (40.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
+    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + cone_mm
+    "push_vcode": (12.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
-    "turn_gain": (7.0, 2.0, 14.0),  # TCode 7 + this x heading error [rad] (pushing.codes)
     "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
     "fish_gate_mm": (150.0, 50.0, 400.0),  # a fish changing bays aims this far past the gate
     "low_gate_z_mm": (150.0, 0.0, 300.0),  # |z| of the route through the x = -+550 gates
     "mid_gate_z_mm": (950.0, 700.0, 1300.0),  # |z| of the route through the x = 0 gate
     "zone_x_mm": (2050.0, 1900.0, 2150.0),  # the ball's goal in the zone ...
     "zone_z_mm": (150.0, 0.0, 400.0),
+    "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
+    "cone_mm": (25.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
+    "push_gain": (2.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
+    "slow_deg": (50.0, 15.0, 120.0),  # steer_codes: heading error above which a fish turns at V1
+    "turn_scale": (0.6, 0.3, 3.0),  # steer_codes: scales the turn thresholds
 }
 
 
@@ -61,13 +67,25 @@ class RescueGains:
     push_vcode: jax.Array
     approach_vcode: jax.Array
     near_vcode: jax.Array
-    turn_gain: jax.Array
     gate_lead_mm: jax.Array
     fish_gate_mm: jax.Array
     low_gate_z_mm: jax.Array
     mid_gate_z_mm: jax.Array
     zone_x_mm: jax.Array
     zone_z_mm: jax.Array
+    detour_mm: jax.Array
+    cone_mm: jax.Array
+    push_gain: jax.Array
+    slow_deg: jax.Array
+    turn_scale: jax.Array
+
+    @property
+    def approach_mm(self) -> jax.Array:
+        return self.behind_mm
+
+    @property
+    def cone_k(self) -> jax.Array:
+        return self.cone
 
     @staticmethod
     def from_values(values: dict[str, float]) -> RescueGains:
@@ -124,7 +142,10 @@ def _make() -> Policy:
         ball_dest = jnp.where((bb == 3)[:, None],
                               jnp.stack([jnp.broadcast_to(g.zone_x_mm, (f,)), side * g.zone_z_mm], -1),
                               gate_point(g, bb, side, g.gate_lead_mm))
-        dest, pushing_now, near = pushing.push_target(pos, ball, ball_dest, g.behind_mm, g.lead_mm, g.cone)
+        dest, v_push, pushing_now = jax.vmap(lambda p, t, h, b, d: push_plan(g, p, t, h, b, d))(
+            pos, theta, obs.own.head, ball, ball_dest)
+        approach = ball - g.behind_mm * pushing.unit(ball_dest - ball)
+        near = ~pushing_now & (pushing.length(approach - pos) < F32(200))
         # a fish in another bay swims through the gates towards its ball first
         to_ball = jnp.where((bf < bb)[:, None], gate_point(g, bf, side, g.fish_gate_mm),
                             gate_point(g, bf - 1, side, -g.fish_gate_mm))
@@ -132,7 +153,8 @@ def _make() -> Policy:
         done = in_zone(ball)
         dest = jnp.where(done[:, None], jnp.stack([jnp.full((f,), F32(1300)), side * F32(300)], -1), dest)
         v = jnp.where(pushing_now & (bf == bb), g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
-        dec = pushing.codes(pos, theta, dest, v, g.turn_gain)
+        vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, (f,)), g.turn_scale)
+        dec = jnp.stack([vc, tc], -1)
         still = jnp.broadcast_to(jnp.array([0, 7], I32), dec.shape)
         return jnp.where(obs.is_left, dec, still), state
 

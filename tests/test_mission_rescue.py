@@ -145,8 +145,8 @@ def test_rescue__parked_fish_is_held(still):
     """Every cycle the right team's fish 1 is put back at (-2115, 1591) heading 0 with V = omega = 0."""
     m, run = still
     s0 = m.init(jax.random.key(0))
-    fish = s0.fish.replace(pos=s0.fish.pos.at[3].set(jnp.array([0.0, 0.0])), v=s0.fish.v.at[3].set(100.0),
-                           theta=s0.fish.theta.at[3].set(1.0))
+    fish = s0.fish.replace(pos=s0.fish.pos.at[3].set(jnp.array([0.0, 0.0], jnp.float32)),
+                           v=s0.fish.v.at[3].set(100.0), theta=s0.fish.theta.at[3].set(1.0))
     s = run(s0.replace(fish=fish))
     np.testing.assert_array_equal(np.asarray(s.fish.pos[3]), [-2115, 1591])
     assert float(s.fish.theta[3]) == 0 and float(s.fish.v[3]) == 0 and float(s.fish.omega[3]) == 0
@@ -200,12 +200,9 @@ def test_rescue__names_and_scene(mission):
 
 
 # ------------------------------------------------------------------------------ strategies
-@pytest.mark.xfail(run=False, reason=(
-                   "known gap (issue #13): rescuer rescues no ball yet (the shared pushing route circles its "
-                   "approach point at V2 with a hard turn)"))
-@pytest.mark.slow
 def test_parametric__rescues_balls_pushed_from_near_the_zone(mission, runner):
-    """The rescuer brings both balls, placed in the right bay, into the zone and ends the half (idle opponent)."""
+    """The rescuer brings both balls, placed in the right bay, into the zone and ends the half (idle opponent;
+    balls left alone there are never rescued). Default tier: the module's runner is compiled anyway."""
     s0 = mission.place(mission.init(jax.random.key(0)), balls=[[1500.0, 500.0], [1300.0, -400.0]])
     traj = runner.play(s0, 300)
     assert np.asarray(traj.scores[-1]).tolist() == [2, 0] and bool(traj.exchanged[-1])
