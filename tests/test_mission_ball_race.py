@@ -138,7 +138,8 @@ def test_score__recomputed_every_cycle(still):
     m, run = still
     s = run(_balls(m.init(jax.random.key(0)), {4: (-1065.0, 0.0), 0: (1065.0, 100.0), 1: (1065.0, -200.0)}))
     assert np.asarray(s.scores).tolist() == [3, 2]
-    out = s.replace(balls=s.balls.replace(pos=s.balls.pos.at[1].set(jnp.array([1250.0, -200.0]))))
+    out_pos = s.balls.pos.at[1].set(jnp.array([1250.0, -200.0], jnp.float32))
+    out = s.replace(balls=s.balls.replace(pos=out_pos))
     assert np.asarray(run(out).scores).tolist() == [3, 1]
     s = run(s.replace(remaining_cycles=jnp.asarray(301, jnp.int32)))
     assert bool(s.exchanged) and np.asarray(s.scores).tolist() == [3, 2]
@@ -154,13 +155,14 @@ def test_game_over__tie_goes_to_clutch_and_a_difference_ends_it(still):
     m, run = still
     s0 = _balls(m.init(jax.random.key(0)), {0: (-1065.0, 0.0), 8: (1065.0, 0.0)})
     s0 = s0.replace(remaining_cycles=jnp.asarray(1, jnp.int32))
-    moved = s0.fish.pos.at[0].set(jnp.array([-900.0, 700.0]))
+    moved = s0.fish.pos.at[0].set(jnp.array([-900.0, 700.0], jnp.float32))
     s = run(s0.replace(fish=s0.fish.replace(pos=moved)))
     assert (int(s.period), int(s.total_seconds), int(s.remaining_cycles), bool(s.done)) == (3, 300, 3000, False)
     assert m.mission_variables(s) == {"CompetitionPeriod": "3"} and np.asarray(s.scores).tolist() == [1, 1]
     np.testing.assert_array_equal(np.asarray(s.fish.pos[0]), [-540, 135])
     np.testing.assert_array_equal(np.asarray(s.balls.pos[0]), [-1065, 0])
-    s2 = run(s.replace(balls=s.balls.replace(pos=s.balls.pos.at[4].set(jnp.array([1065.0, 300.0])))))
+    in_pos = s.balls.pos.at[4].set(jnp.array([1065.0, 300.0], jnp.float32))
+    s2 = run(s.replace(balls=s.balls.replace(pos=in_pos)))
     assert bool(s2.done) and np.asarray(s2.scores).tolist() == [1, 4]
     assert int(run(s2, 3).remaining_cycles) == int(s2.remaining_cycles)  # finished: absorbing
 
