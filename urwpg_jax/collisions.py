@@ -380,8 +380,22 @@ def _rebuilt(hit: jax.Array, pos: jax.Array, theta: jax.Array, gpos: jax.Array, 
     return jnp.where(hit, pos, gpos), jnp.where(hit, theta, gth)
 
 
+def _ball_radius(params: Params, radius: int | jax.Array | None) -> int | jax.Array:
+    """A ball's ``RadiusMm``: ``params.ball_radius`` for None, a Python int as given, or a traced int32 (the
+    ball loops of :func:`resolve` index the radii when they differ)."""
+    if radius is None:
+        return int(params.ball_radius)
+    return radius if isinstance(radius, jax.Array) else int(radius)
+
+
+def _f32(v: int | jax.Array) -> jax.Array | np.float32:
+    """An integer sum [mm] as float32 (exact: |v| < 2^24), for a Python int or a traced int32."""
+    return v.astype(F32) if isinstance(v, jax.Array) else np.float32(v)
+
+
 def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax.Array, bpos: jax.Array,
-                     gpos: jax.Array | None = None, gth: jax.Array | None = None, radius: int | None = None
+                     gpos: jax.Array | None = None, gth: jax.Array | None = None,
+                     radius: int | jax.Array | None = None
                      ) -> tuple[jax.Array, jax.Array, Hit, jax.Array, jax.Array]:
     """``DetectCollisionBetweenFishAndBall`` for one fish and one ball: gates, 8 parts, in-place corrections.
 
@@ -389,15 +403,16 @@ def detect_fish_ball(params: Params, pos: jax.Array, theta: jax.Array, tail: jax
     moved the fish away from (stale geometry, see :func:`resolve`); corrections move ``pos``.
 
     Args: pos (2,), theta (), tail (3,) of the fish; bpos (2,) ball; gpos (2,), gth () the pose of its
-      polygons (None: the current pose); radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
+      polygons (None: the current pose); radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``; a
+      traced int32 inside the ball loops of balls of several radii).
     Returns: (fish pos, ball pos, result, gpos, gth) with the polygon pose after the call.
     """
-    fg, rb = params.fish, params.ball_radius if radius is None else int(radius)
+    fg, rb = params.fish, _ball_radius(params, radius)
     gpos, gth = _geo(pos, theta, gpos, gth)
     shp = _shape1(params, gpos, gth, tail)
-    gate_root = F32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
-    gate_body = gate_root & (F32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
-    gate_tail = gate_root & (F32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
+    gate_root = _f32(fg.root_radius + rb) >= g.length(*(shp.root_center - bpos))
+    gate_body = gate_root & (_f32(fg.body_radius + rb) >= g.length(*(shp.body_center - bpos)))
+    gate_tail = gate_root & (_f32(fg.tail_radius + rb) >= g.length(*(shp.tail_center - bpos)))
     best, maxdis = Hit.none(), F32(0)
     any_hit = jnp.zeros((), bool)
     for part in BALL_BODY_PARTS:  # the three body polygons are copied before any correction; the ball moves
@@ -538,21 +553,21 @@ def detect_fish_border(params: Params, pos: jax.Array, theta: jax.Array, tail: j
             jnp.where(inside, gth, gt))
 
 
-def detect_ball_border(params: Params, bpos: jax.Array, radius: int | None = None
+def detect_ball_border(params: Params, bpos: jax.Array, radius: int | jax.Array | None = None
                        ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """``DetectCollisionBetweenBallAndBorder``: goal block (circle test, ball -= MTV), then wall clamps.
 
     Args: bpos (2,) [mm]; radius: the ball's ``RadiusMm`` (None: ``params.ball_radius``).
     Returns (ball pos, hit, normal (2,)): the normal of the last test that hit (walls override the block).
     """
-    fd, rb = params.field, params.ball_radius if radius is None else int(radius)
+    fd, rb = params.field, _ball_radius(params, radius)
     block, q = _goal_block(params, bpos)
     r = g.poly_circle(block, 4, bpos, rb, static=True)
     b = jnp.where(r.hit, bpos - r.mtv, bpos)
     hit, n = r.hit, r.normal
     top_half, left_half = q % 2 == 0, q < 2
-    zt, zb = F32(fd.top + 10 + rb), F32(fd.bottom - 10 - rb)
-    xl, xr = F32(fd.left + 10 + rb), F32(fd.right - 10 - rb)
+    zt, zb = _f32(fd.top + 10 + rb), _f32(fd.bottom - 10 - rb)
+    xl, xr = _f32(fd.left + 10 + rb), _f32(fd.right - 10 - rb)
     h_top = top_half & (b[1] <= zt)
     h_bot = ~top_half & (b[1] >= zb)
     bz = jnp.where(h_top, zt, jnp.where(h_bot, zb, b[1]))
@@ -610,13 +625,13 @@ def _loop(count: int, body, st: _Pass) -> _Pass:  # noqa: ANN001
 
 
 def _ball_loop(radii: tuple[int, ...], body, st: _Pass) -> _Pass:  # noqa: ANN001
-    """``body(k, RadiusMm, st)`` for every ball in order: one loop when all balls have one radius, else
-    unrolled (the radius is a static int of the detections)."""
+    """``body(k, RadiusMm, st)`` for every ball in order, one loop (one compiled body instance): the radius
+    is the static int when all balls share it, else the ball's entry of a constant int32 table (traced: the
+    detections turn it into the same float32 values)."""
     if len(set(radii)) <= 1:
         return _loop(len(radii), lambda k, s: body(k, radii[0], s), st)
-    for k, rb in enumerate(radii):
-        st = body(k, rb, st)
-    return st
+    rad = jnp.asarray(radii, jnp.int32)
+    return _loop(len(radii), lambda k, s: body(k, rad[k], s), st)
 
 
 def _set_ball_velocity(st: _Pass, k: int | jax.Array, vel: jax.Array, sign_from: jax.Array,
@@ -634,7 +649,7 @@ def _ball_obstacles(params: Params, st: _Pass, obst: Obstacles, radii: tuple[int
     """
     clean = params.physics == "clean"
 
-    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
+    def one_ball(k: jax.Array | int, rb: int | jax.Array, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])  # computed once per ball, before the obstacles
 
         def rect(n: jax.Array | int, st: _Pass) -> _Pass:
@@ -670,12 +685,13 @@ def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     m_balls = st.bpos.shape[0]
     uniform = len(set(radii)) <= 1
 
-    def pair(k: jax.Array | int, m: jax.Array | int, ra: int, rm: int, vk: jax.Array, st: _Pass) -> _Pass:
+    def pair(k: jax.Array | int, m: jax.Array | int, ra: int | jax.Array, rm: int | jax.Array, vk: jax.Array,
+             st: _Pass) -> _Pass:
         vm = velocity_vector(st.bv[m], st.bvdir[m])
 
         def sep(a: jax.Array, b: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
             hit, nrm, dist = g.circle_circle(a, ra, b, rm)
-            s = (F32(ra + rm) - dist) / F32(2)
+            s = (_f32(ra + rm) - dist) / F32(2)
             return jnp.where(hit, a + nrm * s, a), jnp.where(hit, b - nrm * s, b), hit, nrm
         a, b, hit, nrm = sep(st.bpos[k], st.bpos[m])
         va, vb = response_ball_ball(nrm, vk, vm)
@@ -691,13 +707,16 @@ def _ball_ball(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
         bpos = st.bpos.at[k].set(jnp.where(hit, a2, a)).at[m].set(jnp.where(hit, b2, b))
         return dataclasses.replace(st, bv=bv, bvdir=bvdir, bpos=bpos)
 
-    if uniform and m_balls > 2:  # one pair body: k, then every later m, in order
-        r0 = radii[0]
+    if m_balls > 2:  # one pair body: k, then every later m, in order (radii traced when they differ)
+        rad = None if uniform else jnp.asarray(radii, jnp.int32)
+
+        def radius(i: jax.Array) -> int | jax.Array:
+            return radii[0] if rad is None else rad[i]
 
         def per_k(k: jax.Array, st: _Pass) -> _Pass:
             vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
-            return _loop(m_balls, lambda m, s: jax.lax.cond(m > k, lambda s2: pair(k, m, r0, r0, vk, s2),
-                                                             lambda s2: s2, s), st)
+            return _loop(m_balls, lambda m, s: jax.lax.cond(
+                m > k, lambda s2: pair(k, m, radius(k), radius(m), vk, s2), lambda s2: s2, s), st)
         return _loop(m_balls, per_k, st)
     for k in range(m_balls):
         vk = velocity_vector(st.bv[k], st.bvdir[k])  # once per ball k, before its partners
@@ -935,7 +954,7 @@ def _fish_fish_pair(params: Params, st: _Pass, fish: FishState, f1: jax.Array, f
 
 
 def _fish_ball(params: Params, st: _Pass, fish: FishState, f1: jax.Array, k: jax.Array | int, v1: jax.Array,
-               rb: int) -> _Pass:
+               rb: int | jax.Array) -> _Pass:
     """Fish f1 and ball k: detection, rollback, second detection (on the held polygons), response (spec 5.3)."""
     clean = params.physics == "clean"
     tail = fish.tail[f1]
@@ -973,7 +992,7 @@ def _ball_border(params: Params, st: _Pass, radii: tuple[int, ...]) -> _Pass:
     """Ball-border for every ball: detection, response (restitution 0.001), detection again."""
     clean = params.physics == "clean"
 
-    def one_ball(k: jax.Array | int, rb: int, st: _Pass) -> _Pass:
+    def one_ball(k: jax.Array | int, rb: int | jax.Array, st: _Pass) -> _Pass:
         vel = velocity_vector(st.bv[k], st.bvdir[k])
         b, hit, n = detect_ball_border(params, st.bpos[k], rb)
         v2 = response_ball_static(n, vel, 0.001)
