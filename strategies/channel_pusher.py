@@ -9,7 +9,7 @@ the obs2 gap at (``exit_x``/2, +``gate_z``), through it, diagonally to the obs3 
 
 Who pushes: a fish that has not touched the ball yet in the current stage (``obs.info``: the flags and
 ``ExecutingTaskNo``), fish 0 first; once both have, the one nearer to the ball. The pusher uses
-:func:`strategies.hole_pusher.push_plan` (approach behind the ball, push through it over-correcting by
+:func:`strategies.pushing.push_plan` (approach behind the ball, push through it over-correcting by
 ``push_gain``), or, when the ball lies against a wall, slides along the wall between the two
 (:func:`wedge_dest`); the other follows ``follow_mm`` behind the ball on its line, ``side_mm`` aside. A fish in
 another compartment than the ball first swims through the gap between them (to the gap's mouth, then through).
@@ -19,7 +19,6 @@ Geometry by closure (the 3000 x 2000 pool's walls); the gains are the search spa
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any
 
@@ -30,7 +29,7 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
-from .hole_pusher import push_plan
+from .pushing import length, make_gains_class, push_plan, unit
 from .striker import hull_pose, steer_codes
 
 NAME = "channel_pusher"
@@ -60,61 +59,21 @@ _GAINS: dict[str, tuple[float, float, float]] = {
 }
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class ChannelGains:
-    """The tunable gains (all () float32; see ``_GAINS`` in the source for meaning and bounds)."""
-
-    gate_z: jax.Array
-    gate_x1: jax.Array
-    exit_x: jax.Array
-    reach_mm: jax.Array
-    approach_mm: jax.Array
-    detour_mm: jax.Array
-    cone_k: jax.Array
-    cone_mm: jax.Array
-    lead_mm: jax.Array
-    push_gain: jax.Array
-    push_vcode: jax.Array
-    approach_vcode: jax.Array
-    follow_mm: jax.Array
-    side_mm: jax.Array
-    wedge_mm: jax.Array
-    hug_mm: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
-
-    @staticmethod
-    def from_values(values: dict[str, float]) -> ChannelGains:
-        """Gains from a name -> value dict (missing names keep their defaults; unknown names are refused)."""
-        unknown = set(values) - set(_GAINS)
-        if unknown:
-            raise ValueError(f"unknown channel_pusher gains {sorted(unknown)}; known: {sorted(_GAINS)}")
-        return ChannelGains(**{k: jnp.asarray(values.get(k, d), F32) for k, (d, _, _) in _GAINS.items()})
+ChannelGains = make_gains_class("ChannelGains", _GAINS, "channel_pusher")
 
 
-def default_gains() -> ChannelGains:
-    return ChannelGains.from_values({})
+def default_gains() -> Any:
+    return ChannelGains.defaults()
 
 
-def idle_gains() -> ChannelGains:
+def idle_gains() -> Any:
     """No speed: both fish stay put (the baseline the defaults must beat)."""
     return ChannelGains.from_values({"push_vcode": 0.0, "approach_vcode": 0.0})
 
 
-def bounds() -> tuple[ChannelGains, ChannelGains]:
+def bounds() -> tuple[Any, Any]:
     """(lower, upper) gains: the box of the CMA-ES search space."""
-    return (ChannelGains(**{k: jnp.asarray(v[1], F32) for k, v in _GAINS.items()}),
-            ChannelGains(**{k: jnp.asarray(v[2], F32) for k, v in _GAINS.items()}))
-
-
-def _len(v: jax.Array) -> jax.Array:
-    return jnp.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
-
-
-def _unit(v: jax.Array) -> jax.Array:
-    n = _len(v)[..., None]
-    return v / jnp.where(n > 0, n, F32(1))
+    return ChannelGains.bounds()
 
 
 def compartment(x: jax.Array) -> jax.Array:
@@ -182,15 +141,15 @@ def _make() -> Policy:
         stage = jnp.clip(task - 1, 0, 3)
         mine = touched[stage]  # (2,) touched in the current stage
         wp = ball_waypoint(g, ball)
-        approach = ball - g.approach_mm * _unit(wp - ball)
-        near = jnp.argmin(_len(approach[None] - pos))
+        approach = ball - g.approach_mm * unit(wp - ball)
+        near = jnp.argmin(length(approach[None] - pos))
         pusher = jnp.where(~mine[0], 0, jnp.where(~mine[1], 1, near))
         is_p = jnp.arange(f) == pusher
         dest_p, v_p, _ = jax.vmap(lambda p, t, h: push_plan(g, p, t, h, ball, wp))(pos, theta, head)
         wedge, at_wall = jax.vmap(lambda p: wedge_dest(g, p, ball, wp, 1500.0, 1000.0))(pos)
         dest_p = jnp.where(at_wall[:, None], wedge, dest_p)
         v_p = jnp.where(at_wall, g.approach_vcode, v_p)
-        u = _unit(wp - ball)
+        u = unit(wp - ball)
         n = jnp.stack([-u[1], u[0]])
         follow = ball - g.follow_mm * u + g.side_mm * n
         dest = jnp.where(is_p[:, None], dest_p, follow[None])
@@ -201,7 +160,7 @@ def _make() -> Policy:
         v = jnp.where(other, g.approach_vcode, v)
         vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, (f,)), g.turn_scale)
         vc = jnp.where(jnp.round(v) <= 0, 0, vc)  # a zero speed gain: stay put (the idle baseline)
-        waiting = ~is_p & ~other & (_len(follow[None] - pos) < F32(100))
+        waiting = ~is_p & ~other & (length(follow[None] - pos) < F32(100))
         vc = jnp.where(waiting, 0, vc)
         tc = jnp.where(waiting, 7, tc)
         return jnp.stack([vc, tc], -1).astype(I32), state

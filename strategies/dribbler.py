@@ -17,7 +17,7 @@ original. This baseline plans from contact to contact along the walls, by where 
    that holds until the bottom wall, clear of obs9 and obs1;
 4. on the bottom wall, left of ``ball_x_mm``: follow it to the right (the second trip at x > 640); right of
    it: turn to face the ball and swim straight at it;
-5. at the ball (or anywhere else): push it (:func:`strategies._pusher.strike`) along :data:`BALL_ROUTE`,
+5. at the ball (or anywhere else): push it (:func:`strategies.pushing.strike`) along :data:`BALL_ROUTE`,
    back through the right and left passages and over the black line.
 With the default gains the fish finishes the first one-way trip at about cycle 300 and the second at about
 530, without a foul; reaching the ball from the bottom wall (the decision holds between contacts, so the fish
@@ -39,7 +39,7 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
-from ._pusher import PUSH_GAINS, gains_table, goto, heading_to, length, make_gains_class, strike
+from .pushing import PUSH_GAINS, gains_table, goto, heading_to, length, make_gains_class, strike
 
 NAME = "dribbler"
 BALL_ROUTE = np.float32([[900, 780], [0, 780], [0, -780], [-1000, -780]])  # the ball's way home

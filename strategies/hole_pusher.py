@@ -24,7 +24,6 @@ Geometry (the holes) comes by closure from the mission; the gains are the CMA-ES
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any
 
@@ -37,6 +36,7 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
+from .pushing import length, make_gains_class, push_plan, unit
 from .striker import hull_pose, steer_codes
 
 NAME = "hole_pusher"
@@ -64,83 +64,16 @@ _GAINS: dict[str, tuple[float, float, float]] = {
 }
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class PusherGains:
-    """The tunable gains (all () float32; see ``_GAINS`` in the source for meaning and bounds)."""
-
-    approach_mm: jax.Array
-    detour_mm: jax.Array
-    cone_k: jax.Array
-    cone_mm: jax.Array
-    lead_mm: jax.Array
-    push_gain: jax.Array
-    push_vcode: jax.Array
-    slow_vcode: jax.Array
-    slow_mm: jax.Array
-    approach_vcode: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
-    turn_lead_cycles: jax.Array
-    hole_w: jax.Array
-    ball_filter: jax.Array
-
-    @staticmethod
-    def from_values(values: dict[str, float]) -> PusherGains:
-        """Gains from a name -> value dict (missing names keep their defaults; unknown names are refused)."""
-        unknown = set(values) - set(_GAINS)
-        if unknown:
-            raise ValueError(f"unknown hole_pusher gains {sorted(unknown)}; known: {sorted(_GAINS)}")
-        return PusherGains(**{k: jnp.asarray(values.get(k, d), F32) for k, (d, _, _) in _GAINS.items()})
+PusherGains = make_gains_class("PusherGains", _GAINS, "hole_pusher")
 
 
-def default_gains() -> PusherGains:
-    return PusherGains.from_values({})
+def default_gains() -> Any:
+    return PusherGains.defaults()
 
 
-def bounds() -> tuple[PusherGains, PusherGains]:
+def bounds() -> tuple[Any, Any]:
     """(lower, upper) gains: the box of the CMA-ES search space."""
-    return (PusherGains(**{k: jnp.asarray(v[1], F32) for k, v in _GAINS.items()}),
-            PusherGains(**{k: jnp.asarray(v[2], F32) for k, v in _GAINS.items()}))
-
-
-def _len(v: jax.Array) -> jax.Array:
-    return jnp.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
-
-
-def _unit(v: jax.Array) -> jax.Array:
-    n = _len(v)[..., None]
-    return v / jnp.where(n > 0, n, F32(1))
-
-
-def _wrap(a: jax.Array) -> jax.Array:
-    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
-
-
-def push_plan(g: Any, pos: jax.Array, theta: jax.Array, head: jax.Array, ball: jax.Array, goal: jax.Array
-              ) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """One fish pushing one ball towards ``goal``: (dest (2,) [mm], vcode () float32, pushing () bool).
-
-    Shared with the other missions' pushers. ``g`` needs approach_mm, detour_mm, cone_k, cone_mm, lead_mm,
-    push_gain, push_vcode, approach_vcode. dest is where steer_codes should take the fish's centre.
-    """
-    u = _unit(goal - ball)
-    n = jnp.stack([-u[1], u[0]])
-    rel = pos - ball
-    along, lateral = rel[0] * u[0] + rel[1] * u[1], rel[0] * n[0] + rel[1] * n[1]
-    behind = (along < F32(-40)) & (jnp.abs(lateral) < g.cone_k * (-along) + g.cone_mm)
-    dir_u = jnp.arctan2(u[1], u[0])
-    lead = ball + g.lead_mm * u
-    dev = jnp.clip(g.push_gain * _wrap(jnp.arctan2(lead[1] - head[1], lead[0] - head[0]) - dir_u),
-                   F32(-np.pi / 2), F32(np.pi / 2))
-    push_h = dir_u + dev
-    push_dest = pos + F32(1000) * jnp.stack([jnp.cos(push_h), jnp.sin(push_h)])
-    side = jnp.where(lateral >= 0, F32(1), F32(-1))
-    approach = ball - g.approach_mm * u
-    detour = approach + side * g.detour_mm * n
-    dest = jnp.where(behind, push_dest, jnp.where(along > -g.approach_mm * F32(0.5), detour, approach))
-    v = jnp.where(behind, g.push_vcode, g.approach_vcode)
-    return dest, v, behind
+    return PusherGains.bounds()
 
 
 @functools.cache
@@ -153,20 +86,20 @@ def _make(holes: tuple[tuple[float, float], ...]) -> Policy:
         target, est, seen = state
         f = obs.own.pos.shape[0]
         raw = obs.ball_pos
-        snap = ~seen | (_len(raw - est) > F32(BALL_SNAP_MM))
+        snap = ~seen | (length(raw - est) > F32(BALL_SNAP_MM))
         ball = jnp.where(snap[:, None], raw, est + g.ball_filter * (raw - est))
         pos, theta = hull_pose(obs.own)
         head = obs.own.head
         holes_j = jnp.asarray(hole_arr)
         free = jnp.asarray(obs.info) == 0  # (M,) not in yet
-        u = _unit(holes_j - ball)
+        u = unit(holes_j - ball)
         approach = ball - g.approach_mm * u  # (M, 2)
         # sticky targets: keep while the ball is out; otherwise choose (fish 0 first, then fish 1)
         for i in range(f):
             keep = (target[i] >= 0) & free[jnp.maximum(target[i], 0)]
             mate = target[1 - i] if f == 2 else jnp.asarray(NO_TARGET, I32)
             ok = free & (jnp.arange(m) != mate)
-            cost = _len(approach - pos[i]) + g.hole_w * _len(ball - holes_j)
+            cost = length(approach - pos[i]) + g.hole_w * length(ball - holes_j)
             pick = jnp.argmin(jnp.where(ok, cost, F32(jnp.inf))).astype(I32)
             new = jnp.where(keep, target[i], jnp.where(jnp.any(ok), pick, NO_TARGET))
             target = target.at[i].set(new)
@@ -175,13 +108,13 @@ def _make(holes: tuple[tuple[float, float], ...]) -> Policy:
         th = holes_j[jnp.maximum(target, 0)]
         plan = jax.vmap(lambda p, t, hd, b, h: push_plan(g, p, t, hd, b, h))
         dest, v, pushing = plan(pos, theta, head, tb, th)
-        near = _len(tb - th) < g.slow_mm
+        near = length(tb - th) < g.slow_mm
         v = jnp.where(pushing & near, g.slow_vcode, v)
         dest = jnp.where(has[:, None], dest, park[:f])
         ahead = theta + obs.own.omega * g.turn_lead_cycles * F32(0.1)
         vc, tc = steer_codes(pos, ahead, dest, v, jnp.broadcast_to(g.slow_deg, (f,)), g.turn_scale)
         vc = jnp.where(jnp.round(v) <= 0, 0, vc)  # a zero speed gain: stay put (the idle baseline)
-        at_park = ~has & (_len(park[:f] - pos) < F32(150))
+        at_park = ~has & (length(park[:f] - pos) < F32(150))
         vc = jnp.where(at_park, 0, vc)
         tc = jnp.where(at_park, 7, tc)
         return jnp.stack([vc, tc], -1).astype(I32), (target, ball, jnp.asarray(True))
@@ -197,6 +130,6 @@ def make_policy(mission: Any = None) -> Policy:
     return _make(tuple(map(tuple, hole_positions().tolist())))
 
 
-def idle_gains() -> PusherGains:
+def idle_gains() -> Any:
     """Every speed 0: the team does nothing (the baseline the defaults must beat)."""
     return PusherGains.from_values({"push_vcode": 0.0, "slow_vcode": 0.0, "approach_vcode": 0.0})

@@ -3,10 +3,10 @@ rectangles at x = 0 to (1900, -1200), then ball 1 along z = +1200 to (1900, 1200
 
 Phases (policy state): 0 ball 0, 1 ball 1. In each, the fish first follows a route round the round obstacles
 (row z = 0 at x = -1000, 0, 1000) at ``lane_mm`` from the row, to the waypoint ``behind_mm`` behind its ball,
-then pushes it at the target (:func:`strategies._pusher.strike`); the route is skipped once the fish is within
+then pushes it at the target (:func:`strategies.pushing.strike`); the route is skipped once the fish is within
 ``engage_mm`` of its ball. The phase moves on when the ball is within ``done_mm`` of its target (or past it in
 x). The stages are the referee's private flags, not visible to strategies, so this works from positions only.
-Gains: :data:`GAINS` (the push gains of :mod:`strategies._pusher` plus the route's); ``bounds()`` for tuning.
+Gains: :data:`GAINS` (the push gains of :mod:`strategies.pushing` plus the route's); ``bounds()`` for tuning.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
-from ._pusher import PUSH_GAINS, gains_table, goto, length, make_gains_class, route_point, strike
+from .pushing import PUSH_GAINS, gains_table, goto, length, make_gains_class, route_point, strike
 
 NAME = "obstacle_racer"
 TARGETS = ((1900.0, -1200.0), (1900.0, 1200.0))

@@ -14,8 +14,11 @@ own side wall, x = -u on the left half; w = z; s_w the side the ball is on):
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
 radius), and in 抢球博弈 not yet scored in this pocket (``obs.info``). A new target maximises value x
 ``value_weight`` - distance / 1000 (ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the
-team mate's. The push is :func:`strategies.pushing.push_target` (the harness's HStrike); a fish that would
-swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`). The gains
+team mate's. The push is :func:`strategies.pushing.push_codes` (hole_pusher's push, steered by
+``steer_codes`` from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool;
+a fish that would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
+Known gap: it pockets no ball yet (balls pushed along the side lane drift onto the pool's side walls, where
+no fish fits behind them). The gains
 (:class:`PocketGains`, bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are
 hand-set.
 """
@@ -35,7 +38,7 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
-from .striker import hull_pose
+from .striker import hull_pose, steer_codes
 
 NAME = "pocket_pusher"
 MISSIONS = ("ball_race", "rainbow_ball_race")
@@ -52,7 +55,6 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "push_vcode": (8.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
-    "turn_gain": (7.0, 2.0, 14.0),  # TCode 7 + this x heading error [rad] (pushing.codes)
     "side_w_mm": (800.0, 680.0, 930.0),  # the side lane beyond the wall end
     "strip_u_mm": (1290.0, 1230.0, 1380.0),  # where the ball turns in
     "aim_u_mm": (1040.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
@@ -60,6 +62,13 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "min_push_deg": (55.0, 25.0, 80.0),  # the final push is at least this steep
     "pass_z_mm": (870.0, 700.0, 950.0),  # fish go round a wall end at this |z|
     "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m]
+    "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
+    "cone_mm": (25.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
+    "push_gain": (2.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
+    "slow_deg": (50.0, 15.0, 120.0),  # steer_codes: heading error above which a fish turns at V1
+    "turn_scale": (0.6, 0.3, 3.0),  # steer_codes: scales the turn thresholds
+    "edge_x_mm": (1380.0, 1200.0, 1450.0),  # steering points are kept within |x| <= this ...
+    "edge_z_mm": (880.0, 700.0, 950.0),  # ... and |z| <= this
 }
 
 
@@ -74,7 +83,6 @@ class PocketGains:
     push_vcode: jax.Array
     approach_vcode: jax.Array
     near_vcode: jax.Array
-    turn_gain: jax.Array
     side_w_mm: jax.Array
     strip_u_mm: jax.Array
     aim_u_mm: jax.Array
@@ -82,6 +90,21 @@ class PocketGains:
     min_push_deg: jax.Array
     pass_z_mm: jax.Array
     value_weight: jax.Array
+    detour_mm: jax.Array
+    cone_mm: jax.Array
+    push_gain: jax.Array
+    slow_deg: jax.Array
+    turn_scale: jax.Array
+    edge_x_mm: jax.Array
+    edge_z_mm: jax.Array
+
+    @property
+    def approach_mm(self) -> jax.Array:
+        return self.behind_mm
+
+    @property
+    def cone_k(self) -> jax.Array:
+        return self.cone
 
     @staticmethod
     def from_values(values: dict[str, float]) -> PocketGains:
@@ -180,10 +203,15 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         target = choose(g, pos, ball, worth, jnp.asarray(val), state)
         has = target >= 0
         b = ball[jnp.clip(target, 0, None)]
-        dest, pushing_now, near = pushing.push_target(pos, b, ball_route(g, b, s), g.behind_mm, g.lead_mm, g.cone)
+        bd = ball_route(g, b, s)
+        dest, _, pushing_now, near = pushing.push_codes(g, pos, theta, obs.own.head, b, bd)
+        # an approach or detour point beyond the pool walls would pin the fish against them: keep it inside
+        dest = jnp.stack([jnp.clip(dest[:, 0], -g.edge_x_mm, g.edge_x_mm),
+                          jnp.clip(dest[:, 1], -g.edge_z_mm, g.edge_z_mm)], -1)
         dest = pushing.round_walls(pos, dest, (-WALL_X, WALL_X), WALL_HALF_Z, g.pass_z_mm)
         v = jnp.where(pushing_now, g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
-        dec = pushing.codes(pos, theta, dest, v, g.turn_gain)
+        vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, v.shape), g.turn_scale)
+        dec = jnp.stack([vc, tc], -1)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))
         return dec, target
 

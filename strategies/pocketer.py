@@ -4,7 +4,7 @@ Which kind is wanted comes from the policy's memory of the last pot (a score ris
 colour; the first pot must be a red); once no red is left (``BallsInFieldFlag`` from ``obs.info``) the colours
 go in order 6, 7, 8, 9. The fish keeps one target ball (policy state) while it stays eligible: on the table
 (|z| < ``table_z_mm``) and of the wanted kind; otherwise it picks the eligible ball nearest to a pocket mouth
-(distance to the fish weighted by ``fish_w``). It pushes the ball (:func:`strategies._pusher.strike`) first at
+(distance to the fish weighted by ``fish_w``). It pushes the ball (:func:`strategies.pushing.strike`) first at
 the point ``mouth_mm`` in front of the pocket (along the wall towards the pocket's x once the ball is beyond
 that line), then, once within ``align_mm`` of the pocket's x, into it.
 Gains: :data:`GAINS`.
@@ -24,7 +24,7 @@ from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
-from ._pusher import PUSH_GAINS, gains_table, length, make_gains_class, strike
+from .pushing import PUSH_GAINS, gains_table, length, make_gains_class, strike
 
 NAME = "pocketer"
 POCKET_X = np.float32([-2175, 0, 2175])

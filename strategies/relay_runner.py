@@ -27,8 +27,7 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
-from ._pusher import PUSH_GAINS, gains_table, goto, length, make_gains_class
-from .hole_pusher import push_plan
+from .pushing import PUSH_GAINS, gains_table, goto, length, make_gains_class, push_plan
 from .striker import hull_pose, steer_codes
 
 NAME = "relay_runner"
@@ -83,7 +82,7 @@ def kick_codes(g: Any, fish: Any, ball: jax.Array) -> tuple[jax.Array, jax.Array
 
 
 def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.hole_pusher.push_plan`
+    """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.pushing.push_plan`
     (the push that scores in 水中搬运) steered by :func:`strategies.striker.steer_codes`, from the exact hull
     pose."""
     pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))

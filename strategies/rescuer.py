@@ -3,7 +3,7 @@
 The team on the LEFT half rescues (both fish, fish j fetching ball j); on the RIGHT half the team has one
 active fish, which holds still (V0/T7) so it never frees a ball for the rescuers. The pool is cut into four
 bays by the walls: x < -550 | -550..0 | 0..550 | x > 550, with gates at x = -+550 (|z| < 400) and at
-x = 0 (|z| > 550). A ball is pushed (:func:`strategies.hole_pusher.push_plan`, the push that scores in
+x = 0 (|z| > 550). A ball is pushed (:func:`strategies.pushing.push_codes`, the push that scores in
 水中搬运, steered by :func:`strategies.striker.steer_codes`) to the gate of its bay towards the zone,
 ``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1): (-550 + lead, s_j
 ``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then into the zone
@@ -27,7 +27,6 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
-from .hole_pusher import push_plan
 from .striker import hull_pose, steer_codes
 
 NAME = "rescuer"
@@ -142,10 +141,7 @@ def _make() -> Policy:
         ball_dest = jnp.where((bb == 3)[:, None],
                               jnp.stack([jnp.broadcast_to(g.zone_x_mm, (f,)), side * g.zone_z_mm], -1),
                               gate_point(g, bb, side, g.gate_lead_mm))
-        dest, v_push, pushing_now = jax.vmap(lambda p, t, h, b, d: push_plan(g, p, t, h, b, d))(
-            pos, theta, obs.own.head, ball, ball_dest)
-        approach = ball - g.behind_mm * pushing.unit(ball_dest - ball)
-        near = ~pushing_now & (pushing.length(approach - pos) < F32(200))
+        dest, _, pushing_now, near = pushing.push_codes(g, pos, theta, obs.own.head, ball, ball_dest)
         # a fish in another bay swims through the gates towards its ball first
         to_ball = jnp.where((bf < bb)[:, None], gate_point(g, bf, side, g.fish_gate_mm),
                             gate_point(g, bf - 1, side, -g.fish_gate_mm))

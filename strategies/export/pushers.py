@@ -1,4 +1,4 @@
-"""The C# exports of the one-team pushing baselines built on ``strategies/_pusher.py`` (``obstacle_racer``,
+"""The C# exports of the one-team pushing baselines built on ``strategies/pushing.py`` (``obstacle_racer``,
 ``relay_runner``):
 ``pusher.cs.in`` (strike, steer, goto, route_point) with the strategy's body (``<name>.cs.in``), its gains and
 constants, and the helpers of ``helpers.cs.in``.
