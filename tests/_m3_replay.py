@@ -157,17 +157,6 @@ def aborted_cycles(rec: dict[str, Any]) -> list[int]:
     return [e["cycle"] for e in rec["events"] if e["event"]["type"] == "exception"]
 
 
-def play_cli(capsys: Any, mission: str, *strategies: str, seconds: int = 3) -> str:
-    """``urwpg play --mission MISSION STRATEGY... --seconds S --no-noise`` in-process: its stdout (the exit
-    status must be 0)."""
-    from urwpg_jax.cli import main
-
-    rc = main(["play", "--mission", mission, *strategies, "--seconds", str(seconds), "--no-noise"])
-    out = capsys.readouterr().out
-    assert rc == 0, out
-    return out
-
-
 def check_layout(mission: Any, rec: dict[str, Any]) -> None:
     """The mission's rectangles (vertices, circumcircle radii) and its balls' starts and radii equal the
     recorded ``inputs`` of a run from the mission's own start."""

@@ -1,5 +1,6 @@
-"""End-to-end checks shared by the mission test modules: ``urwpg play --mission NAME ...`` through the CLI's
-``main()`` in-process, and ``reference.Match(mission, strategies, initial=...)`` starting from a placement.
+"""End-to-end checks shared by every mission test module: ``urwpg play --mission NAME ...`` through the CLI's
+``main()`` in-process (:func:`play_cli`, the one copy), and ``reference.Match(mission, strategies,
+initial=...)`` starting from a placement.
 """
 
 from __future__ import annotations

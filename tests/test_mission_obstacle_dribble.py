@@ -17,6 +17,7 @@ the black line.
 from __future__ import annotations
 
 import _m3_replay as R  # noqa: N812
+from _mission_play import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -180,7 +181,7 @@ def test_obstacle_dribble__names_and_cli(capsys):
     the time-up test is skipped there and the server's loop stops after cycle 31 (RemainingCycles -1)."""
     for n in (NAME, "SingleFishPushBallAvoidObstacles", "带球避障", f"{NAME}-v0"):
         assert urwpg_jax.make(n).name == NAME
-    out = R.play_cli(capsys, "带球避障", "dribbler")
+    out = play_cli(capsys, "带球避障", ["dribbler"], seconds=3)
     assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out and "threw in 30" in out
 
 

@@ -17,6 +17,7 @@ stages of the course (touch ball 0 at cycle 96, ball 0 home at 97, touch ball 1 
 from __future__ import annotations
 
 import _m3_replay as R  # noqa: N812
+from _mission_play import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -187,5 +188,5 @@ def test_obstacle_race__names_and_cli(capsys):
     match through reference.Match and prints the mission's measure."""
     for n in (NAME, "MatchObstacleRacing", "障碍越野", f"{NAME}-v0"):
         assert urwpg_jax.make(n).name == NAME
-    out = R.play_cli(capsys, "障碍越野", "obstacle_racer")
+    out = play_cli(capsys, "障碍越野", ["obstacle_racer"], seconds=3)
     assert f"{NAME}: " in out and "after 30 cycles" in out and "stages of the course done" in out

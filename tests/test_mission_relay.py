@@ -20,6 +20,7 @@ the ball in the upper channel in trips 2 and 4 and in the lower one in trip 3; t
 from __future__ import annotations
 
 import _m3_replay as R  # noqa: N812
+from _mission_play import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -152,7 +153,7 @@ def test_relay__names_and_cli(capsys):
     plays one more cycle (RemainingCycles -1): 31 cycles in a 3 s match."""
     for n in (NAME, "SpeedRelayWithBallIn12Meter", "带球接力", f"{NAME}-v0"):
         assert urwpg_jax.make(n).name == NAME
-    out = R.play_cli(capsys, "带球接力", "relay_runner")
+    out = play_cli(capsys, "带球接力", ["relay_runner"], seconds=3)
     assert f"{NAME}: " in out and "after 31 cycles" in out and "one-way trips" in out
 
 

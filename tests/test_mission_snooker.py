@@ -21,6 +21,7 @@ and out of order; and a red pushed into the top-middle pocket by the fish, then 
 from __future__ import annotations
 
 import _m3_replay as R  # noqa: N812
+from _mission_play import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -151,7 +152,7 @@ def test_snooker__names_and_cli(capsys):
     plays one more cycle (RemainingCycles -1): 31 cycles in a 3 s match."""
     for n in (NAME, "MatchSnooker", "水球斯诺克", f"{NAME}-v0"):
         assert urwpg_jax.make(n).name == NAME
-    out = R.play_cli(capsys, "水球斯诺克", "pocketer")
+    out = play_cli(capsys, "水球斯诺克", ["pocketer"], seconds=3)
     assert f"{NAME}: " in out and "after 31 cycles" in out and "score (red 1, colours 2-5)" in out
 
 
