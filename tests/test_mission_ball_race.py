@@ -224,9 +224,10 @@ def test_cli__play_prints_the_result(capsys):
 
 
 @pytest.mark.xfail(run=False, reason=(
-                   "known gap (issue #13): pocket_pusher pockets no ball yet: its fish get pinned on wall "
-                   "ends and pocket blocks or circle their approach point (the harness's own C# route scored "
-                   "nothing in the recorded 600 cycles either)"))
+                   "known gap (issue #13): pocket_pusher pockets no ball yet: balls it pushes along the "
+                   "side lane drift onto the pool's walls, where no fish fits behind them (none of 16 gain "
+                   "settings pocketed one in the first 150 s of a 5-minute match; the harness's own C# route "
+                   "scored nothing in the recorded 600 cycles either)"))
 @pytest.mark.slow
 def test_parametric__scores_against_the_template(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 template: it pockets a ball within 40 s from the kick-off."""

@@ -238,8 +238,8 @@ def test_cli__play_prints_the_result(capsys):
 
 
 @pytest.mark.xfail(run=False, reason=(
-                   "known gap (issue #13): pocket_pusher pockets no ball yet (pinned on wall ends and pocket "
-                   "blocks, or circling its approach point)"))
+                   "known gap (issue #13): pocket_pusher pockets no ball yet (balls pushed along the side "
+                   "lane drift onto the pool's walls, where no fish fits behind them)"))
 @pytest.mark.slow
 def test_parametric__scores_against_the_sample(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 sample: it scores within 40 s from the kick-off."""
