@@ -146,6 +146,63 @@ def test_resolve_batch_fast__clean_variant() -> None:
     assert_same(got, reference(params, fish, balls, order))
 
 
+def _block_gates_of(params: Params, fish: FishState) -> np.ndarray:
+    """(B, 15, 4) each fish pair's 4 block gates (body-body, body-tail, tail-body, tail-tail circles, and-ed
+    with the root gate) from the shapes module (not the kernel's own code)."""
+    from urwpg_jax.shapes import fish_shape
+
+    g = params.fish
+    b, n = fish.pos.shape[:2]
+    sh = fish_shape(g, fish.pos.reshape(-1, 2), fish.theta.reshape(-1), fish.tail.reshape(-1, 3))
+    c = {k: np.asarray(getattr(sh, k + "_center")).reshape(b, n, 2) for k in ("root", "body", "tail")}
+    out = []
+    for i in range(n):
+        for j in range(i + 1, n):
+            def near(r: float, u: str, v: str, i: int = i, j: int = j) -> np.ndarray:
+                return np.float32(r) >= np.linalg.norm(c[u][:, i] - c[v][:, j], axis=-1)
+            root = near(2 * g.root_radius, "root", "root")
+            br, tr = g.body_radius, g.tail_radius
+            out.append(np.stack([near(br + br, "body", "body"), near(br + tr, "body", "tail"),
+                                 near(tr + br, "tail", "body"), near(tr + tr, "tail", "tail")], -1) & root[:, None])
+    return np.stack(out, 1)
+
+
+def test_pair_blocks__rows_follow_the_original_pair_order() -> None:
+    """The block-by-block first detection visits the 64 part pairs in DetectCollisionBetweenTwoFishes' order:
+    its blocks' rows, mapped back to (part of fish 1, part of fish 2), concatenate to R.FISH_PAIRS."""
+    got = []
+    for (pa, pb), rows in zip(CF._BLOCKS, CF._BLOCK_ROWS, strict=True):
+        got += [(pa[r // len(pb)], pb[r % len(pb)]) for r in rows.tolist()]
+    assert got == [tuple(x) for x in R.FISH_PAIRS[:, :2].tolist()]
+
+
+def test_pair_blocks__the_reference_scenes_exercise_every_block() -> None:
+    """The crowds that the default-tier reference comparisons use (seeds 0 and 2, above) open each of the
+    4 part-pair blocks on its own and together with others, so those comparisons test the block-by-block
+    first detection (pair_blocks, the default) on every path."""
+    for seed in (0, 2):
+        blk = _block_gates_of(P, crowd(seed, 16, 3)[0]).reshape(-1, 4)
+        live = blk[blk.any(-1)]
+        one = live[live.sum(-1) == 1]
+        assert one.any(0).all(), f"seed {seed}: some block is never the only one open: {one.sum(0)}"
+        assert (live.sum(-1) >= 2).sum() >= 3, f"seed {seed}: too few pairs with several blocks open"
+
+
+@pytest.mark.slow  # one more compile of the whole pass
+def test_resolve_batch_fast__pair_blocks_equal_all_64_part_pairs() -> None:
+    """The block-by-block first detection (each block compacted on its own gate) equals the one that tests
+    all 64 part pairs of every root-gated pair, bit for bit, on 64 crowds fed back through 2 passes."""
+    fish, balls, order = crowd(7, 64, 3)
+    assert (_block_gates_of(P, fish).sum(-1) >= 2).any()
+    blocks = jax.jit(lambda a, b, o: CF.resolve_batch_fast(P, a, b, o, capacity=8))
+    whole = jax.jit(lambda a, b, o: CF.resolve_batch_fast(P, a, b, o, capacity=8, pair_blocks=False))
+    for _ in range(2):
+        got = blocks(fish, balls, order)
+        assert np.asarray(got[2].fish_fish).any()
+        assert_same(got, whole(fish, balls, order))
+        fish, balls = got[0], got[1]
+
+
 def test_voronoi_regions__near_zero_ties_take_the_acos_path() -> None:
     """The vertex-region test compares float32 cosines instead of their double acos; where two distinct cosines
     are too close for double acos to tell apart, the result must still be the acos comparison."""

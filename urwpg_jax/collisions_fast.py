@@ -20,6 +20,10 @@ batch-major with tiny reductions and gathers, ~1 % of peak, and the unrolled pas
 * XLA's CPU backend has no multi-output fusion, so every array a loop body returns would recompute all it
   depends on; :func:`_barrier` (an identity ``lax.cond``) materialises shared intermediates once. This was
   the dominant cost (the SAT step ran ~8x its work; fixing it made the pair kernel ~10x faster).
+* A fish-fish stage's first detection runs block by block (body/tail part group of one fish against that of
+  the other: 9, 15, 15 and 25 of the 64 part pairs), each block compacted on its own circle gate, the
+  ordered corrections carried from block to block in the original's pair order (``pair_blocks``): in
+  striker play a gated pair has one block open two times in three, 22 part pairs on average.
 * The rollback and second detection reuse the fish's orientation terms (all the trigonometry of
   ``CalculateFishPostion``, :func:`shapes.fish_orientation`); polygons are rebuilt from the new position with
   :func:`shapes.fish_points`, exactly as the original rebuilds them.
@@ -493,6 +497,86 @@ def _ordered_sum(p1: tuple[Arr, Arr], p2: tuple[Arr, Arr], rb_: H, gate: Arr, sh
     init = (p1[0], p1[1], p2[0], p2[1], H.none(shape), jnp.zeros(shape, F32), jnp.zeros(shape, bool))
     x1, z1, x2, z2, best, _, anyh = jax.lax.fori_loop(0, 64, body, init)
     return (x1, z1), (x2, z2), best, anyh
+
+
+# The part-pair blocks of DetectCollisionBetweenTwoFishes (gate 0 body-body, 1 body-tail, 2 tail-body, 3
+# tail-tail; R.FISH_PAIRS lists the 64 pairs block by block): the parts of fish 1 and fish 2 each tests, and
+# its pairs in the original's order as rows a_local * len(parts of fish 2) + b_local of its SAT result.
+_GROUPS = ((BODY, LEFT_PECTORAL, RIGHT_PECTORAL), (TAIL1, TAIL2, TAIL3, LEFT_CAUDAL, RIGHT_CAUDAL))
+_BLOCKS = tuple((_GROUPS[k // 2], _GROUPS[k % 2]) for k in range(4))
+_BLOCK_ROWS = tuple(
+    np.array([pa.index(a) * len(pb) + pb.index(b) for a, b, g in _FP if g == k], np.int32)
+    for k, (pa, pb) in enumerate(_BLOCKS))
+assert [int(g) for g in _FP[:, 2]] == sorted(int(g) for g in _FP[:, 2])  # block by block, in block order
+
+
+@_scoped
+def _block_gates(geom, a: dict, b: dict) -> list[Arr]:  # noqa: ANN001
+    """The 4 block gates of two fish's held polygons (body-body, body-tail, tail-body, tail-tail circles),
+    without the root gate: :func:`_sub_gates` one by one (the detection's own booleans, cached centres)."""
+    br, tr = geom.body_radius, geom.tail_radius
+
+    def near(r: float, u: str, v: str) -> Arr:
+        return F32(r) >= _length(a[u + "x"] - b[v + "x"], a[u + "z"] - b[v + "z"])
+
+    return [near(br + br, "bc", "bc"), near(br + tr, "bc", "tc"), near(tr + br, "tc", "bc"),
+            near(tr + tr, "tc", "tc")]
+
+
+@_scoped
+def _block_det(params: Params, k: int, gx1, gz1, gt1, a1, b1, c1, gx2, gz2, gt2, a2, b2, c2,  # noqa: ANN001
+               x1, z1, x2, z2, hit, nx, nz, mx, mz, px, pz, maxdis, anyh) -> tuple[Arr, ...]:
+    """One part-pair block k of ``DetectCollisionBetweenTwoFishes`` on columns whose block-k gate is open: the
+    block's SATs on the held polygons (built at gx, gz, gt with tail angles a, b, c) and its pairs' share of
+    the ordered corrections and longest MTV, continuing the carry (x1, z1, x2, z2, result, maxdis, any hit)
+    from the blocks before it. Blocks whose gate is shut add nothing (their pairs are gated off), so running
+    the open ones in block order gives the 64-pair sums exactly. Returns the carry after the block."""
+    geom = params.fish
+    pa, pb = _BLOCKS[k]
+    o1 = fish_orientation(geom, gt1, a1, b1, c1)
+    o2 = fish_orientation(geom, gt2, a2, b2, c2)
+    q1 = [_parts(fish_points(gx1, gz1, o1))[i] for i in pa]
+    q2 = [_parts(fish_points(gx2, gz2, o2))[i] for i in pb]
+    q1, q2 = _barrier((q1, q2))
+    na, nb = len(pa), len(pb)
+    ia, ib = tuple(range(na)), tuple(range(nb))
+    a = _stack_parts(q1, ia, (na, 1))
+    b = _stack_parts(q2, ib, (1, nb))
+    ma = [jnp.asarray(_EDGE_MASKS[list(pa), e].reshape(na, 1, 1)) for e in range(5)]
+    mb = [jnp.asarray(_EDGE_MASKS[list(pb), e].reshape(1, nb, 1)) for e in range(5)]
+
+    def centers(q: list[Poly], parts: tuple[int, ...], shape: tuple[int, ...]) -> tuple[Arr, Arr]:
+        cx = jnp.stack([_center(q[i][0], PART_SIZES[p]) for i, p in enumerate(parts)])
+        cz = jnp.stack([_center(q[i][1], PART_SIZES[p]) for i, p in enumerate(parts)])
+        return cx.reshape(shape + cx.shape[1:]), cz.reshape(shape + cz.shape[1:])
+
+    r = _sat(a, b, ma, mb, centers(q1, pa, (na, 1)), centers(q2, pb, (1, nb)), static=False)
+    rb_ = H(*(jnp.broadcast_to(v, r.hit.shape).reshape((na * nb,) + r.hit.shape[2:]) for v in r))
+    init = (x1, z1, x2, z2, H(hit, nx, nz, mx, mz, px, pz), maxdis, anyh)
+    (x1, z1), (x2, z2), best, maxdis, anyh = _ordered_rows(rb_, _BLOCK_ROWS[k], init)
+    return (x1, z1, x2, z2) + tuple(best) + (maxdis, anyh)
+
+
+@_scoped
+def _ordered_rows(rb_: H, rows: np.ndarray, init: tuple) -> tuple:
+    """:func:`_ordered_sum` over the given result rows (all gated in), from the carry init = (x1, z1, x2, z2,
+    best, maxdis, any hit). Returns ((x1, z1), (x2, z2), best, maxdis, any hit)."""
+    lens = _len64(rb_.mx, rb_.mz)
+    hx, hz = rb_.mx * F32(0.5), rb_.mz * F32(0.5)
+    order = jnp.asarray(rows, I32)
+
+    def body(k: Arr, c: tuple) -> tuple:
+        x1, z1, x2, z2, best, maxdis, anyh = c
+        q = order[k]
+        rk, lk, hxk, hzk = (jax.tree_util.tree_map(lambda a: _row(a, q), t) for t in (rb_, lens, hx, hz))
+        h = rk.hit
+        x1, z1 = where(h, x1 + hxk, x1), where(h, z1 + hzk, z1)
+        x2, z2 = where(h, x2 - hxk, x2), where(h, z2 - hzk, z2)
+        best, maxdis = _keep_longest(best, maxdis, rk, h, lk)
+        return x1, z1, x2, z2, best, maxdis, anyh | h
+
+    x1, z1, x2, z2, best, maxdis, anyh = jax.lax.fori_loop(0, len(rows), body, init)
+    return (x1, z1), (x2, z2), best, maxdis, anyh
 
 
 _BALL_SEQ = np.array(R.BALL_BODY_PARTS + R.BALL_TAIL_PARTS, np.int32)  # the order parts are tested
@@ -1232,7 +1316,7 @@ def _set(a: Arr, i: Arr, v: Arr) -> Arr:
 
 
 def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: str, cap: int,
-          sub_gates: bool = True) -> dict[str, Arr]:
+          sub_gates: bool = True, pair_blocks: bool = True) -> dict[str, Arr]:
     """``Mission.ProcessCollision`` (spec 5.1): ball-obstacle, ball-ball, the fish loop (rectangles, round
     obstacles, fish pairs, balls, border), ball-border, ball-obstacle again. st holds (N, B) / (M, B)
     batch-last arrays and ``ab`` (B,) (the cycle was aborted by a throw); radii: (M,) int32 each ball's
@@ -1314,6 +1398,26 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
         if obst.round_center.shape[0]:
             st = jax.lax.fori_loop(0, obst.round_center.shape[0], rnd, st)
 
+        def blocks(held: tuple[Arr, ...], start: tuple[Arr, ...], th: tuple[Arr, Arr], gates: list[Arr]
+                   ) -> tuple[Arr, ...]:
+            # The first detection block by block, each block on the columns whose block gate is open (in
+            # striker play one block in two thirds of them; 22 of the 64 part pairs on average): the carry
+            # runs through the blocks in the original's order. held: the 12 held poses and tail angles of
+            # both fish; start: (x1, z1, x2, z2); th: the current headings (a hit rebuilds the polygons
+            # there). Returns the 18 outputs of _pair_det. (The second detection stays whole: split the same
+            # way it cost more in gated calls than it saved, measured in rollouts; it runs on a third as many
+            # columns.)
+            zf, zb = jnp.zeros(start[0].shape, F32), jnp.zeros(start[0].shape, bool)
+            carry = tuple(start) + (zb,) + (zf,) * 7 + (zb,)
+            for k, gk in enumerate(gates):
+                kern = functools.partial(_block_det, params, k)
+                carry = _gated(gk, held + carry, carry, kern, gating, cap)
+            x1, z1, x2, z2 = carry[:4]
+            anyh = carry[12]
+            h1 = (where(anyh, x1, held[0]), where(anyh, z1, held[1]), where(anyh, th[0], held[2]))
+            h2 = (where(anyh, x2, held[6]), where(anyh, z2, held[7]), where(anyh, th[1], held[8]))
+            return (x1, z1) + h1 + (x2, z2) + h2 + carry[4:11] + (anyh,)
+
         def pair(j: Arr, st: dict) -> dict:
             a, b = rows(st, i, fkeys), rows(st, j, fkeys)
             r1x, r1z = root_of(a)
@@ -1329,12 +1433,19 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
             # First detection on the columns whose circles meet; the rest of the stage (rollback, second
             # detection, response) on those where a part pair hit (about 1 in 3 of them in striker play).
-            d1 = _gated(gate, start + orient, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det_k, gating, cap)
+            if pair_blocks:
+                held = tuple(a[k] for k in ("gx", "gz", "gth", "t0", "t1", "t2")) + \
+                    tuple(b[k] for k in ("gx", "gz", "gth", "t0", "t1", "t2"))
+                d1 = blocks(held, (a["x"], a["z"], b["x"], b["z"]), (a["th"], b["th"]),
+                            [gate & gk for gk in _block_gates(geom, a, b)])
+            else:
+                d1 = _gated(gate, start + orient, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det_k, gating, cap)
             ins = d1 + (a["th"], a["vd"], b["th"], b["vd"], b["sp"], v1x, v1z, a["t0"], a["t1"], a["t2"],
                         b["t0"], b["t1"], b["t2"])
             dflt = tuple(a[k] for k in okeys[:9]) + tuple(b[k] for k in okeys[:9]) + (zb,) + \
                 tuple(a[k] for k in ckeys) + tuple(b[k] for k in ckeys)
-            o = _gated(d1[17], ins, dflt, second_k, gating, cap)
+            g2 = d1[17] & False if "pair2" in PROFILE_SKIP else d1[17]
+            o = _gated(g2, ins, dflt, second_k, gating, cap)
             st = put(put(dict(st), i, okeys, o[:9] + o[19:23]), j, okeys, o[9:18] + o[23:27])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st
@@ -1515,8 +1626,8 @@ def default_capacity(batch: int) -> int:
 
 def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order: jax.Array,
                        obstacles: R.Obstacles | None = None, ball_radii: tuple[int, ...] | None = None,
-                       gating: str = "compact", capacity: int | None = None, sub_gates: bool = True
-                       ) -> tuple[FishState, BallState, Contacts]:
+                       gating: str = "compact", capacity: int | None = None, sub_gates: bool = True,
+                       pair_blocks: bool = True) -> tuple[FishState, BallState, Contacts]:
     """``jax.vmap(collisions.resolve, in_axes=(None, 0, 0, 0, None))``, bit for bit, but batch-last and gated.
 
     Args:
@@ -1530,6 +1641,9 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
       capacity: columns per compaction chunk (default :func:`default_capacity`).
       sub_gates: gate fish-fish and fish-ball stages on the body/tail circles too, not only the root circle
         (results are identical; False only to measure what it saves, benchmarks/bench_collisions.py).
+      pair_blocks: run a fish-fish stage's first detection block by block (body/tail x body/tail part
+        groups), each block only on the columns whose block gate is open (with sub_gates); False: all 64
+        part pairs on every root-gated column. Results are identical.
     Returns: (fish, balls, :class:`~urwpg_jax.state.Contacts`) with the same batch axis.
     """
     if gating not in GATINGS:
@@ -1568,7 +1682,8 @@ def resolve_batch_fast(params: Params, fish: FishState, balls: BallState, order:
               ab=jnp.zeros((bsz,), bool))
     st.update(zip(("bcx", "bcz", "tcx", "tcz"), _held_centres(params.fish, st["gx"], st["gz"], st["gth"],
                                                             st["t0"], st["t1"], st["t2"])))
-    st = _pass(params, st, _obstacles_of(obstacles), jnp.asarray(radii, I32).reshape(m), gating, cap, sub_gates)
+    st = _pass(params, st, _obstacles_of(obstacles), jnp.asarray(radii, I32).reshape(m), gating, cap, sub_gates,
+               pair_blocks and sub_gates)
     fish = fish.replace(pos=jnp.stack([back(st["x"]), back(st["z"])], -1), theta=back(st["th"]),
                         vdir=back(st["vd"]))
     balls = balls.replace(pos=jnp.moveaxis(jnp.stack([st["bx"], st["bz"]], 1), -1, 0),
