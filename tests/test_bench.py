@@ -214,3 +214,31 @@ def test_bench_plot__writes_the_scaling_figure(tmp_path):
     assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     text = bench.scaling_table(recs)
     assert "| match3v3 | 1024 | 1 024 000 | 2 048 000 | 0.50 | 101.0 |" in text
+
+
+def test_bench_stage_table__differences_of_the_breakdown_variants():
+    """stage_table: each stage's ns per fish-step is the difference of two variants' time per fish-step
+    (e.g. the collision pass = full - no_collisions), with its share of the full step; the CPU columns scale
+    each variant's time by its cores_used."""
+    ns = {"": 3000.0, "no_collisions": 1000.0, "constant_policy": 2500.0, "neither": 200.0,
+          "no_fish_fish": 1800.0, "no_second_detection": 2600.0, "no_fish_ball": 2700.0,
+          "no_fish_border": 2800.0, "no_collisions_no_obs_noise": 950.0, "neither_no_pose_noise": 170.0}
+    recs = [{"kind": "jax" + (":" + k if k else ""), "batch": 64, "fish_steps_per_second": 1e9 / v,
+             "cores_used": 2.0 if k == "no_collisions" else 1.0} for k, v in ns.items()]
+    recs.append({"kind": "jax", "batch": 16, "fish_steps_per_second": 1.0})  # another B: ignored
+    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.split("|")[2:6]]
+            for ln in bench.stage_table(recs, 64).splitlines()[2:]}
+
+    def cell(name: str) -> tuple[float, str]:
+        return float(rows[name][0]), rows[name][1]
+
+    assert cell("collision pass") == (2000.0, "66.7%")
+    assert float(rows["collision pass"][2]) == 3000.0 - 2000.0  # CPU: no_collisions ran on 2 cores
+    assert cell("fish-fish, first detection")[0] == 1200.0 - 400.0
+    assert cell("fish-fish, rollback + second detection + response")[0] == 400.0
+    assert cell("fish-ball")[0] == 300.0 and cell("fish-border")[0] == 200.0
+    assert cell("rest of the pass (gates, compaction, ball-border)")[0] == 2000.0 - 1200.0 - 300.0 - 200.0
+    assert cell("policy + observation")[0] == 800.0 and cell("of which observation noise")[0] == 50.0
+    assert cell("kinematics, pose noise, rules, tails, loop")[0] == 200.0
+    assert cell("of which pose noise")[0] == 30.0 and cell("full step") == (3000.0, "100.0%")
+    assert bench.stage_table(recs[:3], 64) == ""  # without every variant: no table

@@ -110,8 +110,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--breakdown",
         action="store_true",
-        help="also time, at the largest batch, the same rollout without the collision pass and with "
-        "constant-gear policies instead of the strategies (where the time goes)",
+        help="also time, at the largest batch, the same rollout without the collision pass, with "
+        "constant-gear policies instead of the strategies, without each kind of collision stage and without "
+        "the noise, and print the cost of each stage (where the time goes)",
     )
     p.add_argument(
         "--csharp",
@@ -342,25 +343,56 @@ def measure_batch(
     }
 
 
+# --breakdown: (label, what is removed: "collisions", "policy", skipped collision stages, noise switched off).
+BREAKDOWN_VARIANTS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("no_collisions", ("collisions",)),
+    ("constant_policy", ("policy",)),
+    ("neither", ("collisions", "policy")),
+    ("no_fish_fish", ("skip:pair",)),
+    ("no_second_detection", ("skip:pair2",)),
+    ("no_fish_ball", ("skip:ball",)),
+    ("no_fish_border", ("skip:border",)),
+    ("no_collisions_no_obs_noise", ("collisions", "obs_noise")),
+    ("neither_no_pose_noise", ("collisions", "policy", "pose_noise")),
+)
+
+
 def breakdown(
     mission: Any, policies: tuple[Any, ...], batch: int, cycles: int, devices: int, repeats: int, seed: int
 ) -> list[dict[str, Any]]:
-    """The same rollout with parts removed: no collision pass; constant gears instead of the strategies; both.
+    """The same rollout with parts removed (:data:`BREAKDOWN_VARIANTS`): no collision pass; constant gears
+    instead of the strategies; both; one kind of collision stage skipped (fish-fish, only its second
+    detection and response, fish-ball, fish-border: ``collisions_fast.PROFILE_SKIP``); the observation or
+    pose noise off. :func:`stage_table` turns the differences into a cost per stage.
 
-    The differences to the full record show what the collision pass and the strategies cost.
+    A removed part changes the play (fish that do not collide swim elsewhere), so a difference is the cost of
+    the part in this kind of play, not an exact share; the ratios come from one process, one after another.
     """
+    from .. import collisions_fast
+    from .. import rollout as rollout_mod
     from ..engine import no_collisions
     from ..policy import constant_policy
 
     const = (constant_policy(10, 7, "const_a"), constant_policy(10, 7, "const_b"))[:mission.num_teams]
-    no_col = mission.replace(collide=no_collisions)
     out = []
-    for label, m, pols in (
-        ("no_collisions", no_col, policies),
-        ("constant_policy", mission, const),
-        ("neither", no_col, const),
-    ):
-        rec = measure_batch(m, pols, batch, cycles, devices, repeats, seed)
+    for label, parts in BREAKDOWN_VARIANTS:
+        m, pols = mission, policies
+        skip = frozenset(p[5:] for p in parts if p.startswith("skip:"))
+        if "collisions" in parts:
+            m = m.replace(collide=no_collisions)
+        if "policy" in parts:
+            pols = const
+        if "obs_noise" in parts:
+            m = m.replace(params=m.params.replace(obs_noise=False))
+        if "pose_noise" in parts:
+            m = m.replace(params=m.params.replace(pose_noise=False))
+        collisions_fast.PROFILE_SKIP = skip
+        rollout_mod._CACHE.clear()  # PROFILE_SKIP is read when the rollout is traced
+        try:
+            rec = measure_batch(m, pols, batch, cycles, devices, repeats, seed)
+        finally:
+            collisions_fast.PROFILE_SKIP = frozenset()
+            rollout_mod._CACHE.clear()
         rec["kind"] = f"jax:{label}"
         print(
             f"  breakdown {label}: compile {rec['compile_seconds']:.1f} s, "
@@ -370,6 +402,46 @@ def breakdown(
         )
         out.append(rec)
     return out
+
+
+def stage_table(records: list[dict[str, Any]], batch: int) -> str:
+    """A Markdown table of where a fish-step's time goes, from the full record at ``batch`` and the
+    :func:`breakdown` records: per stage, the difference of two variants' wall-clock ns per fish-step and its
+    share of the full step, then the same in CPU ns per fish-step (time per fish-step x ``cores_used``: on a
+    machine shared with other jobs the CPU time a fish-step takes varies far less than its wall time)."""
+    recs = {r["kind"].removeprefix("jax").removeprefix(":") or "full": r
+            for r in records if r["kind"].startswith("jax") and r["batch"] == batch}
+    if any(k not in recs for k in ["full"] + [v for v, _ in BREAKDOWN_VARIANTS]):
+        return ""
+
+    def rows(ns: dict[str, float]) -> list[tuple[str, float]]:
+        full, nocol, neither = ns["full"], ns["no_collisions"], ns["neither"]
+        ff, second = full - ns["no_fish_fish"], full - ns["no_second_detection"]
+        fb, border = full - ns["no_fish_ball"], full - ns["no_fish_border"]
+        coll = full - nocol
+        return [
+            ("collision pass", coll),
+            ("fish-fish, first detection", ff - second),
+            ("fish-fish, rollback + second detection + response", second),
+            ("fish-ball", fb),
+            ("fish-border", border),
+            ("rest of the pass (gates, compaction, ball-border)", coll - ff - fb - border),
+            ("policy + observation", nocol - neither),
+            ("of which observation noise", nocol - ns["no_collisions_no_obs_noise"]),
+            ("kinematics, pose noise, rules, tails, loop", neither),
+            ("of which pose noise", neither - ns["neither_no_pose_noise"]),
+            ("full step", full),
+        ]
+
+    wall = rows({k: 1e9 / r["fish_steps_per_second"] for k, r in recs.items()})
+    cores = {k: r.get("cores_used") for k, r in recs.items()}
+    cpu = rows({k: 1e9 * cores[k] / r["fish_steps_per_second"] for k, r in recs.items()}) \
+        if all(cores.values()) else None
+    lines = ["| stage | ns per fish-step | share | CPU ns per fish-step | share |", "|---|---|---|---|---|"]
+    for i, (name, v) in enumerate(wall):
+        c = f"{cpu[i][1]:.0f} | {cpu[i][1] / cpu[-1][1]:.1%}" if cpu else "- | -"
+        lines.append(f"| {name} | {v:.0f} | {v / wall[-1][1]:.1%} | {c} |")
+    return "\n".join(lines)
 
 
 def measure_reference(mission: Any, names: list[str], cycles: int, seed: int = 0) -> dict[str, Any] | None:
@@ -814,6 +886,9 @@ def _run_mission(args: argparse.Namespace, name: str, n_dev: int, given: list[st
         records.append(rec)
     if args.breakdown:
         records += breakdown(mission, policies, max(args.batch), args.cycles, n_dev, args.repeats, args.seed)
+        stages = stage_table(records, max(args.batch))
+        if stages:
+            print(f"\nwhere a fish-step's time goes (B={max(args.batch)}):\n\n{stages}\n")
     if getattr(args, "csharp", None):
         cs = measure_csharp(mission, args.csharp, args.csharp_cycles, args.seed)
         if cs is not None:
