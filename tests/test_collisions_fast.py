@@ -162,8 +162,8 @@ def _block_gates_of(params: Params, fish: FishState) -> np.ndarray:
                 return np.float32(r) >= np.linalg.norm(c[u][:, i] - c[v][:, j], axis=-1)
             root = near(2 * g.root_radius, "root", "root")
             br, tr = g.body_radius, g.tail_radius
-            blocks = [near(br + br, "body", "body"), near(br + tr, "body", "tail"), near(tr + br, "tail", "body"),
-                      near(tr + tr, "tail", "tail")]
+            blocks = [near(br + br, "body", "body"), near(br + tr, "body", "tail"),
+                      near(tr + br, "tail", "body"), near(tr + tr, "tail", "tail")]
             out.append(np.stack(blocks, -1) & root[:, None])
     return np.stack(out, 1)
 
