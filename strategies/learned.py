@@ -130,6 +130,13 @@ def learned(arch: Architecture, mission: Any) -> LearnedSpec:
     """The learned policy of architecture ``arch`` for ``mission``: the same policy object for missions equal
     but for their length (:func:`urwpg_jax.programs.physics_twin`; its features read the length from the
     observation), so rollouts compile its program once per architecture and mission."""
+    return _learned_for(arch, mission)
+
+
+@functools.lru_cache(maxsize=256)
+def _learned_for(arch: Architecture, mission: Any) -> LearnedSpec:
+    """One spec per (architecture, mission object), sharing the policy of the mission's physics twin; cached so
+    the same arguments give the same object even when an equal mission was seen first."""
     from urwpg_jax.programs import physics_twin
 
     shared = _learned(arch, physics_twin(mission))

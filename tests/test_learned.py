@@ -233,6 +233,17 @@ def test_learned__same_arguments_give_the_same_policy_object(m3):
 
 
 # ------------------------------------------------------------------------------------------ files
+def test_learned__an_equal_mission_seen_first_still_gives_one_object_and_shares_the_policy():
+    """Two equal mission objects (e.g. made by two commands): each gets one spec object, and both share the
+    policy (one compiled program), whichever was seen first."""
+    first, second = urwpg_jax.make("match1v1", total_seconds=40), urwpg_jax.make("match1v1", total_seconds=40)
+    arch = Architecture("mlp", hidden=(5,))
+    a = learned(arch, first)
+    b = learned(arch, second)
+    assert learned(arch, second) is b and learned(arch, first) is a
+    assert b.mission is second and b.policy is a.policy
+
+
 def test_policy_file__roundtrip_and_specs(tmp_path, m3):
     """A saved policy loads back bit for bit, as a path, as FAMILY@path and with a label; ``mlp`` alone is the
     untrained network."""
