@@ -17,6 +17,9 @@ swim through it, in three flavours, plus the shared steering and gains machinery
   (obstacle_racer, dribbler, relay_runner, pocketer) push with the same cone, its heading over-corrected like
   the water-polo striker's, plus :func:`goto` (Dribble to a point) and :func:`route_point`.
 
+Trigonometry is :mod:`urwpg_jax.portable_math`'s (float64, rounded to float32; ``tan`` as ``sin / cos``), so a
+C# export of a strategy built on this module computes the same values (``strategies/export/pusher.cs.in``).
+
 Every fresh fish-ball contact stops the ball dead (spec 5.3), so a ball only travels while a fish keeps its
 nose on it. Gains dataclasses: :func:`make_gains_class` builds one from a (default, lower, upper) table.
 """
@@ -30,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.helpers import dribble, get_angle_degree, to_radians
 from urwpg_jax.observe import TeamView
 from urwpg_jax.state import F32, I32
@@ -48,7 +52,7 @@ def unit(v: jax.Array) -> jax.Array:
 
 def wrap(a: jax.Array) -> jax.Array:
     """Angle [rad] wrapped to [-pi, pi] (atan2 of its sine and cosine)."""
-    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+    return pm.arctan2(pm.sin(a), pm.cos(a))
 
 
 # ------------------------------------------------------------------------------ hole_pusher's push
@@ -64,12 +68,12 @@ def push_plan(g: Any, pos: jax.Array, theta: jax.Array, head: jax.Array, ball: j
     rel = pos - ball
     along, lateral = rel[0] * u[0] + rel[1] * u[1], rel[0] * n[0] + rel[1] * n[1]
     behind = (along < F32(-40)) & (jnp.abs(lateral) < g.cone_k * (-along) + g.cone_mm)
-    dir_u = jnp.arctan2(u[1], u[0])
+    dir_u = pm.arctan2(u[1], u[0])
     lead = ball + g.lead_mm * u
-    dev = jnp.clip(g.push_gain * wrap(jnp.arctan2(lead[1] - head[1], lead[0] - head[0]) - dir_u),
+    dev = jnp.clip(g.push_gain * wrap(pm.arctan2(lead[1] - head[1], lead[0] - head[0]) - dir_u),
                    F32(-np.pi / 2), F32(np.pi / 2))
     push_h = dir_u + dev
-    push_dest = pos + F32(1000) * jnp.stack([jnp.cos(push_h), jnp.sin(push_h)])
+    push_dest = pos + F32(1000) * jnp.stack([pm.cos(push_h), pm.sin(push_h)])
     side = jnp.where(lateral >= 0, F32(1), F32(-1))
     approach = ball - g.approach_mm * u
     detour = approach + side * g.detour_mm * n
@@ -153,7 +157,7 @@ def codes(pos: jax.Array, theta: jax.Array, dest: jax.Array, vcode: jax.Array, t
     Args: pos, dest (F, 2) [mm]; theta (F,) [rad]; vcode (F,) or (); turn_gain () [codes / rad].
     """
     d = dest - pos
-    err = jnp.arctan2(d[:, 1], d[:, 0]) - theta
+    err = pm.arctan2(d[:, 1], d[:, 0]) - theta
     err = jnp.mod(err + F32(np.pi), F32(2 * np.pi)) - F32(np.pi)
     k = jnp.clip(jnp.round(err * turn_gain), -7, 7).astype(I32)
     t = jnp.where(err > F32(2.3), I32(15), jnp.where(err < F32(-2.3), I32(0), I32(7) + k))
@@ -230,7 +234,7 @@ def steer(g: Any, fish: TeamView, point: jax.Array, vcode: jax.Array) -> tuple[j
     """Proportional steering of the fish centre at ``point`` with ``vcode`` on a straight course (see the
     module docstring): (vcode, tcode)."""
     d = point - fish.pos
-    err = jnp.arctan2(d[1], d[0]) - fish.theta
+    err = pm.arctan2(d[1], d[0]) - fish.theta
     err = jnp.mod(err + F32(np.pi), F32(2 * np.pi)) - F32(np.pi)
     k = jnp.clip(jnp.round(err * g.turn_gain), -7, 7)
     t = jnp.where(err > F32(2.3), 15, jnp.where(err < F32(-2.3), 0, 7 + k))
@@ -247,18 +251,18 @@ def strike(g: Any, fish: TeamView, ball: jax.Array, target: jax.Array
     p = fish.pos - ball
     along = p[0] * u[0] + p[1] * u[1]  # < 0: behind the ball
     lat = -p[0] * u[1] + p[1] * u[0]
-    tan_c = jnp.tan(g.cone_deg * F32(np.pi / 180))
+    tan_c = pm.tan(g.cone_deg * F32(np.pi / 180))
     pushing = (along < F32(-60)) & (jnp.abs(lat) < tan_c * (-along) + g.cone_slack_mm)
     side = jnp.where(lat >= 0, F32(1), F32(-1))
     perp = jnp.stack([-u[1], u[0]])
     behind = ball - u * g.behind_mm
     detour = behind + perp * side * g.detour_k * g.behind_mm
     approach = jnp.where(along > F32(-40), detour, behind)
-    aim = jnp.arctan2(u[1], u[0])
+    aim = pm.arctan2(u[1], u[0])
     to_lead = ball + u * g.lead_mm - fish.hull[0]
-    off = jnp.mod(jnp.arctan2(to_lead[1], to_lead[0]) - aim + F32(np.pi), F32(2 * np.pi)) - F32(np.pi)
+    off = jnp.mod(pm.arctan2(to_lead[1], to_lead[0]) - aim + F32(np.pi), F32(2 * np.pi)) - F32(np.pi)
     want = aim + g.push_gain * off + g.push_bias_deg * F32(np.pi / 180)
-    push_pt = fish.pos + F32(1000) * jnp.stack([jnp.cos(want), jnp.sin(want)])
+    push_pt = fish.pos + F32(1000) * jnp.stack([pm.cos(want), pm.sin(want)])
     dest = jnp.where(pushing, push_pt, approach)
     close = length(approach - fish.pos) < F32(200)
     v_app = jnp.where(close, jnp.minimum(g.approach_vcode, g.near_vcode), g.approach_vcode)

@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.helpers import fish_of
 from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
@@ -87,7 +88,7 @@ def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.
     pose."""
     pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))
     pg = SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
-                         cone_k=jnp.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
+                         cone_k=pm.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
                          lead_mm=g.lead_mm,
                          push_gain=g.push_gain, push_vcode=g.push_vcode, approach_vcode=g.approach_vcode)
     dest, v, _ = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)

@@ -35,6 +35,12 @@ def cos(x: jax.Array) -> jax.Array:
     return jnp.cos(jnp.asarray(x, F32).astype(F64)).astype(F32)
 
 
+def tan(x: jax.Array) -> jax.Array:
+    """(...) float32: tan of float32 ``x`` [rad] as the float32 quotient :func:`sin` / :func:`cos`, which is
+    what a C# port writes (``Sin(x) / Cos(x)``); not the correctly rounded tangent."""
+    return sin(x) / cos(x)
+
+
 def arctan2(y: jax.Array, x: jax.Array) -> jax.Array:
     """(...) float32 [rad] in [-pi, pi]: atan2 of float32 ``y``, ``x``, evaluated in float64 and rounded."""
     return jnp.arctan2(jnp.asarray(y, F32).astype(F64), jnp.asarray(x, F32).astype(F64)).astype(F32)
