@@ -418,7 +418,10 @@ class Match:
         """Advance one cycle (a no-op once the match is over), then ask the strategies for their decisions.
 
         In a cycle where the original's step threw (its server catches the exception and skips the rest of
-        the cycle) no strategy is called and the decisions in force stay.
+        the cycle) no strategy is called and the decisions in force stay. The cycle that ends the match still
+        calls the strategies, as the original's server does (``NextStepProcess`` posts ``GetLocalDecision``
+        after every ``ProcessControlRules``; it unloads the strategies only at the next loop): their decisions
+        are recorded in ``issued`` and never applied.
 
         Raises:
           StrategyError: a strategy returned decisions the original has no treatment for (see module doc).
@@ -439,7 +442,7 @@ class Match:
         aborted = bool(info["aborted"])
         if aborted:
             self._aborted.append(self.cycle)
-        if not bool(info["done"]) and not aborted:
+        if not aborted:
             variables = self._variables()
             for team_id in range(self.num_teams):  # GetLocalDecision(i) for i in TeamsRef order
                 slot = self._slot_of(team_id, self.exchanged)
