@@ -26,3 +26,20 @@ def test_shipped_tuned_gains_load_within_bounds(name: str) -> None:
     # a search result, not the defaults again
     moved = [abs(float(g) - float(d)) for g, d in zip(jax.tree.leaves(c.params), jax.tree.leaves(S.default_gains()))]
     assert np.count_nonzero(np.asarray(moved) > 1e-3) > 10
+
+
+TRAINED = TUNED.parent / "trained"
+
+
+@pytest.mark.parametrize(("name", "mission"), [("mlp_pose_match3v3.npz", "match3v3"),
+                                               ("mlp_pose_ball_moving.npz", "ball_moving"),
+                                               ("mlp_pose_rainbow_ball_race.npz", "rainbow_ball_race")])
+def test_shipped_trained_policies_load_for_their_mission_and_refuse_another(name: str, mission: str) -> None:
+    from urwpg_jax.missions import make
+
+    c = load_strategy(str(TRAINED / name), mission=make(mission))
+    assert c.base == "mlp-pose"
+    assert all(np.all(np.isfinite(np.asarray(a))) for a in jax.tree.leaves(c.params))
+    other = "match1v1" if mission != "match1v1" else "match3v3"
+    with pytest.raises(ValueError, match="mission|features"):
+        load_strategy(str(TRAINED / name), mission=make(other))
