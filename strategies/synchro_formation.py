@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
@@ -78,7 +79,7 @@ def bounds() -> tuple[FormationGains, FormationGains]:
 
 
 def _wrap(a: jax.Array) -> jax.Array:
-    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+    return pm.arctan2(pm.sin(a), pm.cos(a))
 
 
 @functools.cache
@@ -88,17 +89,17 @@ def _make() -> Policy:
         f = obs.own.pos.shape[0]
         pos, theta = hull_pose(obs.own)
         t = (obs.total_seconds * 10 - obs.remaining_cycles).astype(F32) * F32(0.1)  # seconds played
-        ang = jnp.arctan2(pos[1:, 1], pos[1:, 0])
+        ang = pm.arctan2(pos[1:, 1], pos[1:, 0])
         # slots in the order of the fish's angles around the centre, fixed at the first call
         rank = jnp.argsort(jnp.argsort(_wrap(ang - g.omega * t)))
         first = _wrap(ang[jnp.argmin(rank)] - g.omega * t)
         fresh = first + rank.astype(F32) * F32(2 * np.pi / (f - 1))
         phase0 = jnp.where(seen, phase0, fresh)
         phi = phase0 + g.omega * t
-        slot = g.radius_mm * jnp.stack([jnp.cos(phi), jnp.sin(phi)], -1)
+        slot = g.radius_mm * jnp.stack([pm.cos(phi), pm.sin(phi)], -1)
         ahead = phi + g.omega * g.lead_s
-        dest = g.radius_mm * jnp.stack([jnp.cos(ahead), jnp.sin(ahead)], -1)
-        tangent = jnp.sign(g.omega) * jnp.stack([-jnp.sin(phi), jnp.cos(phi)], -1)
+        dest = g.radius_mm * jnp.stack([pm.cos(ahead), pm.sin(ahead)], -1)
+        tangent = jnp.sign(g.omega) * jnp.stack([-pm.sin(phi), pm.cos(phi)], -1)
         lag = ((slot - pos[1:]) * tangent).sum(-1)  # > 0: behind the slot
         v = g.base_vcode + jnp.clip(g.along_gain * lag / F32(100), -3, 3)
         v = jnp.where(g.base_vcode <= 0, F32(0), jnp.maximum(v, F32(1)))

@@ -38,6 +38,11 @@ _EXPORTERS: dict[str, str] = {
     "mlp-pose": "learned",
     "obstacle_racer": "pushers",
     "relay_runner": "pushers",
+    "pocketer": "pushers",
+    "dribbler": "pushers",
+    "hole_pusher": "pushers",
+    "channel_pusher": "pushers",
+    "synchro_formation": "pushers",
     "survival_hunter": "survival_hunter",
 }
 
@@ -47,7 +52,7 @@ def exportable(mission: str | None = None) -> tuple[str, ...]:
     import strategies
 
     names = set(_EXPORTERS) & set(strategies.names(mission) if mission else strategies.names())
-    learned = {"mlp", "mlp-pose"} if mission is None or mission in strategies.WATER_POLO else set()
+    learned = {"mlp", "mlp-pose"}  # every mission with the generic features (export.learned.check_mission)
     return tuple(sorted(names | learned))
 
 

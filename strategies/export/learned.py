@@ -1,12 +1,18 @@
 """The C# export of the learned policies (``strategies/learned.py``): ``learned.cs.in`` with the network's
 weights as float32 array constants, the mission's feature constants and the family's decision filled in.
 
-The features are the generic columns of :mod:`urwpg_jax.features` with the mission's ``policy_targets``; the
-export supports missions whose targets depend on nothing but the half the team plays (the water-polo
-missions, whose targets are the goal mouths), whose features are the generic ones and whose public info is
-empty. ``mlp-pose`` calls the original's ``Helpers.PoseToPose`` / ``Helpers.Dribble`` (its arguments are the
-original's: whole VCodes and cycles, the original's internal constants), with the policy memory (PoseToPose
-``times``, the last targets) kept in the instance."""
+The features are the generic columns of :mod:`urwpg_jax.features` with the mission's ``policy_targets``, for
+every mission whose features are the generic ones (no ``policy_features`` override) and whose targets depend
+on nothing but the half the team plays (the water-polo goal mouths, or the default's goal mouths and static
+scene points: holes, pockets, zones, obstacles): both target sets are constants of the file. The public-info
+columns (``info[i]``) are read from ``HtMissionVariables`` in the leaf order of the mission's
+``info_from_variables``, which :func:`info_keys` finds by probing it key by key (an int key gives its value, a
+bool key 1 for "true"); one-team missions have the ``score`` column. Both are ``symlog`` of integers, which
+the file takes from a table of the JAX side's own values for |n| < :data:`SYMLOG_TABLE` (beyond it the double
+``Math.Log(1 + |n|)``, rounded: not guaranteed to be log1p's last bit). ``mlp-pose`` calls the original's
+``Helpers.PoseToPose`` / ``Helpers.Dribble`` (its arguments are the original's: whole VCodes and cycles, the
+original's internal constants), with the policy memory (PoseToPose ``times``, the last targets) kept in the
+instance."""
 
 from __future__ import annotations
 
@@ -95,18 +101,85 @@ _EXECUTE_POSE = """        const float OffsetClip = {clip};
 """
 
 
-def check_mission(mission: Any) -> None:
-    """Raise ValueError unless the learned export covers ``mission`` (see the module docstring)."""
-    cls = type(mission)
-    from urwpg_jax.missions.water_polo import WaterPoloMission
+SYMLOG_TABLE = 1024  # symlog(n) for |n| below this comes from the JAX side (bit for bit)
 
-    if cls.policy_features is not Mission.policy_features or not (
-            cls.policy_targets is Mission.policy_targets or cls.policy_targets is WaterPoloMission.policy_targets):
-        raise ValueError(f"the C# export of learned policies does not cover {mission.name} (its policy features "
-                         "are its own); it covers the water-polo missions match1v1, match3v3, match5v5")
-    if mission.num_teams != 2 or FT.flat_info(FT.example_observation(mission).info).shape[0]:
-        raise ValueError(f"the C# export of learned policies does not cover {mission.name} (its public info "
-                         "or its single team); it covers the water-polo missions match1v1, match3v3, match5v5")
+
+class _Recorder(dict):  # type: ignore[type-arg]
+    """HtMissionVariables stand-in: every key reads ``default`` (or its set value) and is recorded."""
+
+    def __init__(self, default: str, values: dict[str, str] | None = None) -> None:
+        super().__init__()
+        self.default, self.values, self.keys_read = default, dict(values or {}), []
+
+    def __getitem__(self, key: str) -> str:
+        if key not in self.keys_read:
+            self.keys_read.append(key)
+        return self.values.get(key, self.default)
+
+    def __contains__(self, key: object) -> bool:
+        return True
+
+    def get(self, key: str, default: Any = None) -> str:  # type: ignore[override]
+        return self[key]
+
+
+def _flat(mission: Any, variables: dict[str, str]) -> np.ndarray:
+    return np.asarray(FT.flat_info(mission.info_from_variables(variables)), np.float32)
+
+
+def info_keys(mission: Any) -> list[tuple[str, str]]:
+    """The ``HtMissionVariables`` keys behind the mission's public-info leaves, in leaf order: (key, "int" or
+    "bool") per leaf, found by probing ``info_from_variables`` one key at a time.
+
+    Raises: ValueError when a leaf is not one key's int or bool value (the C# file could not compute it)."""
+    rec = _Recorder("0")
+    base = _flat(mission, rec)
+    n = base.shape[0]
+    if n == 0:
+        return []
+    if np.any(base != 0):
+        raise ValueError(f"{mission.name}'s public info is not zero for zero HtMissionVariables")
+    out: list[tuple[str, str] | None] = [None] * n
+    for key in rec.keys_read:
+        for kind, one, five in (("int", "1", "5"), ("bool", "True", "true")):
+            try:
+                a = _flat(mission, _Recorder("0", {key: one}))
+                b = _flat(mission, _Recorder("0", {key: five}))
+            except ValueError:
+                continue
+            hit = np.flatnonzero(a != 0)
+            want = 5.0 if kind == "int" else 1.0
+            if hit.size == 1 and a[hit[0]] == 1 and b[hit[0]] == want and np.count_nonzero(b) == 1:
+                if out[hit[0]] is not None:
+                    raise ValueError(f"{mission.name}'s info leaf {hit[0]} reads two keys")
+                out[hit[0]] = (key, kind)
+                break
+    if any(k is None for k in out):
+        raise ValueError(f"the C# export of learned policies cannot read {mission.name}'s public info (leaves "
+                         f"{[i for i, k in enumerate(out) if k is None]} are not one HtMissionVariables int or "
+                         "bool each)")
+    return [k for k in out if k is not None]
+
+
+def check_mission(mission: Any) -> None:
+    """Raise ValueError unless the learned export covers ``mission`` (see the module docstring), naming why."""
+    cls = type(mission)
+    if cls.policy_features is not Mission.policy_features:
+        raise ValueError(f"the C# export of learned policies does not cover {mission.name}: its policy features "
+                         "are its own (a policy_features override)")
+    # the targets may depend on the half only: compare them on a scene moved about
+    obs = FT.example_observation(mission)
+    moved = dataclasses.replace(
+        obs, ball_pos=obs.ball_pos + 123.0, remaining_cycles=obs.remaining_cycles // 2 + 1,
+        own=dataclasses.replace(obs.own, pos=obs.own.pos - 77.0, hull=obs.own.hull - 77.0),
+        own_score=obs.own_score + 1)
+    for left in (True, False):
+        a = np.asarray(mission.policy_targets(dataclasses.replace(obs, is_left=jax.numpy.asarray(left))))
+        b = np.asarray(mission.policy_targets(dataclasses.replace(moved, is_left=jax.numpy.asarray(left))))
+        if a.shape != b.shape or not np.array_equal(a, b):
+            raise ValueError(f"the C# export of learned policies does not cover {mission.name}: its policy "
+                             "targets depend on the observation, not only on the half")
+    info_keys(mission)
 
 
 def _targets(mission: Any, left: bool) -> np.ndarray:
@@ -143,8 +216,17 @@ def export(name: str, mission: Any, params: Any = None, origin: str | None = Non
                   + ", ".join(spec.signature["names"]))
     fd = mission.field
     ms = mission.params.ms_per_cycle
-    score = ("                x.Add(Clip((float)(own.Para.Score - opp.Para.Score), -3f, 3f) * "
-             f"{float_literal(np.float32(1.0 / 3.0))});")
+    if mission.num_teams == 2:
+        score = ("                x.Add(Clip((float)(own.Para.Score - opp.Para.Score), -3f, 3f) * "
+                 f"{float_literal(np.float32(1.0 / 3.0))});")
+    else:
+        score = "                x.Add(SymLog(own.Para.Score));"
+    for key, kind in info_keys(mission):
+        get = f'mission.HtMissionVariables["{key}"]'
+        value = (f"Convert.ToInt32({get})" if kind == "int"
+                 else f'(Convert.ToString({get}).ToLower() == "true" ? 1 : 0)')
+        score += f"\n                x.Add(SymLog({value}));   // info: {key}"
+    table = np.asarray(FT.symlog(jax.numpy.arange(SYMLOG_TABLE, dtype=jax.numpy.int32)), np.float32)
     if name == "mlp":
         decide, execute = _DECIDE_MLP, ""
     else:
@@ -168,7 +250,8 @@ def export(name: str, mission: Any, params: Any = None, origin: str | None = Non
         LZ=float_literal(np.float32(fd.length_z / 2 - L.WALL_MARGIN_MM)),
         TARGETS_LEFT=float_array(_targets(mission, True), 8), TARGETS_RIGHT=float_array(_targets(mission, False), 8),
         ARCH=arch, TANH="true" if activation == "tanh" else "false", WEIGHTS="\n".join(blocks),
-        TEAM=f"urwpg-jax {name}", SCORE=score, DECIDE=decide, EXECUTE=execute,
+        TEAM=f"urwpg-jax {name}", SCORE=score, TEAMS=str(mission.num_teams),
+        SYMLOG=float_array(table, 8, ind), DECIDE=decide, EXECUTE=execute,
         INV_V=float_literal(np.float32(1.0 / FT.SPEED_SCALE)), INV_W=float_literal(np.float32(1.0 / FT.OMEGA_SCALE)),
         INV_S=float_literal(np.float32(1.0 / FT.DIST_SCALE_MM)))
     desc = (f"family {name}: {arch}",

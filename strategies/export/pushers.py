@@ -1,16 +1,22 @@
-"""The C# exports of the one-team pushing baselines built on ``strategies/pushing.py`` (``obstacle_racer``,
-``relay_runner``):
-``pusher.cs.in`` (strike, steer, goto, route_point) with the strategy's body (``<name>.cs.in``), its gains and
-constants, and the helpers of ``helpers.cs.in``.
+"""The C# exports of the one-team parametric baselines of the other missions (``obstacle_racer``,
+``relay_runner``, ``pocketer``, ``dribbler``, ``hole_pusher``, ``channel_pusher``, ``synchro_formation``).
 
-Not guaranteed bit for bit: these policies call XLA's float32 ``sin``/``cos``/``arctan2``/``tan`` (the C
-library's ``sinf``/``cosf``/``atan2f``, ``tan`` as ``sinf/cosf``), which differ from the rounded double
-functions the C# file uses in the last bit for about 1 % of arguments; a decision changes only when such a
-difference crosses a threshold. ``tests/test_export.py`` checks whole matches; moving the policies to
-:mod:`urwpg_jax.portable_math` would make them exact."""
+Each is ``pusher.cs.in`` (the class, the strategy's gains as float32 constants, and one C# implementation of
+each shared routine: strategies/pushing.py's ``push_plan`` and ``codes``, strategies/striker.py's
+``steer_codes`` and ``hull_pose``, the float helpers) with the strategy's body (``<name>.cs.in``: its
+constants, its policy memory, ``GetDecision``). The strategies built on :func:`strategies.pushing.strike`
+(those whose gains include :data:`strategies.pushing.PUSH_GAINS`) also get ``push_strike.cs.in`` (strike,
+steer, goto, route_point) and the helpers of ``helpers.cs.in`` (Dribble).
+
+Bit for bit: every policy here takes its trigonometry from :mod:`urwpg_jax.portable_math` (float64, rounded
+to float32), which the C# file computes as ``(float)Math.Sin((double)x)`` etc., and every other float32
+operation is mirrored in the same order, so the decisions are the policy's on Mono with glibc
+(``tests/test_export.py`` plays whole matches; docs/export.md says what holds elsewhere).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -20,11 +26,21 @@ from urwpg_jax.csharp.export import CSharpExport, float_array, float_literal
 from . import fill, template
 from .striker import tables_block
 
+# strategy -> the mission it exports for (the one it plays)
+MISSIONS = {"obstacle_racer": "obstacle_race", "relay_runner": "relay", "pocketer": "snooker",
+            "dribbler": "obstacle_dribble", "hole_pusher": "ball_moving", "channel_pusher": "channel_push",
+            "synchro_formation": "synchronised_swimming"}
+
+
+def check_mission(mission: Any, name: str | None = None) -> None:
+    """Raise ValueError when pusher strategy ``name`` does not export for ``mission`` (it reads that mission's
+    ``HtMissionVariables`` and geometry)."""
+    if name is not None and mission.name != MISSIONS[name]:
+        raise ValueError(f"{name} exports for {MISSIONS[name]} only, not {mission.name}")
+
 
 def _gains(params: Any, cls: type) -> dict[str, np.float32]:
-    import dataclasses
-
-    g = cls.defaults() if params is None else params
+    g = (cls.defaults() if hasattr(cls, "defaults") else cls.from_values({})) if params is None else params
     return {f.name: np.float32(np.asarray(getattr(g, f.name))) for f in dataclasses.fields(cls)}
 
 
@@ -51,16 +67,67 @@ def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
                 "The parametric relay_runner of urwpg-jax (strategies/relay_runner.py): the fish of the trip's "
                 "parity kicks the ball out of the block's corner and pushes it along its channel route, the "
                 "other waits at its point.")
+    if name == "pocketer":
+        from .. import pocketer as P
+
+        body = fill(template("pocketer.cs.in"), PX=float_array(P.POCKETS[:, 0]), PZ=float_array(P.POCKETS[:, 1]),
+                    TEAM=team)
+        return (_gains(params, P.PocketGains), body,
+                "The parametric pocketer of urwpg-jax (strategies/pocketer.py) for 水球斯诺克: a red, then a "
+                "colour, each pushed into its nearest pocket.")
+    if name == "dribbler":
+        from .. import dribbler as D
+
+        body = fill(template("dribbler.cs.in"), RX=float_array(D.BALL_ROUTE[:, 0]), RZ=float_array(D.BALL_ROUTE[:, 1]),
+                    RAD_TO_DEG=float_literal(np.float32(180 / np.pi)), TEAM=team)
+        return (_gains(params, D.DribblerGains), body,
+                "The parametric dribbler of urwpg-jax (strategies/dribbler.py) for 带球避障: from contact to "
+                "contact along the walls, then the ball pushed home along its route.")
+    if name == "hole_pusher":
+        from urwpg_jax.missions.ball_moving import hole_positions
+
+        from .. import hole_pusher as H
+
+        holes, park = hole_positions(), np.asarray(H.PARK, np.float32)
+        body = fill(template("hole_pusher.cs.in"), HX=float_array(holes[:, 0]), HZ=float_array(holes[:, 1]),
+                    PARKX=float_array(park[:, 0]), PARKZ=float_array(park[:, 1]),
+                    SNAP=float_literal(np.float32(H.BALL_SNAP_MM)), TEAM=team)
+        return (_gains(params, H.PusherGains), body,
+                "The parametric hole_pusher of urwpg-jax (strategies/hole_pusher.py) for 水中搬运: each fish "
+                "pushes balls, one at a time, over their holes.")
+    if name == "channel_pusher":
+        from .. import channel_pusher as C
+
+        body = fill(template("channel_pusher.cs.in"), WALLX=float_array(C.WALL_X), GAPSIGN=float_array(C.GAP_SIGN),
+                    GOALX=float_literal(np.float32(C.GOAL[0])), GOALZ=float_literal(np.float32(C.GOAL[1])),
+                    FIELDX=float_literal(np.float32(1500)), FIELDZ=float_literal(np.float32(1000)), TEAM=team)
+        return (_gains(params, C.ChannelGains), body,
+                "The parametric channel_pusher of urwpg-jax (strategies/channel_pusher.py) for 协作过孔: the "
+                "ball led through the three gaps into the goal, both fish touching it in every stage.")
+    if name == "synchro_formation":
+        from .. import synchro_formation as S
+
+        body = fill(template("synchro_formation.cs.in"), SLOT_STEP=float_literal(np.float32(2 * np.pi / 9)),
+                    TEAM=team)
+        return (_gains(params, S.FormationGains), body,
+                "The parametric synchro_formation of urwpg-jax (strategies/synchro_formation.py) for 花样游泳: "
+                "fish 1-9 hold the slots of a rotating ring.")
     raise ValueError(f"no pusher export for {name!r}")
 
 
 def export(name: str, mission: Any, params: Any = None, origin: str | None = None) -> CSharpExport:
+    check_mission(mission, name)
+    if name == "synchro_formation" and mission.fish_per_team != 10:
+        raise ValueError(f"synchro_formation exports for 10 fish (its slots are 2 pi / 9 apart), not "
+                         f"{mission.fish_per_team}")
     values, body, summary = _body(name, params)
+    from ..pushing import PUSH_GAINS
+
+    strike = set(PUSH_GAINS) <= set(values)  # built on pushing.strike / goto: those routines and Dribble
     source = fill(template("pusher.cs.in"), SUMMARY=summary,
                   GAINS="\n".join(f"        const float {k} = {float_literal(v)};" for k, v in values.items()),
                   MS="100", BODY=body,  # the helpers' default cycle, as the JAX policy calls them
-                  HELPERS=fill(template("helpers.cs.in"), TABLES=tables_block()))
+                  STRIKE=template("push_strike.cs.in") if strike else "",
+                  HELPERS=fill(template("helpers.cs.in"), TABLES=tables_block()) if strike else "")
     return CSharpExport(source=source, strategy=name,
-                        params=tuple(f"{k} = {float_literal(v)}" for k, v in values.items()), origin=origin,
-                        notes=("Not guaranteed bit for bit: the JAX policy's float32 sin/cos/atan2/tan are the "
-                               "C library's, this file's the rounded double ones (docs/export.md).",))
+                        params=tuple(f"{k} = {float_literal(v)}" for k, v in values.items()), origin=origin)
