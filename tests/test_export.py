@@ -4,8 +4,9 @@ The C# checks (skipped without Mono) export a strategy, compile it through the C
 against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 cycles, the half-court
 exchange at cycle 150 included), noise on and off: decisions and every state field must agree every cycle.
 Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable water-polo strategy
-plays with and without noise on both halves; the one-team baselines (obstacle_racer, relay_runner) play one
-setting each, and 生存挑战's survival_hunter plays itself with noise.
+plays with and without noise on both halves; the other missions' parametric baselines play one setting each
+(their shared C# routines play both), 生存挑战's survival_hunter plays itself with noise, and the learned
+families play three other missions (two of them one-team, one with public info and noise, one with obstacles).
 """
 
 from __future__ import annotations
@@ -34,18 +35,22 @@ SECONDS = 30  # whole matches of 300 cycles
 @pytest.fixture(scope="module")
 def policy_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """Learned policy files with lively random weights (wide outputs: every mode, anchor and code occurs),
-    relu and tanh, for 1v1 and 3v3."""
+    relu and tanh, for 1v1 and 3v3 and three other missions."""
     from strategies import learned as L
     from urwpg_jax import nn
 
     out = tmp_path_factory.mktemp("policies")
     files = {}
-    for fam, act in (("mlp", "relu"), ("mlp-pose", "tanh")):
-        for m in ("match1v1", "match3v3"):
-            spec = L.learned(L.Architecture(family=fam, hidden=(16, 16), activation=act), resolve_mission(m))
-            path = out / f"{fam}_{m}.npz"
-            L.save_policy(str(path), spec, nn.init_mlp(spec.layout, 7, output_scale=3.0), {"note": "test"})
-            files[f"{fam}:{m}"] = str(path)
+    # water polo both families on 1v1 and 3v3; the other missions: 水中搬运 (one team, six balls, holes and
+    # public info), 抢球博弈 (nine balls, two teams, public info), 障碍越野 (one team, obstacles)
+    runs = [(fam, act, m) for fam, act in (("mlp", "relu"), ("mlp-pose", "tanh")) for m in ("match1v1", "match3v3")]
+    runs += [("mlp", "tanh", "ball_moving"), ("mlp", "relu", "rainbow_ball_race"),
+             ("mlp-pose", "tanh", "rainbow_ball_race"), ("mlp-pose", "relu", "obstacle_race")]
+    for fam, act, m in runs:
+        spec = L.learned(L.Architecture(family=fam, hidden=(16, 16), activation=act), resolve_mission(m))
+        path = out / f"{fam}_{m}.npz"
+        L.save_policy(str(path), spec, nn.init_mlp(spec.layout, 7, output_scale=3.0), {"note": "test"})
+        files[f"{fam}:{m}"] = str(path)
     return files
 
 
@@ -101,14 +106,55 @@ def test_export_defaults_differ_from_a_tuned_file_and_5v5_has_its_zones() -> Non
     ("no_such_strategy", "match3v3", "cannot export strategy spec 'no_such_strategy' for mission match3v3"),
     ("demo_3v3", "match1v1", "does not play match1v1"),
     ("striker", "ball_race", "does not play ball_race"),
-    ("synchro_formation", "synchronised_swimming", "has no C# export yet"),
-    ("mlp", "survival", "does not cover survival"),
+    ("pocketer", "ball_moving", "does not play ball_moving"),
     ("", "match3v3", "empty"),
     ("strategies/csharp/demo_3v3.cs", "match3v3", "already a C# strategy"),
 ])
 def test_export_refuses_what_it_cannot_export(spec: str, mission: str, match: str) -> None:
     with pytest.raises(ValueError, match=re.escape(match)):
         export_strategy(spec, mission)
+
+
+def test_export_refuses_a_strategy_without_an_exporter(monkeypatch: pytest.MonkeyPatch) -> None:
+    from strategies import export as E
+
+    monkeypatch.delitem(E._EXPORTERS, "pocketer")
+    with pytest.raises(ValueError, match="strategy 'pocketer' has no C# export yet"):
+        export_strategy("pocketer", "snooker")
+
+
+def test_learned_export_refuses_features_it_cannot_compute() -> None:
+    """Missions whose learned features the C# file could not compute are refused, naming why."""
+    import jax.numpy as jnp
+
+    from strategies.export.learned import check_mission, info_keys
+
+    base = type(resolve_mission("ball_moving"))
+
+    class OwnFeatures(base):  # type: ignore[misc, valid-type]
+        def policy_features(self, obs):  # type: ignore[no-untyped-def]
+            return super().policy_features(obs)
+
+    class MovingTargets(base):  # type: ignore[misc, valid-type]
+        def policy_targets(self, obs):  # type: ignore[no-untyped-def]
+            return obs.ball_pos
+
+    class SummedInfo(base):  # type: ignore[misc, valid-type]
+        def info_from_variables(self, variables):  # type: ignore[no-untyped-def]
+            return jnp.asarray([int(variables["Ball0InHole"]) + int(variables["Ball1InHole"])], jnp.int32)
+
+    m = resolve_mission("ball_moving")
+    for cls, match in ((OwnFeatures, "policy features are its own"),
+                       (MovingTargets, "targets depend on the observation"),
+                       (SummedInfo, "cannot read ball_moving's public info")):
+        odd = cls.__new__(cls)
+        odd.__dict__.update(m.__dict__)
+        with pytest.raises(ValueError, match=re.escape(match)):
+            check_mission(odd)
+    # the real mission: its six hole flags, in leaf order
+    assert info_keys(m) == [(f"Ball{k}InHole", "int") for k in range(6)]
+    assert info_keys(resolve_mission("channel_push"))[-1] == ("ExecutingTaskNo", "int")
+    assert info_keys(resolve_mission("channel_push"))[0] == ("IsCollidedBallAndFish0AtStage1", "bool")
 
 
 def test_export_refuses_mismatched_files(tmp_path: Path, policy_files: dict[str, str]) -> None:
@@ -146,7 +192,11 @@ def test_exports_compile_as_csharp3_against_the_original_assemblies_only(tmp_pat
     refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
     specs = [("striker", "match5v5"), (f"striker@{TUNED}", "match3v3"), ("demo_1v1", "match1v1"),
              (policy_files["mlp:match3v3"], "match3v3"), (policy_files["mlp-pose:match1v1"], "match1v1"),
-             ("survival_hunter", "survival"), ("obstacle_racer", "obstacle_race"), ("relay_runner", "relay")]
+             ("survival_hunter", "survival"), ("obstacle_racer", "obstacle_race"), ("relay_runner", "relay"),
+             ("pocketer", "snooker"), ("dribbler", "obstacle_dribble"), ("hole_pusher", "ball_moving"),
+             ("channel_pusher", "channel_push"), ("synchro_formation", "synchronised_swimming")]
+    specs += [(policy_files[k], k.split(":")[1]) for k in ("mlp:ball_moving", "mlp-pose:rainbow_ball_race",
+                                                           "mlp-pose:obstacle_race")]
     import strategies
     from strategies.export import TEMPLATE_DEMOS
 
@@ -169,10 +219,20 @@ PAIRS = [
     ("match5v5", "demo_5v5", "striker", False),
     ("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True),
     ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
-    # one-team baselines, not bit-exact by construction (docs/export.md); their compiles cost 4-8 minutes a
-    # mission setting on a loaded 2-core machine, so one setting each (the pusher code they share plays both)
+    # the other missions' baselines: their compiles cost minutes a mission setting on a loaded 2-core machine,
+    # so one setting each (the C# routines they share, pusher.cs.in, play both)
     ("obstacle_race", "obstacle_racer", None, False),
     ("relay", "relay_runner", None, True),
+    ("snooker", "pocketer", None, True),
+    ("obstacle_dribble", "dribbler", None, False),
+    ("ball_moving", "hole_pusher", None, True),
+    ("channel_push", "channel_pusher", None, False),
+    ("synchronised_swimming", "synchro_formation", None, True),
+    # the learned families outside water polo: one team with public info and noise, two teams with nine balls
+    # and public info, one team among obstacles
+    ("ball_moving", "mlp:ball_moving", None, True),
+    ("rainbow_ball_race", "mlp-pose:rainbow_ball_race", "mlp:rainbow_ball_race", False),
+    ("obstacle_race", "mlp-pose:obstacle_race", None, True),
     # 生存挑战: both slots the exported hunter (each attacks one half), bit for bit with noise
     ("survival", "survival_hunter", "survival_hunter", True),
     # the bare-template samples (one C# file for all of them): 抢球博弈's, against itself

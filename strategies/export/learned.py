@@ -138,7 +138,8 @@ def info_keys(mission: Any) -> list[tuple[str, str]]:
     if n == 0:
         return []
     if np.any(base != 0):
-        raise ValueError(f"{mission.name}'s public info is not zero for zero HtMissionVariables")
+        raise ValueError(f"the C# export of learned policies cannot read {mission.name}'s public info "
+                         "(it is not zero for zero HtMissionVariables)")
     out: list[tuple[str, str] | None] = [None] * n
     for key in rec.keys_read:
         for kind, one, five in (("int", "1", "5"), ("bool", "True", "true")):
@@ -151,7 +152,8 @@ def info_keys(mission: Any) -> list[tuple[str, str]]:
             want = 5.0 if kind == "int" else 1.0
             if hit.size == 1 and a[hit[0]] == 1 and b[hit[0]] == want and np.count_nonzero(b) == 1:
                 if out[hit[0]] is not None:
-                    raise ValueError(f"{mission.name}'s info leaf {hit[0]} reads two keys")
+                    raise ValueError(f"the C# export of learned policies cannot read {mission.name}'s public info "
+                                     f"(its leaf {hit[0]} reads two HtMissionVariables keys)")
                 out[hit[0]] = (key, kind)
                 break
     if any(k is None for k in out):
