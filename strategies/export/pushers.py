@@ -35,7 +35,7 @@ MISSIONS = {"obstacle_racer": "obstacle_race", "relay_runner": "relay", "pockete
 def check_mission(mission: Any, name: str | None = None) -> None:
     """Raise ValueError when pusher strategy ``name`` does not export for ``mission`` (it reads that mission's
     ``HtMissionVariables`` and geometry)."""
-    if name is not None and mission.name != MISSIONS[name]:
+    if name in MISSIONS and mission.name != MISSIONS[name]:
         raise ValueError(f"{name} exports for {MISSIONS[name]} only, not {mission.name}")
 
 
