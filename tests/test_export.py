@@ -115,6 +115,26 @@ def test_export_refuses_what_it_cannot_export(spec: str, mission: str, match: st
         export_strategy(spec, mission)
 
 
+@pytest.mark.parametrize("name", ["pocketer", "dribbler", "hole_pusher", "channel_pusher", "synchro_formation",
+                                  "obstacle_racer", "relay_runner"])
+def test_baseline_exports_take_a_tuned_gains_file(tmp_path: Path, name: str) -> None:
+    """Every gain of a tuned file (moved inside its CMA-ES box) is a float32 constant of the file."""
+    import dataclasses
+
+    import strategies
+
+    mod = getattr(__import__("strategies", fromlist=[name]), name)
+    lo, hi = mod.bounds()
+    gains = {f.name: float(np.float32(0.3) * np.asarray(getattr(lo, f.name)) + np.float32(0.7)
+                           * np.asarray(getattr(hi, f.name))) for f in dataclasses.fields(lo)}
+    path = tmp_path / "mean.json"
+    path.write_text(json.dumps({"format": "urwpg-tuned-gains/1", "strategy": name, "gains": gains}))
+    text = export_strategy(f"{name}@{path}", strategies.entry(name).missions[0])
+    consts = dict(re.findall(r"const float (\w+) = ([^;]+)f;", text))
+    for k, v in gains.items():
+        assert np.float32(consts[k]) == np.float32(v), k
+
+
 def test_export_refuses_a_strategy_without_an_exporter(monkeypatch: pytest.MonkeyPatch) -> None:
     from strategies import export as E
 
