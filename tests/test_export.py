@@ -43,7 +43,8 @@ def policy_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     files = {}
     # water polo both families on 1v1 and 3v3; the other missions: 水中搬运 (one team, six balls, holes and
     # public info), 抢球博弈 (nine balls, two teams, public info), 障碍越野 (one team, obstacles)
-    runs = [(fam, act, m) for fam, act in (("mlp", "relu"), ("mlp-pose", "tanh")) for m in ("match1v1", "match3v3")]
+    runs = [(fam, act, m) for fam, act in (("mlp", "relu"), ("mlp-pose", "tanh"))
+            for m in ("match1v1", "match3v3")]
     runs += [("mlp", "tanh", "ball_moving"), ("mlp", "relu", "rainbow_ball_race"),
              ("mlp-pose", "tanh", "rainbow_ball_race"), ("mlp-pose", "relu", "obstacle_race")]
     for fam, act, m in runs:
@@ -115,8 +116,8 @@ def test_export_refuses_what_it_cannot_export(spec: str, mission: str, match: st
         export_strategy(spec, mission)
 
 
-@pytest.mark.parametrize("name", ["pocketer", "dribbler", "hole_pusher", "channel_pusher", "synchro_formation",
-                                  "obstacle_racer", "relay_runner"])
+@pytest.mark.parametrize("name", ["pocketer", "dribbler", "hole_pusher", "channel_pusher",
+                                  "synchro_formation", "obstacle_racer", "relay_runner"])
 def test_baseline_exports_take_a_tuned_gains_file(tmp_path: Path, name: str) -> None:
     """Every gain of a tuned file (moved inside its CMA-ES box) is a float32 constant of the file."""
     import dataclasses

@@ -70,16 +70,16 @@ def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
     if name == "pocketer":
         from .. import pocketer as P
 
-        body = fill(template("pocketer.cs.in"), PX=float_array(P.POCKETS[:, 0]), PZ=float_array(P.POCKETS[:, 1]),
-                    TEAM=team)
+        body = fill(template("pocketer.cs.in"), PX=float_array(P.POCKETS[:, 0]),
+                    PZ=float_array(P.POCKETS[:, 1]), TEAM=team)
         return (_gains(params, P.PocketGains), body,
                 "The parametric pocketer of urwpg-jax (strategies/pocketer.py) for 水球斯诺克: a red, then a "
                 "colour, each pushed into its nearest pocket.")
     if name == "dribbler":
         from .. import dribbler as D
 
-        body = fill(template("dribbler.cs.in"), RX=float_array(D.BALL_ROUTE[:, 0]), RZ=float_array(D.BALL_ROUTE[:, 1]),
-                    RAD_TO_DEG=float_literal(np.float32(180 / np.pi)), TEAM=team)
+        body = fill(template("dribbler.cs.in"), RX=float_array(D.BALL_ROUTE[:, 0]),
+                    RZ=float_array(D.BALL_ROUTE[:, 1]), RAD_TO_DEG=float_literal(np.float32(180 / np.pi)), TEAM=team)
         return (_gains(params, D.DribblerGains), body,
                 "The parametric dribbler of urwpg-jax (strategies/dribbler.py) for 带球避障: from contact to "
                 "contact along the walls, then the ball pushed home along its route.")
@@ -98,7 +98,8 @@ def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
     if name == "channel_pusher":
         from .. import channel_pusher as C
 
-        body = fill(template("channel_pusher.cs.in"), WALLX=float_array(C.WALL_X), GAPSIGN=float_array(C.GAP_SIGN),
+        body = fill(template("channel_pusher.cs.in"), WALLX=float_array(C.WALL_X),
+                    GAPSIGN=float_array(C.GAP_SIGN),
                     GOALX=float_literal(np.float32(C.GOAL[0])), GOALZ=float_literal(np.float32(C.GOAL[1])),
                     FIELDX=float_literal(np.float32(1500)), FIELDZ=float_literal(np.float32(1000)), TEAM=team)
         return (_gains(params, C.ChannelGains), body,
