@@ -1,26 +1,42 @@
 """A parametric baseline for the two ball races (抢球大作战, 抢球博弈): carry balls into the own pocket.
 
 The own pocket is behind the wall on the own half (``obs.is_left``: the left pocket on the LEFT half) and
-opens only towards the side wall, so each ball goes along a route, in the own frame (u = distance towards the
-own side wall, x = -u on the left half; w = z; s_w the side the ball is on):
+opens only towards the end wall, so each ball goes along a route, in the own frame (u = distance towards the
+own end wall, x = -u on the left half; w = z; s_w the side the ball is on). The geometry decides the route:
+the pocket's mouth (u = 1152) faces a strip only 348 mm wide, and a fish pushing a ball reaches
+``FISH_REACH_MM`` = 512 mm behind the ball's centre (head 110 + ball R + tail 344, the caudal fin another
+~50 mm aside), so the final push into the pocket must be steep (at least acos((1500 - u) / 512) from the u
+axis), and a ball can only be that far down (|w| < ~480) with the fish above it; above the block tops
+(|w| >= 557 + R) there are only ~385 mm to the side wall, so a ball there cannot be pushed straight down
+either: it has to come down a curve, steeper as it gets lower. By where the ball is:
 
-1. *out*: a ball in front of the wall (u < ``strip_u_mm`` - 100 and |w| < ``side_w_mm`` - 150) is pushed to
-   (min(u, 850), s_w x ``side_w_mm``), beyond the wall end;
-2. *along*: a ball beyond the wall end is pushed along the side lane to (``strip_u_mm``, s_w x ``side_w_mm``);
-3. *in*: a ball in the outer strip (u >= ``strip_u_mm`` - 100) is pushed towards the aim point
-   (``aim_u_mm``, -s_w x ``aim_w_mm``) inside the pocket, but never flatter than ``min_push_deg`` from the
-   x axis (the fish behind it must fit between the ball and the side wall).
+1. *out*: a ball in front of the wall (|w| below the lane) goes up to the lane, to (820, s_w x lane) or
+   straight up when nearer the wall;
+2. *lane*: a ball at the lane height or over a block top goes along the lane, |w| = 557 + R + ``lane_mm``
+   (just above the block tops), to ``desc_u_mm``;
+3. *descent*: beyond ``desc_u_mm`` and above ``in_w_mm`` it goes down and outwards at the steepest angle the
+   side wall leaves the fish's tail (asin((1000 - ``tail_mm`` - |w|) / 512), 20..76 deg), a curve that
+   ends near (1330, 470) from (1175, 660);
+4. *in*: below ``in_w_mm`` beyond ``in_u_mm`` (or in the pocket's slot) it goes towards the aim point
+   (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep.
 
+The descent and the final push use the narrower push cone ``end_cone`` and the slower ``end_vcode``.
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
 radius), and in 抢球博弈 not yet scored in this pocket (``obs.info``). A new target maximises value x
-``value_weight`` - distance / 1000 (ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the
-team mate's. The push is :func:`strategies.pushing.push_codes` (hole_pusher's push, steered by
-``steer_codes`` from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool;
-a fish that would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
-Known gap: it pockets no ball yet (balls pushed along the side lane drift onto the pool's side walls, where
-no fish fits behind them). The gains
-(:class:`PocketGains`, bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are
-hand-set.
+``value_weight`` - distance / 1000 - ``stuck_penalty`` for a ball no fish gets behind (:func:`stuck`)
+(ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the team mate's. The push is
+:func:`strategies.pushing.push_codes` (hole_pusher's push, steered by ``steer_codes`` from the hull pose),
+its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that would swim through a
+wall goes round its end first (:func:`strategies.pushing.round_walls`).
+
+Known gap (issue #13): it still pockets no ball. Measured from placed scenes (noise on): a ball on the lane
+travels it at ~6 mm per cycle and, in some runs, comes down the descent curve to about (1340, 490) as
+planned, but the pushes drift flatter than commanded (the fish's velocity lags its heading in a turn), so
+most balls end on the end wall; and the final push from the strip (ball at (1220, 400), fish above it) does
+not line up in the corner: the fish drifts past the ball's line or circles. What scored in the original
+(the recording harness's RoundAndPush, ``ball_race_score``) is a ball already in the strip, the fish 320 mm
+behind it on the ball -> aim line turning on the spot before the push. The gains (:class:`PocketGains`,
+bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set.
 """
 
 from __future__ import annotations
@@ -33,6 +49,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from urwpg_jax import portable_math as pm
 from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
@@ -43,32 +60,40 @@ from .striker import hull_pose, steer_codes
 NAME = "pocket_pusher"
 MISSIONS = ("ball_race", "rainbow_ball_race")
 WALL_X, WALL_HALF_Z = 964.0, 555.0  # obs5/obs6 (r = 58 on the 3000 pool)
+BLOCK_TOP = 557.0  # |z| of the outer faces of the blocks obs1..obs4
 POCKET_U = (978.0, 1152.0)  # the pocket between the blocks, own frame
 POCKET_W = 507.0
-FIELD_HALF_X = 1500.0
+FIELD_HALF_X, FIELD_HALF_Z = 1500.0, 1000.0
+OUT_U = 820.0  # a ball in front of the wall goes up to the lane here (or straight up nearer the wall)
 FISH_REACH_MM = 512.0  # ball centre to tail end of the fish pushing it (58 + 110 + 344)
 
 _GAINS: dict[str, tuple[float, float, float]] = {
     "behind_mm": (170.0, 80.0, 400.0),  # approach point this far behind the ball on its route
     "lead_mm": (60.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
-    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + 25 mm
+    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + cone_mm
     "push_vcode": (8.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
-    "side_w_mm": (800.0, 680.0, 930.0),  # the side lane beyond the wall end
-    "strip_u_mm": (1290.0, 1230.0, 1380.0),  # where the ball turns in
-    "aim_u_mm": (1040.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
+    "end_vcode": (5.0, 2.0, 14.0),  # push VCode in the descent and the final push ...
+    "end_cone": (0.2, 0.05, 1.0),  # ... and their push-cone (cone of the out and lane pushes: ``cone``)
+    "lane_mm": (45.0, 15.0, 120.0),  # the lane runs this far above the block tops (ball edge to block)
+    "desc_u_mm": (1175.0, 1000.0, 1260.0),  # a ball on the lane starts its descent beyond this u
+    "in_w_mm": (480.0, 380.0, 540.0),  # ... and turns in below this |w| (u >= in_u_mm)
+    "in_u_mm": (1200.0, 1160.0, 1300.0),
+    "aim_u_mm": (1045.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
     "aim_w_mm": (0.0, -300.0, 300.0),  # ... and its offset across it (towards the far side when > 0)
-    "min_push_deg": (55.0, 25.0, 80.0),  # the final push is at least this steep
-    "pass_z_mm": (870.0, 700.0, 950.0),  # fish go round a wall end at this |z|
-    "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m]
+    "min_push_deg": (45.0, 20.0, 80.0),  # the final push is at least this steep
+    "tail_mm": (60.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
+    "pass_z_mm": (770.0, 680.0, 950.0),  # fish go round a wall end at this |z|
+    "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m] - stuck_penalty if stuck
+    "stuck_penalty": (3.0, 0.0, 10.0),  # a ball on the own end wall or a side wall (see :func:`stuck`)
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
     "cone_mm": (25.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
     "push_gain": (2.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
     "slow_deg": (50.0, 15.0, 120.0),  # steer_codes: heading error above which a fish turns at V1
     "turn_scale": (0.6, 0.3, 3.0),  # steer_codes: scales the turn thresholds
-    "edge_x_mm": (1380.0, 1200.0, 1450.0),  # steering points are kept within |x| <= this ...
-    "edge_z_mm": (880.0, 700.0, 950.0),  # ... and |z| <= this
+    "edge_x_mm": (1400.0, 1200.0, 1450.0),  # steering points are kept within |x| <= this ...
+    "edge_z_mm": (900.0, 700.0, 950.0),  # ... and |z| <= this
 }
 
 
@@ -83,13 +108,19 @@ class PocketGains:
     push_vcode: jax.Array
     approach_vcode: jax.Array
     near_vcode: jax.Array
-    side_w_mm: jax.Array
-    strip_u_mm: jax.Array
+    end_vcode: jax.Array
+    end_cone: jax.Array
+    lane_mm: jax.Array
+    desc_u_mm: jax.Array
+    in_w_mm: jax.Array
+    in_u_mm: jax.Array
     aim_u_mm: jax.Array
     aim_w_mm: jax.Array
     min_push_deg: jax.Array
+    tail_mm: jax.Array
     pass_z_mm: jax.Array
     value_weight: jax.Array
+    stuck_penalty: jax.Array
     detour_mm: jax.Array
     cone_mm: jax.Array
     push_gain: jax.Array
@@ -132,34 +163,70 @@ def in_pocket(ball: jax.Array, radii: jax.Array) -> jax.Array:
     return (u - radii >= F32(POCKET_U[0])) & (u + radii <= F32(POCKET_U[1])) & (w + radii <= F32(POCKET_W))
 
 
-def ball_route(g: PocketGains, ball: jax.Array, s: jax.Array) -> jax.Array:
-    """(F, 2) [mm] where each fish's ball should go next (world frame). ball (F, 2); s () +1 if the own
-    pocket is at x > 0, else -1."""
+def _asin(x: jax.Array) -> jax.Array:
+    """arcsin of x in [-1, 1] from portable_math's arctan2 (bit-for-bit in a C# export)."""
+    return pm.arctan2(x, jnp.sqrt(jnp.maximum(F32(1) - x * x, F32(0))))
+
+
+def _acos(x: jax.Array) -> jax.Array:
+    """arccos of x in [-1, 1] from portable_math's arctan2."""
+    return pm.arctan2(jnp.sqrt(jnp.maximum(F32(1) - x * x, F32(0))), x)
+
+
+def lane_w(g: PocketGains, radius: jax.Array) -> jax.Array:
+    """(F,) |w| [mm] of the side lane for balls of ``radius``: ``lane_mm`` above the block tops."""
+    return F32(BLOCK_TOP) + radius + g.lane_mm
+
+
+def ball_route(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array
+               ) -> tuple[jax.Array, jax.Array]:
+    """Where each fish's ball should go next: ((F, 2) [mm] world frame, (F,) bool in the descent or the final
+    push), by where the ball is (module docstring: out, lane, descent, in). ball (F, 2) [mm]; radius (F,)
+    [mm]; s () +1 if the own pocket is at x > 0, else -1."""
     u, w = s * ball[:, 0], ball[:, 1]
+    aw = jnp.abs(w)
     sw = jnp.where(w >= 0, F32(1), F32(-1))
-    strip = u >= g.strip_u_mm - F32(100)
-    beyond = jnp.abs(w) >= g.side_w_mm - F32(150)
-    # 3. in: towards the aim point, at least min_push_deg steep (phi from the -u axis)
+    lane = lane_w(g, radius)
+    edge_u, edge_w = F32(FIELD_HALF_X) - g.tail_mm, F32(FIELD_HALF_Z) - g.tail_mm
+    reach = F32(FISH_REACH_MM)
+    # 4. in: towards the aim point, steep enough for the fish's tail to clear the end wall
+    pocket = (u >= F32(WALL_X + 15)) & (u < g.in_u_mm) & (aw < F32(POCKET_W))
+    is_in = ((u >= g.in_u_mm) & (aw <= g.in_w_mm)) | pocket
     du, dw = u - g.aim_u_mm, jnp.abs(w + sw * g.aim_w_mm)
-    phi = jnp.arctan2(dw, jnp.maximum(du, F32(1)))
-    room = jnp.clip((F32(FIELD_HALF_X - 15) - u) / F32(FISH_REACH_MM), F32(-1), F32(1))
-    phi = jnp.maximum(phi, jnp.maximum(jnp.arccos(room), g.min_push_deg * F32(np.pi / 180)))
-    in_u, in_w = u - F32(400) * jnp.cos(phi), w - sw * F32(400) * jnp.sin(phi)
-    # 2. along the side lane; 1. out beyond the wall end
-    along_u, along_w = g.strip_u_mm, sw * g.side_w_mm
-    out_u, out_w = jnp.minimum(u, F32(850)), sw * g.side_w_mm
-    tu = jnp.where(strip, in_u, jnp.where(beyond, along_u, out_u))
-    tw = jnp.where(strip, in_w, jnp.where(beyond, along_w, out_w))
-    return jnp.stack([s * tu, tw], -1)
+    phi = pm.arctan2(dw, jnp.maximum(du, F32(1)))
+    room = jnp.clip((edge_u - u) / reach, F32(0), F32(1))
+    phi = jnp.maximum(phi, jnp.maximum(_acos(room), g.min_push_deg * F32(np.pi / 180)))
+    phi = jnp.where(pocket & (u < F32(POCKET_U[1]) - radius), pm.arctan2(dw, jnp.maximum(du, F32(1))), phi)
+    in_u, in_w = u - F32(400) * pm.cos(phi), w - sw * F32(400) * pm.sin(phi)
+    # 3. descent: down and outwards from the lane, as steep as the side wall lets the fish's tail be
+    is_desc = ~is_in & (u >= g.desc_u_mm)
+    a = _asin(jnp.clip((edge_w - aw) / reach, F32(0.34), F32(0.97)))
+    desc_u, desc_w = u + F32(400) * pm.cos(a), w - sw * F32(400) * pm.sin(a)
+    # 2. lane: along the lane to beyond the descent start; 1. out: up to the lane in front of the wall
+    over_block = (aw >= F32(BLOCK_TOP)) & (u >= F32(WALL_X) - radius)  # on the lane whatever its height
+    is_lane = ~is_in & ~is_desc & ((aw >= lane - F32(40)) | over_block)
+    lane_u = g.desc_u_mm + F32(20)
+    lane_at = jnp.clip(aw, F32(BLOCK_TOP + 5) + radius, lane)  # a ball below the lane height keeps it
+    out_u = jnp.where(u < F32(OUT_U), F32(OUT_U), u)
+    tu = jnp.where(is_in, in_u, jnp.where(is_desc, desc_u, jnp.where(is_lane, lane_u, out_u)))
+    tw = jnp.where(is_in, in_w, jnp.where(is_desc, desc_w, jnp.where(is_lane, sw * lane_at, sw * lane)))
+    return jnp.stack([s * tu, tw], -1), is_in | is_desc
 
 
-def choose(g: PocketGains, pos: jax.Array, ball: jax.Array, worth: jax.Array, value: jax.Array,
-           current: jax.Array) -> jax.Array:
-    """(F,) int32 target ball per fish (-1: none): the current one while worth it, else the best by value
-    x value_weight - distance [m], never the team mate's (fish in order)."""
+def stuck(ball: jax.Array, s: jax.Array) -> jax.Array:
+    """(M,) bool: balls that no push gets into the own pocket (no fish fits behind them): on the own end
+    wall, on a side wall, or behind the other team's wall. ball (M, 2) [mm]; s as :func:`ball_route`."""
+    u, aw = s * ball[:, 0], jnp.abs(ball[:, 1])
+    return (u > F32(1410)) | (aw > F32(900)) | ((u < -F32(WALL_X)) & (aw < F32(BLOCK_TOP + 40)))
+
+
+def choose(pos: jax.Array, ball: jax.Array, worth: jax.Array, value: jax.Array, current: jax.Array
+           ) -> jax.Array:
+    """(F,) int32 target ball per fish (-1: none): the current one while worth it, else the best by ``value``
+    (M,) - distance [m], never the team mate's (fish in order)."""
     f = pos.shape[0]
     d = pushing.length(pos[:, None, :] - ball[None, :, :])  # (F, M)
-    score = value[None, :] * g.value_weight - d / F32(1000)
+    score = value[None, :] - d / F32(1000)
     taken = jnp.zeros(ball.shape[:1], bool)
     out = []
     for j in range(f):
@@ -200,16 +267,21 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         if rainbow:  # a ball scores once per pocket: skip the ones already scored in ours
             mine = jnp.where(obs.is_left, obs.info.left, obs.info.right)
             worth = worth & (mine == 0)
-        target = choose(g, pos, ball, worth, jnp.asarray(val), state)
+        value = jnp.asarray(val) * g.value_weight - jnp.where(stuck(ball, s), g.stuck_penalty, F32(0))
+        target = choose(pos, ball, worth, value, state)
         has = target >= 0
         b = ball[jnp.clip(target, 0, None)]
-        bd = ball_route(g, b, s)
-        dest, _, pushing_now, near = pushing.push_codes(g, pos, theta, obs.own.head, b, bd)
+        bd, end = ball_route(g, b, jnp.asarray(rad)[jnp.clip(target, 0, None)], s)
+        wide = pushing.push_codes(g, pos, theta, obs.own.head, b, bd)
+        narrow = pushing.push_codes(dataclasses.replace(g, cone=g.end_cone), pos, theta, obs.own.head, b, bd)
+        dest, _, pushing_now, near = (jnp.where(end[:, None] if w.ndim == 2 else end, n, w)
+                                      for w, n in zip(wide, narrow, strict=True))
         # an approach or detour point beyond the pool walls would pin the fish against them: keep it inside
         dest = jnp.stack([jnp.clip(dest[:, 0], -g.edge_x_mm, g.edge_x_mm),
                           jnp.clip(dest[:, 1], -g.edge_z_mm, g.edge_z_mm)], -1)
         dest = pushing.round_walls(pos, dest, (-WALL_X, WALL_X), WALL_HALF_Z, g.pass_z_mm)
-        v = jnp.where(pushing_now, g.push_vcode, jnp.where(near, g.near_vcode, g.approach_vcode))
+        v = jnp.where(pushing_now, jnp.where(end, g.end_vcode, g.push_vcode),
+                      jnp.where(near, g.near_vcode, g.approach_vcode))
         vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, v.shape), g.turn_scale)
         dec = jnp.stack([vc, tc], -1)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))

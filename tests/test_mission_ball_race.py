@@ -223,11 +223,53 @@ def test_cli__play_prints_the_result(capsys):
     assert "ball_race: " in out and " 0 : 0 " in out
 
 
+def test_parametric__route_leaves_the_pushing_fish_room():
+    """pocket_pusher's route on the left half (the right half mirrors it), from the pocket's geometry (the
+    obstacles of spec 6.2, a fish reaching 512 mm behind the ball it pushes):
+
+    * on the lane (just above the block tops) the ball goes straight on towards the end wall;
+    * in the descent (beyond the block, above the final-push height) it goes down and outwards, the pushing
+      fish's tail end (512 mm behind the ball) inside the side wall;
+    * in the strip below that it goes towards the pocket, the tail end inside the end wall and the side wall,
+      the ball's line crossing the mouth (x = -1152) where the ball fits (|z| <= 507 - 58).
+    """
+    from strategies import pocket_pusher as pp
+
+    g = pp.default_gains()
+    r = 58.0
+
+    def route(pts):
+        b = jnp.asarray(np.asarray(pts, np.float32))
+        t, end = pp.ball_route(g, b, jnp.full((len(pts),), r, jnp.float32), jnp.asarray(-1.0, jnp.float32))
+        return np.asarray(b), np.asarray(t), np.asarray(end)
+
+    lane = float(pp.lane_w(g, jnp.asarray(r)))
+    assert 557 + r < lane < 557 + r + 120
+    b, t, end = route([[-x, s * lane] for x in (900, 1000, 1100) for s in (1, -1)])
+    assert not end.any() and np.all(t[:, 0] < b[:, 0]) and np.allclose(t[:, 1], b[:, 1])
+    descent = [[-x, s * z] for x in (1190, 1250, 1320) for z in (520, 580, 640) for s in (1, -1)]
+    strip = [[-x, s * z] for x in (1210, 1260, 1310) for z in (280, 380, 470) for s in (1, -1)]
+    for pts, steep_lo in ((descent, False), (strip, True)):
+        b, t, end = route(pts)
+        assert end.all()
+        d = (t - b) / np.linalg.norm(t - b, axis=1, keepdims=True)
+        tail = b - 512.0 * d
+        assert np.all(np.abs(tail[:, 1]) <= 1000.0), tail
+        assert np.all(np.sign(d[:, 1]) == -np.sign(b[:, 1]))  # downwards, towards the pocket's rows
+        if steep_lo:  # the final push: towards the pocket, the fish clear of the end wall
+            assert np.all(d[:, 0] > 0) and np.all(tail[:, 0] >= -1500.0), tail
+            z_mouth = b[:, 1] + d[:, 1] * (-1152.0 - b[:, 0]) / d[:, 0]
+            assert np.all(np.abs(z_mouth) <= 507.0 - r), z_mouth
+        else:  # the descent: outwards, away from the block's corner
+            assert np.all(d[:, 0] < 0)
+
+
 @pytest.mark.xfail(run=False, reason=(
-                   "known gap (issue #13): pocket_pusher pockets no ball yet: balls it pushes along the "
-                   "side lane drift onto the pool's walls, where no fish fits behind them (none of 16 gain "
-                   "settings pocketed one in the first 150 s of a 5-minute match; the harness's own C# route "
-                   "scored nothing in the recorded 600 cycles either)"))
+                   "known gap (issue #13): pocket_pusher pockets no ball yet: its route (lane just above the "
+                   "block tops, a descent curve, a steep final push; see its docstring for the geometry) "
+                   "gets a ball along the lane, but the descent drifts flatter than commanded and most "
+                   "balls end on the end wall, and the final push from the strip does not line up in the "
+                   "corner"))
 @pytest.mark.slow
 def test_parametric__scores_against_the_template(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 template: it pockets a ball within 40 s from the kick-off."""

@@ -238,8 +238,11 @@ def test_cli__play_prints_the_result(capsys):
 
 
 @pytest.mark.xfail(run=False, reason=(
-                   "known gap (issue #13): pocket_pusher pockets no ball yet (balls pushed along the side "
-                   "lane drift onto the pool's walls, where no fish fits behind them)"))
+                   "known gap (issue #13): pocket_pusher pockets no ball yet: its route (lane just above the "
+                   "block tops, a descent curve, a steep final push; see its docstring for the geometry) "
+                   "gets a ball along the lane, but the descent drifts flatter than commanded and most "
+                   "balls end on the end wall, and the final push from the strip does not line up in the "
+                   "corner"))
 @pytest.mark.slow
 def test_parametric__scores_against_the_sample(mission, runner):
     """pocket_pusher (slot 0) against the V0/T0 sample: it scores within 40 s from the kick-off."""
