@@ -58,17 +58,22 @@ def test_exported_strategy_inside_the_original_follows_its_jax_policy(name: str,
         assert got == sha, (f"`urwpg export {spec} --mission {g['mission']}` changed since {name} was recorded "
                             "inside the original; re-record it (tests/golden/README.md)")
     n = g["cycles"]
-    with Match(sim, g["specs"], seed=0) as m:
+    # missions that place at random (协作过孔's headings) start from the recording's row 0
+    with Match(sim, g["specs"], seed=0, initial=g.get("initial")) as m:
         result, traj = m.run(n)
-    assert result.cycles == n and result.errors == []
+    assert result.errors == []
+    # 水中搬运 ends the match when its clock reaches 0 (docs/missions.md: the original never stops it itself;
+    # its server runs one more cycle, whose decisions are never applied); every other match runs to the end
+    played = result.cycles
+    assert played == n or (g["mission"] == "ball_moving" and played == n - 1 and g["rem"][played] == 0), played
     st = traj.states
     ours = np.stack([st.fish.pos[..., 0], st.fish.pos[..., 1], st.fish.theta, st.fish.v, st.fish.vdir,
                      st.fish.omega, st.fish.target_vcode, st.fish.target_tcode], -1)
     want = np.asarray(g["fish"], np.float64).astype(F32)  # (n+1, F, 8)
     n_slots, n_fish = traj.issued.shape[1], traj.issued.shape[2]
-    issued = traj.issued.reshape(n, n_slots * n_fish, 2)
+    issued = traj.issued.reshape(played, n_slots * n_fish, 2)
     balls = np.concatenate([st.balls.pos, st.balls.v[..., None], st.balls.vdir[..., None]], -1)
-    for c in range(n + 1):  # the first differing cycle, with everything that differs in it
+    for c in range(played + 1):  # the first differing cycle, with everything that differs in it
         bad = []
         if not np.array_equal(ours[c], want[c]):
             bad.append(f"fish {ours[c].tolist()} vs {want[c].tolist()}")
@@ -80,13 +85,17 @@ def test_exported_strategy_inside_the_original_follows_its_jax_policy(name: str,
         clock = (st.scores[c].tolist(), int(st.remaining_cycles[c]), int(st.exchanged[c]))
         if clock != (g["score"][c], g["rem"][c], g["exch"][c]):
             bad.append(f"score/clock/exchange {clock} vs {(g['score'][c], g['rem'][c], g['exch'][c])}")
-        if c in (0, n) or g["ht"][c] != g["ht"][c - 1]:  # the variables where the recording changes them
+        if c in (0, played) or g["ht"][c] != g["ht"][c - 1]:  # the variables where the recording changes them
             ht = sim.mission_variables(_row(traj, c))
             if ht != g["ht"][c]:
                 bad.append(f"HtMissionVariables {ht} vs {g['ht'][c]}")
         assert not bad, f"{name}: cycle {c}: " + "; ".join(bad)
-    scored = [e["cycle"] for e in g["events"] if e["event"]["type"] == "score"]
+    # the cycles in which the original's own step threw (带球避障's foul judge): the rest of the cycle,
+    # strategy calls included, was skipped there and here
+    threw = [e["cycle"] for e in g["events"] if e["event"]["type"] == "exception" and e["cycle"] <= played]
+    assert result.aborted_cycles == threw
+    scored = [e["cycle"] for e in g["events"] if e["event"]["type"] == "score" and e["cycle"] <= played]
     assert [x.cycle for x in result.goals] == scored
     # over: the rules ended it (IsRunning false) or the clock ran out (the server stops at RemainingCycles < 0)
-    over = any(e["event"]["type"] == "game_over" for e in g["events"]) or g["rem"][-1] < 0
+    over = any(e["event"]["type"] == "game_over" for e in g["events"]) or g["rem"][-1] < 0 or played < n
     assert result.done == over
