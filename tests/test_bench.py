@@ -49,6 +49,7 @@ def test_bench_argv__round_trips_through_the_parser():
         "--quick",
         "--breakdown",
         "--one-program",
+        "--fused",
         "--json",
         "x.json",
         "--plot",

@@ -145,6 +145,61 @@ def test_programs__one_physics_program_for_every_pair_and_length() -> None:
     assert np.array_equal(short[0], np.asarray(alone.scores)[0])  # g3 in slot 0 against cruise
 
 
+def _three(monkeypatch: pytest.MonkeyPatch, *args: object, **kw: object) -> tuple[object, object, object]:
+    """The fused loop's, the host loop's and the one-program scan's results of one rollout."""
+    monkeypatch.setattr(programs, "FUSED", True)
+    fused = ro.rollout(*args, **kw)
+    monkeypatch.setattr(programs, "FUSED", False)
+    split, scan = _both(monkeypatch, *args, **kw)
+    return fused, split, scan
+
+
+def test_programs__fused_loop_equals_the_host_loop_and_the_scan(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The cycles as one fused loop program: batched params, a mixed slot, padding, several shards, the
+    progress mean and the first decisions from the initial state give the host loop's and the scan's
+    outputs, bit for bit."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(7), 3)
+    gears = {"gear": jnp.array([4, 9, 14], jnp.int32)}
+    n0 = len(programs.COMPILE_LOG)
+    fused, split, scan = _three(monkeypatch, m, (GEAR, CRUISE), (gears, ()), keys, 70,
+                                policy_params_batched=(True, False), progress=True)
+    _assert_equal(fused, split)
+    _assert_equal(fused, scan)
+    assert np.asarray(fused.scores)[:, 0].max() > 0 and np.asarray(fused.done).all()
+    names = [r["program"] for r in programs.compile_log(n0)]
+    assert "loop:gear+cruise" in names and "physics" in names and "rollout" in names, names
+    scan_rec = [r for r in programs.compile_log(n0) if r["program"] == "rollout"]
+    assert [(r["mission"], r["shard"], r["devices"]) for r in scan_rec] == [("match1v1", 3, 1)]
+    monkeypatch.setattr(programs, "MAX_SHARD_PER_DEVICE", 2)  # 5 matches: shards of 2, 2 and 1 + padding
+    keys = jax.random.split(jax.random.key(3), 5)
+    mp = multi_policy((GEAR, CRUISE))
+    pp = (np.array([1, 0, 1, 1, 0], np.int32), ({"gear": np.array([5, 6, 7, 8, 9], np.int32)}, ()))
+    fused, split, scan = _three(monkeypatch, m, (mp, mp), (pp, pp), keys, 40,
+                                policy_params_batched=(True, True), initial_decisions="observe")
+    _assert_equal(fused, split)
+    _assert_equal(fused, scan)
+
+
+def test_programs__fused_loop_compiles_once_per_strategies_and_shard(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The match length is the loop's argument: another length runs the same loop program; another strategy
+    pair compiles a loop of its own (and nothing of the host loop's)."""
+    monkeypatch.setattr(programs, "FUSED", True)
+    m = _mission(5)
+    keys = jax.random.split(jax.random.key(1), 4)
+    n0 = len(programs.COMPILE_LOG)
+    ro.rollout(m, (GEAR, CRUISE), None, keys, 10)
+    assert sorted(r["program"] for r in programs.compile_log(n0)) == ["finish", "init", "loop:gear+cruise"]
+    n1 = len(programs.COMPILE_LOG)
+    a = ro.rollout(m, (GEAR, CRUISE), None, keys, 33)
+    assert programs.compile_log(n1) == []
+    ro.rollout(m, (CRUISE, GEAR), None, keys, 10)
+    assert [r["program"] for r in programs.compile_log(n1)] == ["loop:cruise+gear"]
+    monkeypatch.setattr(programs, "FUSED", False)
+    b = ro.rollout(m, (GEAR, CRUISE), None, keys, 33)
+    _assert_equal(a, b)
+
+
 def test_programs__shard_plan() -> None:
     """Per device the next power of two, at most MAX_SHARD_PER_DEVICE, then several shards."""
     cap = programs.MAX_SHARD_PER_DEVICE
@@ -214,12 +269,18 @@ args = (m, (mp, tp.CRUISE), (pp, ()), keys, 60)
 kw = dict(policy_params_batched=(True, False), progress=True)
 two = ro.rollout(*args, **kw)                 # 5 matches on 2 devices: a shard of 8 (4 per device)
 one = ro.rollout(*args, devices=1, **kw)
+programs.FUSED = True
+fused = ro.rollout(*args, **kw)              # the same on 2 devices as one fused loop
+programs.FUSED = False
 ro.SPLIT_PROGRAMS = False
 old = ro.rollout(*args, devices=1, **kw)
 assert {r["devices"] for r in programs.COMPILE_LOG if r["program"] == "physics"} == {1, 2}
 assert np.asarray(two.scores).sum() > 0
-for a, b, c in zip(jax.tree.leaves(two), jax.tree.leaves(one), jax.tree.leaves(old), strict=True):
+assert [r["devices"] for r in programs.COMPILE_LOG if r["program"].startswith("loop:")] == [2]
+leaves = [jax.tree.leaves(x) for x in (two, one, old, fused)]
+for a, b, c, d in zip(*leaves, strict=True):
     assert np.array_equal(np.asarray(a), np.asarray(b)) and np.array_equal(np.asarray(b), np.asarray(c))
+    assert np.array_equal(np.asarray(a), np.asarray(d))
 print("ok")
 """
 

@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import jax
@@ -74,6 +75,11 @@ def shard_plan(batch: int, devices: int) -> tuple[int, int]:
     return shard, -(-int(batch) // shard)
 
 
+# Run the cycles of a rollout as one fused ``loop`` program per (mission, policies, shard size) instead of the
+# host loop over the physics and policy programs (see run()). Off: measured no faster than the host loop
+# (``urwpg bench --fused``, benchmarks/README.md), and it compiles the whole collision pass per strategy set.
+FUSED = False
+
 PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (seconds of play, < a compile)
 
 
@@ -94,9 +100,13 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
 
 # ------------------------------------------------------------------------------------------------ programs
 class _Program:
-    """A jitted function compiled ahead of time once per argument signature, its compile timed and logged."""
+    """A jitted function compiled ahead of time once per argument signature (shapes, dtypes, shardings), its
+    compile timed and logged in :data:`COMPILE_LOG`; ``compile(*args)`` returns the executable, calling runs
+    it. On several devices tracing, lowering and compiling happen under :func:`_gspmd`. Serves the programs
+    here and the one-program scan of :mod:`urwpg_jax.rollout` (``name`` ``rollout``, ``shard`` None: the
+    leading axis of the first argument, logged per compile)."""
 
-    def __init__(self, name: str, fn: Any, mission: Any, shard: int, devices: int) -> None:
+    def __init__(self, name: str, fn: Any, mission: Any, shard: int | None, devices: int) -> None:
         self.name, self._fn, self.shard, self.devices = name, fn, shard, devices
         self.mission, self.mission_name = mission, mission.name
         self._compiled: dict[Any, Any] = {}
@@ -106,18 +116,51 @@ class _Program:
         key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
         hit = self._compiled.get(key)
         if hit is None:
-            from .rollout import _gspmd
-
             t0 = time.perf_counter()
             with _gspmd() if self.devices > 1 else contextlib.nullcontext():
                 hit = self._fn.lower(*args).compile()
+            shard = self.shard if self.shard is not None else (int(leaves[0].shape[0]) if leaves else 0)
             COMPILE_LOG.append({"program": self.name, "seconds": time.perf_counter() - t0,
-                                "mission": self.mission_name, "shard": self.shard, "devices": self.devices})
+                                "mission": self.mission_name, "shard": shard, "devices": self.devices})
             self._compiled[key] = hit
         return hit
 
     def __call__(self, *args: Any) -> Any:
         return self.compile(*args)(*args)
+
+
+@contextlib.contextmanager
+def _gspmd() -> Iterator[None]:
+    """Partition with GSPMD instead of Shardy, with XLA's C++ warnings muted, for the duration.
+
+    Why: the rollout's shard_map body is all manual (each device plays its own matches), so partitioning has
+    nothing to decide, yet Shardy's import/export of the whole module took 2.3 s of a 21 s compile (GSPMD:
+    0.3 s; results identical, tested). GSPMD logs a deprecation warning at each propagation, hence the mute.
+    Without the (private) switch in some JAX version this does nothing: Shardy, slower, same results.
+    """
+    try:
+        from jax._src import config as jax_config
+        from jax._src.lib import utils as jax_utils
+        switch = jax_config.use_shardy_partitioner
+        mute = jax_utils.absl_set_min_log_level
+    except (ImportError, AttributeError):
+        yield
+        return
+    mute(2)  # errors only
+    try:
+        with switch(False):
+            yield
+    finally:
+        mute(int(os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1")))
+
+
+
+def _same_structure(a: Any, b: Any) -> bool:
+    la, ta = jax.tree_util.tree_flatten(a)
+    lb, tb = jax.tree_util.tree_flatten(b)
+    return ta == tb and all(jnp.shape(x) == jnp.shape(y) and jnp.result_type(x) == jnp.result_type(y)
+                            for x, y in zip(la, lb, strict=True))
+
 
 
 _PROGRAMS: dict[Any, _Program] = {}
@@ -204,7 +247,8 @@ def _init_program(mission: Any, shard: int, devices: int) -> _Program:
     return _program(("init", mission, shard, devices), "init", init, mission, shard, devices, (True, True))
 
 
-def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _Program:
+def _physics_fn(mission: Any, capacity: int) -> Any:
+    """One server cycle of a shard (the body of the ``physics`` program and of the fused ``loop``)."""
     nt = mission.num_teams
 
     def physics(state: MatchState, d: jax.Array, k_run: jax.Array, t: jax.Array, goal_cycles: jax.Array,
@@ -224,9 +268,13 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
         acc = acc + jax.vmap(mission.progress)(new)
         return new, kk[:, 1], t + 1, goal_cycles, goal_slots, n_goals, acc
 
+    return physics
+
+
+def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _Program:
     # the state and the bookkeeping are updated in place (donated); the decisions stay for the policies
-    return _program(("physics", mission, shard, devices, capacity), "physics", physics, mission, shard,
-                    devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
+    return _program(("physics", mission, shard, devices, capacity), "physics", _physics_fn(mission, capacity),
+                    mission, shard, devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
 
 
 def _finish_program(mission: Any, shard: int, devices: int) -> _Program:
@@ -265,8 +313,8 @@ class _Group:
         return len(self.slots) == 2
 
 
-def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard: int, devices: int
-                    ) -> _Program:
+def _policy_fn(mission: Any, g: _Group, layouts: tuple[_Layout, ...]) -> Any:
+    """A group's decisions for a shard (the body of its ``policy`` program and part of the fused ``loop``)."""
     pol, slots, shared = g.policy, g.slots, g.shared
     p_axes = tuple(0 if b else None for b in g.batched)
 
@@ -299,10 +347,57 @@ def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard
             d = d.at[:, s].set(jnp.where(take[:, s, None, None], d_new[:, i], d[:, s]))
         return d, ps_new
 
-    name = f"policy:{pol.name}"
-    key = ("policy", mission, pol, slots, g.batched, layouts, shard, devices)
-    return _program(key, name, decide, mission, shard, devices, (True, True, True, True, g.batched, True),
-                    donate=(2, 5))
+    return decide
+
+
+def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard: int, devices: int
+                    ) -> _Program:
+    name = f"policy:{g.policy.name}"
+    key = ("policy", mission, g.policy, g.slots, g.batched, layouts, shard, devices)
+    return _program(key, name, _policy_fn(mission, g, layouts), mission, shard, devices,
+                    (True, True, True, True, g.batched, True), donate=(2, 5))
+
+
+def _loop_program(mission: Any, groups: Sequence[_Group], layouts: Sequence[tuple[_Layout, ...]], shard: int,
+                  devices: int, capacity: int, observe_first: bool) -> _Program:
+    """The fused design: the physics and every group's policy in one program that loops over the cycles (the
+    count is an argument, so any match length runs it). Compiled once per (mission, policies, shard size):
+    the whole collision pass compiles again for every new strategy pair, but the cycles run without the
+    host loop's per-program dispatch and without a hand-over between the programs each cycle."""
+    physics = _physics_fn(mission, capacity)
+    decides = [_policy_fn(mission, g, lay) for g, lay in zip(groups, layouts, strict=True)]
+
+    def loop(state: MatchState, d: jax.Array, k_first: jax.Array, k_run: jax.Array, t: jax.Array,
+             goal_cycles: jax.Array, goal_slots: jax.Array, n_goals: jax.Array, acc: jax.Array,
+             gps: tuple[Any, ...], n_cycles: jax.Array) -> Any:
+        def decide_all(st: MatchState, k_dec: jax.Array, d: jax.Array, pss: tuple[Any, ...]) -> Any:
+            out = []
+            for dec, (use, pp), ps in zip(decides, gps, pss, strict=True):
+                d, ps = dec(st, k_dec, d, use, pp, ps)
+                out.append(ps)
+            return d, tuple(out)
+
+        pss = tuple(ps for _, _, ps in gps)
+        gps = tuple((use, pp) for use, pp, _ in gps)
+        if observe_first:
+            d, pss = decide_all(state, k_first, d, pss)
+
+        def body(_: Any, c: tuple[Any, ...]) -> tuple[Any, ...]:
+            state, d, t, gc, gs, ng, acc, pss = c
+            state, k_dec, t, gc, gs, ng, acc = physics(state, d, k_run, t, gc, gs, ng, acc)
+            d, pss = decide_all(state, k_dec, d, pss)
+            return state, d, t, gc, gs, ng, acc, pss
+
+        c = jax.lax.fori_loop(0, n_cycles, body, (state, d, t, goal_cycles, goal_slots, n_goals, acc, pss))
+        state, d, t, gc, gs, ng, acc, pss = c
+        return state, d, t, gc, gs, ng, acc, pss
+
+    name = "loop:" + "+".join(g.policy.name for g in groups)
+    key = ("loop", mission, tuple((g.policy, g.slots, g.batched) for g in groups), tuple(layouts), shard,
+           devices, capacity, observe_first)
+    gp_batched = tuple((True, g.batched, True) for g in groups)
+    return _program(key, name, loop, mission, shard, devices, (True,) * 9 + (gp_batched, False),
+                    donate=(0, 1, 4, 5, 6, 7, 8))
 
 
 # ------------------------------------------------------------------------------------------------ packing
@@ -352,8 +447,6 @@ def _groups(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...],
             batch: int) -> list[_Group]:
     """The policy programs a rollout runs each cycle: one per distinct policy, deciding both slots in one
     vmapped instance where it plays both with params of the same structure (as :func:`rollout._decide`)."""
-    from .rollout import _same_structure
-
     nt = mission.num_teams
     by: dict[int, list[tuple[int, Policy, Any, bool, np.ndarray | None]]] = {}
     order: list[int] = []
@@ -397,12 +490,14 @@ def _put(x: Any, batched: bool, devices: int) -> Any:
 
 def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
         keys: Any, num_cycles: int, initial_decisions: str = "rest", goal_capacity: int = 32,
-        devices: int = 1, progress: bool = False, reuse_shards: bool = True) -> tuple[Any, ...]:
+        devices: int = 1, progress: bool = False, reuse_shards: bool = True, fused: bool | None = None
+        ) -> tuple[Any, ...]:
     """Play ``len(keys)`` matches for ``num_cycles`` cycles (see the module docstring); the same arguments
     and outputs as :func:`urwpg_jax.rollout._run_batch` without the trajectory: (scores, winner,
     goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). ``reuse_shards``: play
     on a shard size compiled before where :func:`choose_shard` allows (False: always :func:`shard_plan`'s,
-    as ``urwpg bench`` measures each B)."""
+    as ``urwpg bench`` measures each B). ``fused``: run each shard's cycles as one ``loop`` program
+    (:func:`_loop_program`; None: :data:`FUSED`), the same results bit for bit."""
     keys = jnp.asarray(keys)
     b = int(keys.shape[0])
     twin = physics_twin(mission)
@@ -474,7 +569,20 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             sh[8][j] = (use, pp, ps)
         sh[3] = d
 
-    if initial_decisions == "observe":
+    if fused is None:
+        fused = FUSED
+    if fused and all(gp is not None for sh in shards for gp in sh[8]):
+        loop_p = _loop_program(twin, groups, [lay for lay, _ in packs], shard, devices, goal_capacity,
+                               initial_decisions == "observe")
+        n_cyc = _put(np.int32(num_cycles), False, devices)
+        for sh in shards:
+            state, k_first, k_run, d, t, goal, n_goals, acc, gp = sh
+            state, d, t, gc, gs, n_goals, acc, pss = loop_p(state, d, k_first, k_run, t, goal[0], goal[1],
+                                                            n_goals, acc, tuple(gp), n_cyc)
+            sh[:] = [state, k_first, k_run, d, t, (gc, gs), n_goals, acc,
+                     [(use, pp, ps) for (use, pp, _), ps in zip(gp, pss, strict=True)]]
+        num_cycles = 0
+    elif initial_decisions == "observe":
         for i, sh in enumerate(shards):
             decide_all(i, sh, sh[0], sh[1])
     for _ in range(int(num_cycles)):
@@ -506,12 +614,12 @@ def executables(mission: Any, shard: int, devices: int) -> list[Any]:
 
 
 def warm(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
-         keys: Any, devices: int = 1, goal_capacity: int = 32, reuse_shards: bool = True
-         ) -> list[dict[str, Any]]:
+         keys: Any, devices: int = 1, goal_capacity: int = 32, reuse_shards: bool = True,
+         fused: bool | None = None) -> list[dict[str, Any]]:
     """Compile every program a rollout of these arguments runs (by running it for one cycle); returns the
     compiles this caused (see :data:`COMPILE_LOG`), for callers that time compiles apart (``urwpg bench``)."""
     n0 = len(COMPILE_LOG)
     out = run(mission, policies, params, batched, keys, 1, goal_capacity=goal_capacity, devices=devices,
-              reuse_shards=reuse_shards)
+              reuse_shards=reuse_shards, fused=fused)
     jax.block_until_ready(out[0])
     return compile_log(n0)

@@ -22,10 +22,7 @@ applied in cycle t+1 and no policy is called.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import os
-from collections.abc import Iterator
 from typing import Any
 
 import jax
@@ -36,6 +33,7 @@ from .match_state import MatchState
 from .missions.base import Mission
 from .observe import observe
 from .policy import Policy
+from .programs import _gspmd, _Program, _same_structure  # noqa: F401  (_gspmd: tests)
 from .state import I32
 
 DEFAULT_GOAL_CAPACITY = 32
@@ -94,13 +92,6 @@ def _goal_table(scores_t: jax.Array, capacity: int, initial: jax.Array | None = 
     cycles = jnp.full((capacity + 1,), -1, I32).at[slot_of].set(idx // s + 1, mode="drop")
     slots = jnp.full((capacity + 1,), -1, I32).at[slot_of].set(idx % s, mode="drop")
     return cycles[:capacity], slots[:capacity]
-
-
-def _same_structure(a: Any, b: Any) -> bool:
-    la, ta = jax.tree_util.tree_flatten(a)
-    lb, tb = jax.tree_util.tree_flatten(b)
-    return ta == tb and all(jnp.shape(x) == jnp.shape(y) and jnp.result_type(x) == jnp.result_type(y)
-                            for x, y in zip(la, lb))
 
 
 def _decide(mission: Mission, policies: tuple[Policy, ...], pparams: tuple[Any, ...], state: MatchState,
@@ -195,65 +186,6 @@ def _run_batch(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles
 _CACHE: dict[Any, Any] = {}
 
 
-@contextlib.contextmanager
-def _gspmd() -> Iterator[None]:
-    """Partition with GSPMD instead of Shardy, with XLA's C++ warnings muted, for the duration.
-
-    Why: the rollout's shard_map body is all manual (each device plays its own matches), so partitioning has
-    nothing to decide, yet Shardy's import/export of the whole module took 2.3 s of a 21 s compile (GSPMD:
-    0.3 s; results identical, tested). GSPMD logs a deprecation warning at each propagation, hence the mute.
-    Without the (private) switch in some JAX version this does nothing: Shardy, slower, same results.
-    """
-    try:
-        from jax._src import config as jax_config
-        from jax._src.lib import utils as jax_utils
-        switch = jax_config.use_shardy_partitioner
-        mute = jax_utils.absl_set_min_log_level
-    except (ImportError, AttributeError):
-        yield
-        return
-    mute(2)  # errors only
-    try:
-        with switch(False):
-            yield
-    finally:
-        mute(int(os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1")))
-
-
-class _Rollout:
-    """A jitted rollout compiled ahead of time, once per argument signature (shapes, dtypes, shardings).
-
-    ``compile(*args)`` returns the compiled executable (``urwpg bench`` times it); calling runs it. On several
-    devices tracing, lowering and compiling happen under :func:`_gspmd`.
-    """
-
-    def __init__(self, fn: Any, multi_device: bool) -> None:
-        self._fn = fn
-        self._multi = multi_device
-        self._compiled: dict[Any, Any] = {}
-
-    def compile(self, *args: Any) -> Any:
-        leaves, tree = jax.tree_util.tree_flatten(args)
-        key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
-        hit = self._compiled.get(key)
-        if hit is None:
-            import time
-
-            from .programs import COMPILE_LOG
-
-            t0 = time.perf_counter()
-            with _gspmd() if self._multi else contextlib.nullcontext():
-                hit = self._fn.lower(*args).compile()
-            COMPILE_LOG.append({"program": "rollout", "seconds": time.perf_counter() - t0, "mission": "",
-                                "shard": int(leaves[0].shape[0]) if leaves else 0,
-                                "devices": len(leaves[0].sharding.device_set) if self._multi else 1})
-            self._compiled[key] = hit
-        return hit
-
-    def __call__(self, *args: Any) -> Any:
-        return self.compile(*args)(*args)
-
-
 def split_devices(batch: int, devices: int | None = None) -> int:
     """How many local devices a batch of ``batch`` matches is split across: the most, up to ``devices``
     (None: all of them, e.g. the host CPU devices the ``urwpg`` command asks XLA for, one per core), that
@@ -285,7 +217,7 @@ def _compiled(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles:
             return _run_batch(mission, policies, num_cycles, record, initial_decisions, goal_capacity, batched,
                               keys, pp, dec, progress)
         if devices == 1:
-            hit = (_Rollout(jax.jit(run), False), None)
+            hit = (_Program("rollout", jax.jit(run), mission, None, 1), None)
         else:
             import numpy as np
             from jax.sharding import Mesh, NamedSharding
@@ -296,7 +228,7 @@ def _compiled(mission: Mission, policies: tuple[Policy, ...] | None, num_cycles:
             specs += (P("batch"),) if open_loop else ()
             # check_vma=False: the loops start from replicated constants that become per-match values
             fn = jax.jit(jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False))
-            hit = (_Rollout(fn, True), tuple(NamedSharding(mesh, sp) for sp in specs))
+            hit = (_Program("rollout", fn, mission, None, devices), tuple(NamedSharding(mesh, sp) for sp in specs))
         _CACHE[key] = hit
     return hit
 

@@ -11,7 +11,9 @@ is asked for that many host devices before JAX starts, and each runs its share u
 * ``compile_seconds``: trace + lower + XLA compile of what this B needed (``compile_seconds_per_program``:
   ``init``, ``physics``, ``policy:NAME`` each, ``finish``; :mod:`urwpg_jax.programs`), plus one cycle; a B
   whose shard size an earlier B already compiled needs nothing. ``--one-program`` also times the whole rollout
-  as one scan program (kind ``jax:one``, compiled per strategies, B and T, as before issue 19). For the
+  as one scan program (kind ``jax:one``, compiled per strategies, B and T, as before issue 19); ``--fused``
+  the cycles of each shard as one ``loop`` program (kind ``jax:fused``: :data:`urwpg_jax.programs.FUSED`,
+  what ``urwpg tune`` and ``urwpg train`` play; compiled per strategies and shard size, any T). For the
   reference row, its first cycle (the adapter's one-off JIT of its per-cycle function).
 * ``match_steps_per_second`` = B * T / run time (median of ``--repeats`` runs after compiling);
   ``fish_steps_per_second`` = that times the fish per match.
@@ -117,6 +119,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also time, at each batch size, the rollout compiled as one scan program per (strategies, B, T) "
         "(the design before separately compiled physics and policies; kind jax:one), for a before/after in "
         "one run",
+    )
+    p.add_argument(
+        "--fused",
+        action="store_true",
+        help="also time, at each batch size, the rollout with its cycles as one fused loop program per "
+        "(strategies, shard size) (urwpg_jax.programs.FUSED, as urwpg tune and train play; kind jax:fused)",
     )
     p.add_argument(
         "--breakdown",
@@ -307,13 +315,15 @@ def measure_batch(
     repeats: int = 3,
     seed: int = 0,
     one_program: bool = False,
+    fused: bool = False,
 ) -> dict[str, Any]:
     """Compile once and time ``repeats`` rollouts of ``batch`` matches x ``cycles`` cycles.
 
     The rollout is what :func:`urwpg_jax.rollout.rollout` runs: separately compiled programs
     (:mod:`urwpg_jax.programs`; ``compile_seconds_per_program`` says what this batch size compiled, nothing
     for a program an earlier batch size of the same shard size already built), or with ``one_program`` the
-    whole rollout as one scan program per (strategies, B, T) (the design before issue 19; kind ``jax:one``).
+    whole rollout as one scan program per (strategies, B, T) (the design before issue 19; kind ``jax:one``),
+    or with ``fused`` each shard's cycles as one ``loop`` program (kind ``jax:fused``).
     """
     import jax
 
@@ -344,14 +354,15 @@ def measure_batch(
     else:
         batched = (False,) * len(policies)
         t0 = time.perf_counter()
-        logged = programs.warm(mission, policies, params, batched, keys, devices, reuse_shards=False)
+        logged = programs.warm(mission, policies, params, batched, keys, devices, reuse_shards=False,
+                               fused=fused)
         compile_s = time.perf_counter() - t0  # trace + lower + compile of every program, and one cycle
         per_program = {k: v for k, v in programs.compile_summary(logged).items() if k != "total"}
         compiled = None
 
         def play() -> Any:
             return programs.run(mission, policies, params, batched, keys, cycles, devices=devices,
-                                reuse_shards=False)
+                                reuse_shards=False, fused=fused)
     times = []
     cpu0, wall0 = _cpu_seconds(), time.perf_counter()
     for _ in range(max(1, repeats)):
@@ -372,7 +383,7 @@ def measure_batch(
     else:
         peak = _peak_bytes(compiled)
     return {
-        "kind": "jax:one" if one_program else "jax",
+        "kind": "jax:one" if one_program else ("jax:fused" if fused else "jax"),
         "batch": batch,
         "cycles": cycles,
         "devices": devices,
@@ -413,7 +424,7 @@ def breakdown(
     A removed part changes the play (fish that do not collide swim elsewhere), so a difference is the cost of
     the part in this kind of play, not an exact share; the ratios come from one process, one after another.
     """
-    from .. import collisions_fast
+    from .. import collisions_fast, programs
     from .. import rollout as rollout_mod
     from ..engine import no_collisions
     from ..policy import constant_policy
@@ -432,12 +443,15 @@ def breakdown(
         if "pose_noise" in parts:
             m = m.replace(params=m.params.replace(pose_noise=False))
         collisions_fast.PROFILE_SKIP = skip
-        rollout_mod._CACHE.clear()  # PROFILE_SKIP is read when the rollout is traced
+        # PROFILE_SKIP is read when a program is traced: every variant compiles its own
+        rollout_mod._CACHE.clear()
+        programs._PROGRAMS.clear()
         try:
             rec = measure_batch(m, pols, batch, cycles, devices, repeats, seed)
         finally:
             collisions_fast.PROFILE_SKIP = frozenset()
             rollout_mod._CACHE.clear()
+            programs._PROGRAMS.clear()
         rec["kind"] = f"jax:{label}"
         print(
             f"  breakdown {label}: compile {rec['compile_seconds']:.1f} s, "
@@ -921,12 +935,16 @@ def _run_mission(args: argparse.Namespace, name: str, n_dev: int, given: list[st
     if args.reference_cycles > 0:
         ref = measure_reference(mission, slots, args.reference_cycles, args.seed)
     for b in args.batch:
-        for one in (False, True) if getattr(args, "one_program", False) else (False,):
-            rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed,
-                                one_program=one)
+        designs = [("", {})]
+        if getattr(args, "fused", False):
+            designs.append((" (fused)", {"fused": True}))
+        if getattr(args, "one_program", False):
+            designs.append((" (one program)", {"one_program": True}))
+        for label, kw in designs:
+            rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed, **kw)
             parts = ", ".join(f"{k} {v:.1f}" for k, v in rec["compile_seconds_per_program"].items())
             print(
-                f"  {name} B={b}{' (one program)' if one else ''}: compile {rec['compile_seconds']:.1f} s "
+                f"  {name} B={b}{label}: compile {rec['compile_seconds']:.1f} s "
                 f"({parts or 'nothing new'}), {rec['fish_steps_per_second']:,.0f} fish-steps/s",
                 file=sys.stderr,
                 flush=True,
@@ -989,6 +1007,8 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
         argv.append("--breakdown")
     if getattr(args, "one_program", False):
         argv.append("--one-program")
+    if getattr(args, "fused", False):
+        argv.append("--fused")
     if args.json:
         argv += ["--json", args.json]
     if args.plot:

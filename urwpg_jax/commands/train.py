@@ -232,6 +232,10 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
         "init": args.init,
         **({"measure": mission.measure_name} if solo else {}),
     }
+    from .. import programs
+    from .tournament import compile_line
+
+    n_compiled = len(programs.COMPILE_LOG)
     try:
         result = run_training(
             spec,
@@ -249,6 +253,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
             bar.close()
     with open(os.path.join(args.out, "report.txt"), encoding="utf-8") as fh:
         print(fh.read(), end="")
+    print(compile_line(programs.compile_log(n_compiled)))
     print(
         f"learned policy: {os.path.join(args.out, 'policy.npz')} (current), "
         f"{os.path.join(args.out, 'best.npz')} (best held-out centre, generation {result.best_generation})"

@@ -152,6 +152,10 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
         "noise": not args.no_noise,
         **({"measure": mission.measure_name} if solo else {}),
     }
+    from .. import programs
+    from .tournament import compile_line
+
+    n_compiled = len(programs.COMPILE_LOG)
     try:
         result = run_search(
             space,
@@ -168,6 +172,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
             bar.close()
     with open(os.path.join(args.out, "report.txt"), encoding="utf-8") as fh:
         print(fh.read(), end="")
+    print(compile_line(programs.compile_log(n_compiled)))
     fin = result.final
     if fin and solo:
         print(
