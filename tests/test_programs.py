@@ -181,6 +181,27 @@ def test_programs__fused_loop_equals_the_host_loop_and_the_scan(monkeypatch: pyt
     _assert_equal(fused, scan)
 
 
+def test_programs__one_trip_loops_change_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The physics and policy programs with and without their one-trip while loop: the same outputs (and the
+    scan's), and the two are separate programs."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(9), 3)
+    gears = {"gear": jnp.array([5, 9, 13], jnp.int32)}
+    args = (m, (GEAR, CRUISE), (gears, ()), keys, 60)
+    kw = dict(policy_params_batched=(True, False), progress=True)
+    looped, scan = _both(monkeypatch, *args, **kw)
+    monkeypatch.setattr(programs, "ONE_TRIP", False)
+    monkeypatch.setattr(programs, "ONE_TRIP_POLICY", False)
+    monkeypatch.setattr(ro, "SPLIT_PROGRAMS", True)
+    n0 = len(programs.COMPILE_LOG)
+    plain = ro.rollout(*args, **kw)
+    built = sorted(r["program"] for r in programs.compile_log(n0))
+    assert built == ["physics", "policy:cruise", "policy:gear"], built
+    _assert_equal(looped, plain)
+    _assert_equal(plain, scan)
+    assert np.asarray(plain.scores).sum() > 0
+
+
 def test_programs__fused_loop_compiles_once_per_strategies_and_shard(monkeypatch: pytest.MonkeyPatch) -> None:
     """The match length is the loop's argument: another length runs the same loop program; another strategy
     pair compiles a loop of its own (and nothing of the host loop's)."""

@@ -271,10 +271,46 @@ def _physics_fn(mission: Any, capacity: int) -> Any:
     return physics
 
 
+def _one_trip(fn: Any, n_carried: int) -> Any:
+    """``fn`` run inside a while loop whose trip count is an argument (always 1): the same arithmetic, but
+    XLA's CPU runtime runs a while body's small ops as compiled loop kernels instead of one thunk per op at
+    the top level (``xla_cpu_small_while_loop_byte_threshold``, ``_xla_setup``). ``fn``'s first
+    ``n_carried`` arguments are its outputs, in order; the others stay. Measured: the physics step per call
+    costs about 10 % less CPU this way (benchmarks/README.md)."""
+
+    def wrapped(*args: Any) -> Any:
+        *args, trips = args
+        fixed = args[n_carried:]
+
+        def body(_: Any, c: tuple[Any, ...]) -> tuple[Any, ...]:
+            return fn(*c, *fixed)
+
+        return jax.lax.fori_loop(0, trips, body, tuple(args[:n_carried]))
+
+    return wrapped
+
+
+# Wrap each physics call in a one-trip while loop (_one_trip); the trip count is an argument, so XLA keeps it.
+ONE_TRIP = True
+ONE_TRIP_POLICY = True  # the same for each policy program
+
+
 def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _Program:
     # the state and the bookkeeping are updated in place (donated); the decisions stay for the policies
-    return _program(("physics", mission, shard, devices, capacity), "physics", _physics_fn(mission, capacity),
-                    mission, shard, devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
+    physics = _physics_fn(mission, capacity)
+    if not ONE_TRIP:
+        return _program(("physics", mission, shard, devices, capacity), "physics", physics, mission, shard,
+                        devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
+
+    def carried(state: MatchState, k_dec: jax.Array, t: jax.Array, goal_cycles: jax.Array,
+                goal_slots: jax.Array, n_goals: jax.Array, acc: jax.Array, d: jax.Array, k_run: jax.Array
+                ) -> Any:
+        return physics(state, d, k_run, t, goal_cycles, goal_slots, n_goals, acc)
+
+    # arguments (state, k_dec, t, goal_cycles, goal_slots, n_goals, acc, d, k_run, trips); k_dec in: any key
+    return _program(("physics", mission, shard, devices, capacity, "one-trip"), "physics",
+                    _one_trip(carried, 7), mission, shard, devices, (True,) * 9 + (False,),
+                    donate=(0, 2, 3, 4, 5, 6))
 
 
 def _finish_program(mission: Any, shard: int, devices: int) -> _Program:
@@ -354,8 +390,18 @@ def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard
                     ) -> _Program:
     name = f"policy:{g.policy.name}"
     key = ("policy", mission, g.policy, g.slots, g.batched, layouts, shard, devices)
-    return _program(key, name, _policy_fn(mission, g, layouts), mission, shard, devices,
-                    (True, True, True, True, g.batched, True), donate=(2, 5))
+    if not ONE_TRIP_POLICY:
+        return _program(key, name, _policy_fn(mission, g, layouts), mission, shard, devices,
+                        (True, True, True, True, g.batched, True), donate=(2, 5))
+    decide = _policy_fn(mission, g, layouts)
+
+    def carried(d: jax.Array, ps: tuple[Any, ...], state: MatchState, k_dec: jax.Array, use: jax.Array,
+                pp: tuple[Any, ...]) -> Any:
+        return decide(state, k_dec, d, use, pp, ps)
+
+    # arguments (d, ps, state, k_dec, use, pp, trips)
+    return _program(key + ("one-trip",), name, _one_trip(carried, 2), mission, shard, devices,
+                    (True, True, True, True, True, g.batched, False), donate=(0, 1))
 
 
 def _loop_program(mission: Any, groups: Sequence[_Group], layouts: Sequence[tuple[_Layout, ...]], shard: int,
@@ -565,10 +611,14 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             if sh[8][j] is None:
                 continue
             use, pp, ps = sh[8][j]
-            d, ps = call(i, prog, state, k_dec, d, use, pp, ps)
+            if ONE_TRIP_POLICY:
+                d, ps = call(i, prog, d, ps, state, k_dec, use, pp, one)
+            else:
+                d, ps = call(i, prog, state, k_dec, d, use, pp, ps)
             sh[8][j] = (use, pp, ps)
         sh[3] = d
 
+    one = _put(np.int32(1), False, devices)  # the trip count of the one-trip programs
     if fused is None:
         fused = FUSED
     if fused and all(gp is not None for sh in shards for gp in sh[8]):
@@ -587,8 +637,12 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             decide_all(i, sh, sh[0], sh[1])
     for _ in range(int(num_cycles)):
         for i, sh in enumerate(shards):
-            state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[3], sh[2], sh[4], sh[5][0],
-                                                             sh[5][1], sh[6], sh[7])
+            if ONE_TRIP:
+                state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[2], sh[4], sh[5][0],
+                                                                 sh[5][1], sh[6], sh[7], sh[3], sh[2], one)
+            else:
+                state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[3], sh[2], sh[4],
+                                                                 sh[5][0], sh[5][1], sh[6], sh[7])
             sh[0], sh[5] = state, (gc, gs)
             decide_all(i, sh, state, k_dec)
     outs = []
