@@ -321,3 +321,40 @@ def test_programs__two_devices_change_nothing(tmp_path) -> None:  # noqa: ANN001
     out = subprocess.run([sys.executable, "-c", _TWO_DEVICES], env=env, capture_output=True, text=True,
                          timeout=600, cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
+
+
+_CACHED = r"""
+import sys
+from urwpg_jax import compile_cache
+compile_cache.enable(sys.argv[1], min_compile_seconds=0)
+import jax, jax.numpy as jnp
+from urwpg_jax import programs, rollout as ro
+import test_programs as tp
+r = ro.rollout(tp._mission(), (tp.GEAR, tp.CRUISE), None, jax.random.split(jax.random.key(4), 3), 25)
+print(sorted(x["program"] for x in programs.COMPILE_LOG), int(jnp.sum(r.scores)))
+"""
+
+
+def test_programs__served_by_the_persistent_cache_in_the_next_process(tmp_path) -> None:  # noqa: ANN001
+    """The programs' ahead-of-time compiles go through JAX's persistent compilation cache
+    (urwpg_jax.compile_cache): a second process writes no new entry (every executable is read back) and
+    plays the same matches."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(here.parent), str(here),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    cache = tmp_path / "xla"
+    outs, entries = [], []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _CACHED, str(cache)], env=env, capture_output=True,
+                             text=True, timeout=600, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr[-2000:]
+        outs.append(out.stdout.strip().splitlines()[-1])
+        entries.append(sorted(p.name for p in cache.rglob("*") if p.is_file()))
+    assert "physics" in outs[0] and "policy:gear" in outs[0], outs
+    assert outs[0] == outs[1]
+    assert len(entries[0]) >= 4 and entries[1] == entries[0], entries

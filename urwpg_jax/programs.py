@@ -21,8 +21,12 @@ Why a host loop: a program compiled for (strategy pair, B, T) as one scan paid t
 compile (most of it) for every new pair, batch and length. Each cycle here costs one dispatch per program
 (tens of microseconds) against milliseconds of work at the batch sizes search plays.
 
-Every compile is recorded in :data:`COMPILE_LOG` (program, seconds), which ``urwpg bench`` and ``urwpg
-tournament`` report.
+The physics and policy programs run their body inside a while loop of one trip (:func:`_one_trip`): XLA's
+CPU runtime then runs the body's many small ops as loop kernels rather than one thunk per op, which is where
+the host loop lost about 7 % of CPU per fish-step to the one-program scan (benchmarks/README.md).
+
+Every compile is recorded in :data:`COMPILE_LOG` (program, seconds), which ``urwpg bench``, ``urwpg
+tournament``, ``urwpg tune`` and ``urwpg train`` report.
 """
 
 from __future__ import annotations
