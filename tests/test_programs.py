@@ -145,6 +145,82 @@ def test_programs__one_physics_program_for_every_pair_and_length() -> None:
     assert np.array_equal(short[0], np.asarray(alone.scores)[0])  # g3 in slot 0 against cruise
 
 
+def _three(monkeypatch: pytest.MonkeyPatch, *args: object, **kw: object) -> tuple[object, object, object]:
+    """The fused loop's, the host loop's and the one-program scan's results of one rollout."""
+    monkeypatch.setattr(programs, "FUSED", True)
+    fused = ro.rollout(*args, **kw)
+    monkeypatch.setattr(programs, "FUSED", False)
+    split, scan = _both(monkeypatch, *args, **kw)
+    return fused, split, scan
+
+
+def test_programs__fused_loop_equals_the_host_loop_and_the_scan(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The cycles as one fused loop program: batched params, a mixed slot, padding, several shards, the
+    progress mean and the first decisions from the initial state give the host loop's and the scan's
+    outputs, bit for bit."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(7), 3)
+    gears = {"gear": jnp.array([4, 9, 14], jnp.int32)}
+    n0 = len(programs.COMPILE_LOG)
+    fused, split, scan = _three(monkeypatch, m, (GEAR, CRUISE), (gears, ()), keys, 70,
+                                policy_params_batched=(True, False), progress=True)
+    _assert_equal(fused, split)
+    _assert_equal(fused, scan)
+    assert np.asarray(fused.scores)[:, 0].max() > 0 and np.asarray(fused.done).all()
+    names = [r["program"] for r in programs.compile_log(n0)]
+    assert "loop:gear+cruise" in names and "physics" in names and "rollout" in names, names
+    scan_rec = [r for r in programs.compile_log(n0) if r["program"] == "rollout"]
+    assert [(r["mission"], r["shard"], r["devices"]) for r in scan_rec] == [("match1v1", 3, 1)]
+    monkeypatch.setattr(programs, "MAX_SHARD_PER_DEVICE", 2)  # 5 matches: shards of 2, 2 and 1 + padding
+    keys = jax.random.split(jax.random.key(3), 5)
+    mp = multi_policy((GEAR, CRUISE))
+    pp = (np.array([1, 0, 1, 1, 0], np.int32), ({"gear": np.array([5, 6, 7, 8, 9], np.int32)}, ()))
+    fused, split, scan = _three(monkeypatch, m, (mp, mp), (pp, pp), keys, 40,
+                                policy_params_batched=(True, True), initial_decisions="observe")
+    _assert_equal(fused, split)
+    _assert_equal(fused, scan)
+
+
+def test_programs__one_trip_loops_change_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The physics and policy programs with and without their one-trip while loop: the same outputs (and the
+    scan's), and the two are separate programs."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(9), 3)
+    gears = {"gear": jnp.array([5, 9, 13], jnp.int32)}
+    args = (m, (GEAR, CRUISE), (gears, ()), keys, 60)
+    kw = dict(policy_params_batched=(True, False), progress=True)
+    looped, scan = _both(monkeypatch, *args, **kw)
+    monkeypatch.setattr(programs, "ONE_TRIP", False)
+    monkeypatch.setattr(programs, "ONE_TRIP_POLICY", False)
+    monkeypatch.setattr(ro, "SPLIT_PROGRAMS", True)
+    n0 = len(programs.COMPILE_LOG)
+    plain = ro.rollout(*args, **kw)
+    built = sorted(r["program"] for r in programs.compile_log(n0))
+    assert built == ["physics", "policy:cruise", "policy:gear"], built
+    _assert_equal(looped, plain)
+    _assert_equal(plain, scan)
+    assert np.asarray(plain.scores).sum() > 0
+
+
+def test_programs__fused_loop_compiles_once_per_strategies_and_shard(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The match length is the loop's argument: another length runs the same loop program; another strategy
+    pair compiles a loop of its own (and nothing of the host loop's)."""
+    monkeypatch.setattr(programs, "FUSED", True)
+    m = _mission(5)
+    keys = jax.random.split(jax.random.key(1), 4)
+    n0 = len(programs.COMPILE_LOG)
+    ro.rollout(m, (GEAR, CRUISE), None, keys, 10)
+    assert sorted(r["program"] for r in programs.compile_log(n0)) == ["finish", "init", "loop:gear+cruise"]
+    n1 = len(programs.COMPILE_LOG)
+    a = ro.rollout(m, (GEAR, CRUISE), None, keys, 33)
+    assert programs.compile_log(n1) == []
+    ro.rollout(m, (CRUISE, GEAR), None, keys, 10)
+    assert [r["program"] for r in programs.compile_log(n1)] == ["loop:cruise+gear"]
+    monkeypatch.setattr(programs, "FUSED", False)
+    b = ro.rollout(m, (GEAR, CRUISE), None, keys, 33)
+    _assert_equal(a, b)
+
+
 def test_programs__shard_plan() -> None:
     """Per device the next power of two, at most MAX_SHARD_PER_DEVICE, then several shards."""
     cap = programs.MAX_SHARD_PER_DEVICE
@@ -214,12 +290,18 @@ args = (m, (mp, tp.CRUISE), (pp, ()), keys, 60)
 kw = dict(policy_params_batched=(True, False), progress=True)
 two = ro.rollout(*args, **kw)                 # 5 matches on 2 devices: a shard of 8 (4 per device)
 one = ro.rollout(*args, devices=1, **kw)
+programs.FUSED = True
+fused = ro.rollout(*args, **kw)              # the same on 2 devices as one fused loop
+programs.FUSED = False
 ro.SPLIT_PROGRAMS = False
 old = ro.rollout(*args, devices=1, **kw)
 assert {r["devices"] for r in programs.COMPILE_LOG if r["program"] == "physics"} == {1, 2}
 assert np.asarray(two.scores).sum() > 0
-for a, b, c in zip(jax.tree.leaves(two), jax.tree.leaves(one), jax.tree.leaves(old), strict=True):
+assert [r["devices"] for r in programs.COMPILE_LOG if r["program"].startswith("loop:")] == [2]
+leaves = [jax.tree.leaves(x) for x in (two, one, old, fused)]
+for a, b, c, d in zip(*leaves, strict=True):
     assert np.array_equal(np.asarray(a), np.asarray(b)) and np.array_equal(np.asarray(b), np.asarray(c))
+    assert np.array_equal(np.asarray(a), np.asarray(d))
 print("ok")
 """
 
@@ -239,3 +321,40 @@ def test_programs__two_devices_change_nothing(tmp_path) -> None:  # noqa: ANN001
     out = subprocess.run([sys.executable, "-c", _TWO_DEVICES], env=env, capture_output=True, text=True,
                          timeout=600, cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
+
+
+_CACHED = r"""
+import sys
+from urwpg_jax import compile_cache
+compile_cache.enable(sys.argv[1], min_compile_seconds=0)
+import jax, jax.numpy as jnp
+from urwpg_jax import programs, rollout as ro
+import test_programs as tp
+r = ro.rollout(tp._mission(), (tp.GEAR, tp.CRUISE), None, jax.random.split(jax.random.key(4), 3), 25)
+print(sorted(x["program"] for x in programs.COMPILE_LOG), int(jnp.sum(r.scores)))
+"""
+
+
+def test_programs__served_by_the_persistent_cache_in_the_next_process(tmp_path) -> None:  # noqa: ANN001
+    """The programs' ahead-of-time compiles go through JAX's persistent compilation cache
+    (urwpg_jax.compile_cache): a second process writes no new entry (every executable is read back) and
+    plays the same matches."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(here.parent), str(here),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    cache = tmp_path / "xla"
+    outs, entries = [], []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _CACHED, str(cache)], env=env, capture_output=True,
+                             text=True, timeout=600, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr[-2000:]
+        outs.append(out.stdout.strip().splitlines()[-1])
+        entries.append(sorted(p.name for p in cache.rglob("*") if p.is_file()))
+    assert "physics" in outs[0] and "policy:gear" in outs[0], outs
+    assert outs[0] == outs[1]
+    assert len(entries[0]) >= 4 and entries[1] == entries[0], entries
