@@ -117,7 +117,8 @@ def test_export_refuses_what_it_cannot_export(spec: str, mission: str, match: st
 
 
 @pytest.mark.parametrize("name", ["pocketer", "dribbler", "hole_pusher", "channel_pusher",
-                                  "synchro_formation", "obstacle_racer", "relay_runner"])
+                                  "synchro_formation", "obstacle_racer", "relay_runner", "pocket_pusher",
+                                  "rescuer"])
 def test_baseline_exports_take_a_tuned_gains_file(tmp_path: Path, name: str) -> None:
     """Every gain of a tuned file (moved inside its CMA-ES box) is a float32 constant of the file."""
     import dataclasses
@@ -215,7 +216,8 @@ def test_exports_compile_as_csharp3_against_the_original_assemblies_only(tmp_pat
              (policy_files["mlp:match3v3"], "match3v3"), (policy_files["mlp-pose:match1v1"], "match1v1"),
              ("survival_hunter", "survival"), ("obstacle_racer", "obstacle_race"), ("relay_runner", "relay"),
              ("pocketer", "snooker"), ("dribbler", "obstacle_dribble"), ("hole_pusher", "ball_moving"),
-             ("channel_pusher", "channel_push"), ("synchro_formation", "synchronised_swimming")]
+             ("channel_pusher", "channel_push"), ("synchro_formation", "synchronised_swimming"),
+             ("pocket_pusher", "rainbow_ball_race"), ("pocket_pusher", "ball_race"), ("rescuer", "rescue")]
     specs += [(policy_files[k], k.split(":")[1]) for k in ("mlp:ball_moving", "mlp-pose:rainbow_ball_race",
                                                            "mlp-pose:obstacle_race")]
     import strategies
@@ -249,6 +251,10 @@ PAIRS = [
     ("ball_moving", "hole_pusher", None, True),
     ("channel_push", "channel_pusher", None, False),
     ("synchronised_swimming", "synchro_formation", None, True),
+    # the ball races' and 急速救援's two-team baselines: against themselves (both slots) or the bare sample
+    ("rainbow_ball_race", "pocket_pusher", "pocket_pusher", True),
+    ("ball_race", "pocket_pusher", "demo_ball_race", False),
+    ("rescue", "rescuer", "rescuer", True),
     # the learned families outside water polo: one team with public info and noise, two teams with nine balls
     # and public info, one team among obstacles
     ("ball_moving", "mlp:ball_moving", None, True),

@@ -43,6 +43,8 @@ _EXPORTERS: dict[str, str] = {
     "hole_pusher": "pushers",
     "channel_pusher": "pushers",
     "synchro_formation": "pushers",
+    "pocket_pusher": "pushers",
+    "rescuer": "pushers",
     "survival_hunter": "survival_hunter",
 }
 

@@ -1,5 +1,6 @@
 """The C# exports of the one-team parametric baselines of the other missions (``obstacle_racer``,
-``relay_runner``, ``pocketer``, ``dribbler``, ``hole_pusher``, ``channel_pusher``, ``synchro_formation``).
+``relay_runner``, ``pocketer``, ``dribbler``, ``hole_pusher``, ``channel_pusher``, ``synchro_formation``,
+``pocket_pusher``, ``rescuer``).
 
 Each is ``pusher.cs.in`` (the class, the strategy's gains as float32 constants, and one C# implementation of
 each shared routine: strategies/pushing.py's ``push_plan`` and ``codes``, strategies/striker.py's
@@ -26,17 +27,22 @@ from urwpg_jax.csharp.export import CSharpExport, float_array, float_literal
 from . import fill, template
 from .striker import tables_block
 
-# strategy -> the mission it exports for (the one it plays)
-MISSIONS = {"obstacle_racer": "obstacle_race", "relay_runner": "relay", "pocketer": "snooker",
-            "dribbler": "obstacle_dribble", "hole_pusher": "ball_moving", "channel_pusher": "channel_push",
-            "synchro_formation": "synchronised_swimming"}
+# strategy -> the mission it exports for (the one it plays), or the missions
+MISSIONS: dict[str, str | tuple[str, ...]] = {
+    "obstacle_racer": "obstacle_race", "relay_runner": "relay", "pocketer": "snooker",
+    "dribbler": "obstacle_dribble", "hole_pusher": "ball_moving", "channel_pusher": "channel_push",
+    "synchro_formation": "synchronised_swimming", "pocket_pusher": ("ball_race", "rainbow_ball_race"),
+    "rescuer": "rescue"}
 
 
 def check_mission(mission: Any, name: str | None = None) -> None:
     """Raise ValueError when pusher strategy ``name`` does not export for ``mission`` (it reads that mission's
     ``HtMissionVariables`` and geometry)."""
-    if name in MISSIONS and mission.name != MISSIONS[name]:
-        raise ValueError(f"{name} exports for {MISSIONS[name]} only, not {mission.name}")
+    if name in MISSIONS:
+        allowed = MISSIONS[name]
+        allowed = (allowed,) if isinstance(allowed, str) else allowed
+        if mission.name not in allowed:
+            raise ValueError(f"{name} exports for {' and '.join(allowed)} only, not {mission.name}")
 
 
 def _gains(params: Any, cls: type) -> dict[str, np.float32]:
@@ -44,8 +50,8 @@ def _gains(params: Any, cls: type) -> dict[str, np.float32]:
     return {f.name: np.float32(np.asarray(getattr(g, f.name))) for f in dataclasses.fields(cls)}
 
 
-def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
-    """(gains, the strategy's C# body, its summary) of pusher strategy ``name``."""
+def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], str, str]:
+    """(gains, the strategy's C# body, its summary) of pusher strategy ``name`` for ``mission``."""
     team = f"urwpg-jax {name}"
     if name == "obstacle_racer":
         from .. import obstacle_racer as R
@@ -113,6 +119,37 @@ def _body(name: str, params: Any) -> tuple[dict[str, np.float32], str, str]:
         return (_gains(params, S.FormationGains), body,
                 "The parametric synchro_formation of urwpg-jax (strategies/synchro_formation.py) for 花样游泳: "
                 "fish 1-9 hold the slots of a rotating ring.")
+    if name == "pocket_pusher":
+        from .. import pocket_pusher as P
+
+        if mission.name == "ball_race":
+            from urwpg_jax.missions.ball_race import BALL_RACE_WEIGHTS as values
+        else:
+            from urwpg_jax.missions.rainbow_ball_race import BALL_VALUES as values
+
+        def lit(v: float) -> str:
+            return float_literal(np.float32(v))
+
+        body = fill(template("pocket_pusher.cs.in"), RADII=float_array(np.asarray(mission.ball_radii, np.float32)),
+                    VALUES=float_array(np.asarray(values, np.float32)),
+                    RAINBOW="true" if mission.name == "rainbow_ball_race" else "false",
+                    WALL_X=lit(P.WALL_X), WALL_HALF_Z=lit(P.WALL_HALF_Z), BLOCK_TOP=lit(P.BLOCK_TOP),
+                    POCKET_U0=lit(P.POCKET_U[0]), POCKET_U1=lit(P.POCKET_U[1]), POCKET_W=lit(P.POCKET_W),
+                    FIELD_HALF_X=lit(P.FIELD_HALF_X), FIELD_HALF_Z=lit(P.FIELD_HALF_Z), OUT_U=lit(P.OUT_U),
+                    FISH_REACH=lit(P.FISH_REACH_MM), SLOT_U=lit(P.WALL_X + 15), LANE_FLOOR=lit(P.BLOCK_TOP + 5),
+                    STUCK_W=lit(P.BLOCK_TOP + 40), WALL_REACH_Z=lit(P.WALL_HALF_Z + 30.0), TEAM=team)
+        return (_gains(params, P.PocketGains), body,
+                f"The parametric pocket_pusher of urwpg-jax (strategies/pocket_pusher.py) for {mission.name}: each "
+                "fish carries a ball along its route (out, lane, descent, in) into the own pocket.")
+    if name == "rescuer":
+        from .. import rescuer as R
+
+        x0, x1, z0, z1 = (float_literal(np.float32(v)) for v in R.ZONE)
+        body = fill(template("rescuer.cs.in"), GATESX=float_array(np.asarray(R.GATES_X, np.float32)),
+                    ZONE_X0=x0, ZONE_X1=x1, ZONE_Z0=z0, ZONE_Z1=z1, TEAM=team)
+        return (_gains(params, R.RescueGains), body,
+                "The parametric rescuer of urwpg-jax (strategies/rescuer.py) for 急速救援: on the left half fish j "
+                "pushes ball j through the wall gates into the zone; on the right half the team holds still.")
     raise ValueError(f"no pusher export for {name!r}")
 
 
@@ -121,7 +158,7 @@ def export(name: str, mission: Any, params: Any = None, origin: str | None = Non
     if name == "synchro_formation" and mission.fish_per_team != 10:
         raise ValueError(f"synchro_formation exports for 10 fish (its slots are 2 pi / 9 apart), not "
                          f"{mission.fish_per_team}")
-    values, body, summary = _body(name, params)
+    values, body, summary = _body(name, params, mission)
     from ..pushing import PUSH_GAINS
 
     strike = set(PUSH_GAINS) <= set(values)  # built on pushing.strike / goto: those routines and Dribble
