@@ -108,6 +108,7 @@ def test_export_defaults_differ_from_a_tuned_file_and_5v5_has_its_zones() -> Non
     ("demo_3v3", "match1v1", "does not play match1v1"),
     ("striker", "ball_race", "does not play ball_race"),
     ("pocketer", "ball_moving", "does not play ball_moving"),
+    ("pocket_pusher", "rescue", "does not play rescue"),
     ("", "match3v3", "empty"),
     ("strategies/csharp/demo_3v3.cs", "match3v3", "already a C# strategy"),
 ])

@@ -1,4 +1,4 @@
-"""The C# exports of the one-team parametric baselines of the other missions (``obstacle_racer``,
+"""The C# exports of the other missions' parametric baselines (``obstacle_racer``,
 ``relay_runner``, ``pocketer``, ``dribbler``, ``hole_pusher``, ``channel_pusher``, ``synchro_formation``,
 ``pocket_pusher``, ``rescuer``).
 
@@ -120,27 +120,29 @@ def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], 
                 "The parametric synchro_formation of urwpg-jax (strategies/synchro_formation.py) for 花样游泳: "
                 "fish 1-9 hold the slots of a rotating ring.")
     if name == "pocket_pusher":
+        from urwpg_jax.missions import ball_race, rainbow_ball_race
+
         from .. import pocket_pusher as P
 
-        if mission.name == "ball_race":
-            from urwpg_jax.missions.ball_race import BALL_RACE_WEIGHTS as values
-        else:
-            from urwpg_jax.missions.rainbow_ball_race import BALL_VALUES as values
+        rainbow = mission.name == "rainbow_ball_race"
+        values = rainbow_ball_race.BALL_VALUES if rainbow else ball_race.BALL_RACE_WEIGHTS
 
         def lit(v: float) -> str:
             return float_literal(np.float32(v))
 
-        body = fill(template("pocket_pusher.cs.in"), RADII=float_array(np.asarray(mission.ball_radii, np.float32)),
-                    VALUES=float_array(np.asarray(values, np.float32)),
-                    RAINBOW="true" if mission.name == "rainbow_ball_race" else "false",
+        body = fill(template("pocket_pusher.cs.in"),
+                    RADII=float_array(np.asarray(mission.ball_radii, np.float32)),
+                    VALUES=float_array(np.asarray(values, np.float32)), RAINBOW=str(rainbow).lower(),
                     WALL_X=lit(P.WALL_X), WALL_HALF_Z=lit(P.WALL_HALF_Z), BLOCK_TOP=lit(P.BLOCK_TOP),
                     POCKET_U0=lit(P.POCKET_U[0]), POCKET_U1=lit(P.POCKET_U[1]), POCKET_W=lit(P.POCKET_W),
                     FIELD_HALF_X=lit(P.FIELD_HALF_X), FIELD_HALF_Z=lit(P.FIELD_HALF_Z), OUT_U=lit(P.OUT_U),
-                    FISH_REACH=lit(P.FISH_REACH_MM), SLOT_U=lit(P.WALL_X + 15), LANE_FLOOR=lit(P.BLOCK_TOP + 5),
-                    STUCK_W=lit(P.BLOCK_TOP + 40), WALL_REACH_Z=lit(P.WALL_HALF_Z + 30.0), TEAM=team)
+                    FISH_REACH=lit(P.FISH_REACH_MM), SLOT_U=lit(P.WALL_X + 15),
+                    LANE_FLOOR=lit(P.BLOCK_TOP + 5), STUCK_W=lit(P.BLOCK_TOP + 40),
+                    WALL_REACH_Z=lit(P.WALL_HALF_Z + 30.0), TEAM=team)  # round_walls' margin
         return (_gains(params, P.PocketGains), body,
-                f"The parametric pocket_pusher of urwpg-jax (strategies/pocket_pusher.py) for {mission.name}: each "
-                "fish carries a ball along its route (out, lane, descent, in) into the own pocket.")
+                f"The parametric pocket_pusher of urwpg-jax (strategies/pocket_pusher.py) for "
+                f"{mission.name}: each fish carries a ball along its route (out, lane, descent, in) into the "
+                "own pocket.")
     if name == "rescuer":
         from .. import rescuer as R
 
@@ -148,8 +150,9 @@ def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], 
         body = fill(template("rescuer.cs.in"), GATESX=float_array(np.asarray(R.GATES_X, np.float32)),
                     ZONE_X0=x0, ZONE_X1=x1, ZONE_Z0=z0, ZONE_Z1=z1, TEAM=team)
         return (_gains(params, R.RescueGains), body,
-                "The parametric rescuer of urwpg-jax (strategies/rescuer.py) for 急速救援: on the left half fish j "
-                "pushes ball j through the wall gates into the zone; on the right half the team holds still.")
+                "The parametric rescuer of urwpg-jax (strategies/rescuer.py) for 急速救援: on the left half "
+                "fish j pushes ball j through the wall gates into the zone; on the right half the team holds "
+                "still.")
     raise ValueError(f"no pusher export for {name!r}")
 
 
