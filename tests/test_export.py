@@ -2,7 +2,8 @@
 
 The C# checks (skipped without Mono) export a strategy, compile it through the C# strategy bridge and play it
 against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 cycles, the half-court
-exchange at cycle 150 included), noise on and off: decisions and every state field must agree every cycle.
+exchange at cycle 150 included; 110 seconds in 急速救援), noise on and off: decisions and every state field
+must agree every cycle.
 Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable water-polo strategy
 plays with and without noise on both halves; the other missions' parametric baselines play one setting each
 (their shared C# routines play both), 生存挑战's survival_hunter plays itself with noise, and the learned
@@ -30,6 +31,8 @@ TUNED = REPO / "strategies" / "tuned" / "striker_v6.json"
 REASON = unavailable_reason()
 needs_mono = pytest.mark.skipif(REASON is not None, reason=f"C# strategies need Mono: {REASON}")
 SECONDS = 30  # whole matches of 300 cycles
+# 急速救援's rescuers reach their balls (behind three walls) after ~40 s: 55-second halves check the pushes
+SECONDS_OF = {"rescue": 110}
 
 
 @pytest.fixture(scope="module")
@@ -284,10 +287,98 @@ def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_file
     def spec(s: str) -> str:
         return f"striker@{TUNED}" if s == "tuned" else policy_files.get(s, s)
 
-    sim = resolve_mission(mission, noise, "urwpg", total_seconds=SECONDS)
+    seconds = SECONDS_OF.get(mission, SECONDS)
+    sim = resolve_mission(mission, noise, "urwpg", total_seconds=seconds)
     ca = write_strategy(spec(a), sim, tmp_path / "a" / "Strategy.cs")
     cb = None if b is None else write_strategy(spec(b), sim, tmp_path / "b" / "Strategy.cs")
     report = check(ca, spec(a), mission=sim, opponent=cb, opponent_policy=None if b is None else spec(b),
-                   seeds=(3,), cycles=SECONDS * 10, noise=noise)
+                   seeds=(3,), cycles=seconds * 10, noise=noise)
     assert report.identical, str(report)
-    assert report.cycles == (SECONDS * 10,)
+    assert report.cycles == (seconds * 10,)
+
+
+_ROUTE_PROBE = """using System;
+using System.IO;
+using System.Reflection;
+class Probe
+{
+    static float F(string s) { return BitConverter.ToSingle(BitConverter.GetBytes(Convert.ToInt32(s)), 0); }
+    static int B(object f) { return BitConverter.ToInt32(BitConverter.GetBytes((float)f), 0); }
+    static void Main(string[] args)
+    {
+        Type t = Assembly.LoadFrom(args[0]).GetType("URWPGSim2D.Strategy.Strategy");
+        BindingFlags hidden = BindingFlags.NonPublic | BindingFlags.Static;
+        MethodInfo route = t.GetMethod("BallRoute", hidden), walls = t.GetMethod("RoundWalls", hidden);
+        foreach (string line in File.ReadAllLines(args[1]))
+        {
+            string[] p = line.Split(' ');
+            object[] ra = { F(p[0]), F(p[1]), F(p[2]), F(p[3]), 0f, 0f };
+            bool end = (bool)route.Invoke(null, ra);
+            object[] wa = { F(p[4]), F(p[5]), ra[4], ra[5] };
+            walls.Invoke(null, wa);
+            Console.WriteLine(B(ra[4]) + " " + B(ra[5]) + " " + (end ? 1 : 0) + " " + B(wa[2]) + " "
+                              + B(wa[3]));
+        }
+    }
+}
+"""
+
+
+@needs_mono
+def test_pocket_pusher_route_and_wall_detour_are_bit_for_bit_in_csharp(tmp_path: Path) -> None:
+    """pocket_pusher's ball_route (out, lane, descent, in) and round_walls, which the 30-second matches barely
+    reach (their balls stay near the start), on 4000 scattered balls and fish: the exported C# BallRoute and
+    RoundWalls (called by reflection) give the JAX policy's float32 bits and branch flags."""
+    import os
+
+    import jax
+    import jax.numpy as jnp
+
+    from strategies import pocket_pusher, pushing
+    from urwpg_jax.csharp.toolchain import facade_dir
+
+    fdir = facade_dir()
+    refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
+    mcs = shutil.which("mcs") or "mcs"
+    src = write_strategy("pocket_pusher", "rainbow_ball_race", tmp_path / "Strategy.cs")
+    dll, probe = tmp_path / "Strategy.dll", tmp_path / "Probe.exe"
+    (tmp_path / "Probe.cs").write_text(_ROUTE_PROBE)
+    for cmd in ([mcs, "-langversion:3", "-target:library", f"-out:{dll}", *refs, str(src)],
+                [mcs, "-langversion:3", f"-out:{probe}", str(tmp_path / "Probe.cs")]):
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        assert out.returncode == 0, (out.stdout, out.stderr)
+    P = pocket_pusher  # noqa: N806
+    g = P.default_gains()
+    rng = np.random.default_rng(1)
+    n = 4000
+    radii = np.asarray(resolve_mission("rainbow_ball_race").ball_radii, np.float32)
+    s = rng.choice([-1, 1], n).astype(np.float32)
+    # most balls where the route bends (beyond the wall, around the block tops), the rest anywhere
+    u = np.where(rng.random(n) < 0.6, rng.uniform(850, 1460, n), rng.uniform(-1500, 1500, n))
+    w = np.where(rng.random(n) < 0.6, rng.uniform(250, 900, n), rng.uniform(0, 1000, n))
+    w = w * rng.choice([-1, 1], n)
+    ball = np.stack([s * u, w], -1).astype(np.float32)
+    r = radii[rng.integers(0, len(radii), n)]
+    fish = np.stack([rng.uniform(-1450, 1450, n), rng.uniform(-950, 950, n)], -1).astype(np.float32)
+    route = jax.jit(jax.vmap(lambda b, rr, ss: P.ball_route(g, b[None], rr[None], ss)))
+    dest, end = route(jnp.asarray(ball), jnp.asarray(r), jnp.asarray(s))
+    dest, end = np.asarray(dest)[:, 0], np.asarray(end)[:, 0]
+    walled = np.asarray(pushing.round_walls(jnp.asarray(fish), jnp.asarray(dest), (-P.WALL_X, P.WALL_X),
+                                            P.WALL_HALF_Z, g.pass_z_mm))
+    assert 0.2 < end.mean() < 0.8 and 0.2 < (walled != dest).any(-1).mean() < 0.8  # every branch occurs
+
+    def bits(a: np.ndarray) -> np.ndarray:
+        return np.asarray(a, np.float32).view(np.int32)
+
+    cols = (ball[:, 0], ball[:, 1], r, s, fish[:, 0], fish[:, 1])
+    rows = np.stack([bits(c) for c in cols], -1)
+    (tmp_path / "in.txt").write_text("".join(" ".join(map(str, row)) + "\n" for row in rows))
+    out = subprocess.run([shutil.which("mono") or "mono", str(probe), str(dll), str(tmp_path / "in.txt")],
+                         capture_output=True, text=True, env={**os.environ, "MONO_PATH": str(fdir)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    cs = np.array([[int(v) for v in line.split()] for line in out.stdout.splitlines() if line.strip()])
+    py = np.stack([bits(dest[:, 0]), bits(dest[:, 1]), end.astype(np.int32), bits(walled[:, 0]),
+                   bits(walled[:, 1])], -1)
+    bad = np.nonzero((cs != py).any(-1))[0]
+    assert cs.shape == py.shape and bad.size == 0, (bad.size, ball[bad[:3]], fish[bad[:3]], cs[bad[:3]],
+                                                    py[bad[:3]])
