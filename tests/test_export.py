@@ -5,8 +5,8 @@ against its JAX policy with ``urwpg compat`` over whole 30-second matches (300 c
 exchange at cycle 150 included; 110 seconds in 急速救援), noise on and off: decisions and every state field
 must agree every cycle.
 Each match pairs two exports (slot 0 and slot 1 are both checked), so every exportable water-polo strategy
-plays with and without noise on both halves; the other missions' parametric baselines play one setting each
-(their shared C# routines play both), 生存挑战's survival_hunter plays itself with noise, and the learned
+plays with and without noise on both halves; the other missions' parametric baselines play both settings
+(pocket_pusher one in each ball race), 生存挑战's survival_hunter plays itself, and the learned
 families play three other missions (two of them one-team, one with public info and noise, one with obstacles).
 """
 
@@ -246,19 +246,26 @@ PAIRS = [
     ("match5v5", "demo_5v5", "striker", False),
     ("match3v3", "mlp-pose:match3v3", "mlp:match3v3", True),
     ("match1v1", "mlp:match1v1", "mlp-pose:match1v1", False),
-    # the other missions' baselines: their compiles cost minutes a mission setting on a loaded 2-core machine,
-    # so one setting each (the C# routines they share, pusher.cs.in, play both)
+    # the other missions' baselines, noise off and on
     ("obstacle_race", "obstacle_racer", None, False),
+    ("obstacle_race", "obstacle_racer", None, True),
     ("relay", "relay_runner", None, True),
+    ("relay", "relay_runner", None, False),
     ("snooker", "pocketer", None, True),
+    ("snooker", "pocketer", None, False),
     ("obstacle_dribble", "dribbler", None, False),
+    ("obstacle_dribble", "dribbler", None, True),
     ("ball_moving", "hole_pusher", None, True),
+    ("ball_moving", "hole_pusher", None, False),
     ("channel_push", "channel_pusher", None, False),
+    ("channel_push", "channel_pusher", None, True),
     ("synchronised_swimming", "synchro_formation", None, True),
+    ("synchronised_swimming", "synchro_formation", None, False),
     # the ball races' and 急速救援's two-team baselines: against themselves (both slots) or the bare sample
     ("rainbow_ball_race", "pocket_pusher", "pocket_pusher", True),
     ("ball_race", "pocket_pusher", "demo_ball_race", False),
     ("rescue", "rescuer", "rescuer", True),
+    ("rescue", "rescuer", "rescuer", False),
     # the learned families outside water polo: one team with public info and noise, two teams with nine balls
     # and public info, one team among obstacles
     ("ball_moving", "mlp:ball_moving", None, True),
@@ -266,8 +273,10 @@ PAIRS = [
     ("obstacle_race", "mlp-pose:obstacle_race", None, True),
     # 生存挑战: both slots the exported hunter (each attacks one half), bit for bit with noise
     ("survival", "survival_hunter", "survival_hunter", True),
+    ("survival", "survival_hunter", "survival_hunter", False),
     # the bare-template samples (one C# file for all of them): 抢球博弈's, against itself
     ("rainbow_ball_race", "demo_rainbow_ball_race", "demo_rainbow_ball_race", False),
+    ("ball_moving", "demo_ball_moving", None, True),
 ]
 
 
