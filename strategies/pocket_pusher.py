@@ -55,6 +55,7 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
+from .pushing import PUSH_PLAN_ALIASES, make_gains_class
 from .striker import hull_pose, steer_codes
 
 NAME = "pocket_pusher"
@@ -97,64 +98,16 @@ _GAINS: dict[str, tuple[float, float, float]] = {
 }
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class PocketGains:
-    """The tunable gains, () float32 each (meaning and bounds: ``_GAINS`` in the source)."""
-
-    behind_mm: jax.Array
-    lead_mm: jax.Array
-    cone: jax.Array
-    push_vcode: jax.Array
-    approach_vcode: jax.Array
-    near_vcode: jax.Array
-    end_vcode: jax.Array
-    end_cone: jax.Array
-    lane_mm: jax.Array
-    desc_u_mm: jax.Array
-    in_w_mm: jax.Array
-    in_u_mm: jax.Array
-    aim_u_mm: jax.Array
-    aim_w_mm: jax.Array
-    min_push_deg: jax.Array
-    tail_mm: jax.Array
-    pass_z_mm: jax.Array
-    value_weight: jax.Array
-    stuck_penalty: jax.Array
-    detour_mm: jax.Array
-    cone_mm: jax.Array
-    push_gain: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
-    edge_x_mm: jax.Array
-    edge_z_mm: jax.Array
-
-    @property
-    def approach_mm(self) -> jax.Array:
-        return self.behind_mm
-
-    @property
-    def cone_k(self) -> jax.Array:
-        return self.cone
-
-    @staticmethod
-    def from_values(values: dict[str, float]) -> PocketGains:
-        """Gains from a name -> value dict (missing names keep their defaults; unknown names are refused)."""
-        unknown = set(values) - set(_GAINS)
-        if unknown:
-            raise ValueError(f"unknown pocket_pusher gains {sorted(unknown)}; known: {sorted(_GAINS)}")
-        return PocketGains(**{k: jnp.asarray(values.get(k, d), F32) for k, (d, _, _) in _GAINS.items()})
+PocketGains = make_gains_class("PocketGains", _GAINS, "pocket_pusher", aliases=PUSH_PLAN_ALIASES)
 
 
-def default_gains() -> PocketGains:
-    return PocketGains.from_values({})
+def default_gains() -> Any:
+    return PocketGains.defaults()
 
 
-def bounds() -> tuple[PocketGains, PocketGains]:
+def bounds() -> tuple[Any, Any]:
     """(lower, upper) gains: the box of the search space."""
-    lo = PocketGains(**{k: jnp.asarray(v[1], F32) for k, v in _GAINS.items()})
-    hi = PocketGains(**{k: jnp.asarray(v[2], F32) for k, v in _GAINS.items()})
-    return lo, hi
+    return PocketGains.bounds()
 
 
 def in_pocket(ball: jax.Array, radii: jax.Array) -> jax.Array:

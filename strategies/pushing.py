@@ -198,12 +198,20 @@ def gains_table(*tables: dict[str, tuple[float, float, float]]) -> dict[str, tup
     return out
 
 
-def make_gains_class(name: str, table: dict[str, tuple[float, float, float]], label: str | None = None
-                     ) -> type:
+# push_plan's names for the strike gains (approach point behind the ball, push-cone slope)
+PUSH_PLAN_ALIASES = {"approach_mm": "behind_mm", "cone_k": "cone"}
+
+
+def make_gains_class(name: str, table: dict[str, tuple[float, float, float]], label: str | None = None,
+                     aliases: dict[str, str] | None = None) -> type:
     """A frozen dataclass registered as a pytree with one () float32 field per gain, with ``from_values``,
-    ``defaults`` and ``bounds`` (the CMA-ES box); ``label`` (default ``name``) names it in errors."""
+    ``defaults`` and ``bounds`` (the CMA-ES box); ``label`` (default ``name``) names it in errors.
+    ``aliases`` maps extra read-only attribute names to gains (e.g. :data:`PUSH_PLAN_ALIASES`, so gains named
+    for :func:`strike` also serve :func:`push_plan`)."""
     cls = dataclasses.make_dataclass(name, [(k, jax.Array) for k in table], frozen=True)
     cls = jax.tree_util.register_dataclass(cls)
+    for alias, gain in (aliases or {}).items():
+        setattr(cls, alias, property(lambda self, gain=gain: getattr(self, gain)))
 
     def from_values(values: dict[str, float]) -> Any:
         unknown = set(values) - set(table)

@@ -15,7 +15,6 @@ at (``zone_x_mm``, s_j ``zone_z_mm``). A fish in another bay than its ball swims
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any
 
@@ -27,6 +26,7 @@ from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
+from .pushing import PUSH_PLAN_ALIASES, make_gains_class
 from .striker import hull_pose, steer_codes
 
 NAME = "rescuer"
@@ -55,55 +55,16 @@ _GAINS: dict[str, tuple[float, float, float]] = {
 }
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class RescueGains:
-    """The tunable gains, () float32 each (meaning and bounds: ``_GAINS`` in the source)."""
-
-    behind_mm: jax.Array
-    lead_mm: jax.Array
-    cone: jax.Array
-    push_vcode: jax.Array
-    approach_vcode: jax.Array
-    near_vcode: jax.Array
-    gate_lead_mm: jax.Array
-    fish_gate_mm: jax.Array
-    low_gate_z_mm: jax.Array
-    mid_gate_z_mm: jax.Array
-    zone_x_mm: jax.Array
-    zone_z_mm: jax.Array
-    detour_mm: jax.Array
-    cone_mm: jax.Array
-    push_gain: jax.Array
-    slow_deg: jax.Array
-    turn_scale: jax.Array
-
-    @property
-    def approach_mm(self) -> jax.Array:
-        return self.behind_mm
-
-    @property
-    def cone_k(self) -> jax.Array:
-        return self.cone
-
-    @staticmethod
-    def from_values(values: dict[str, float]) -> RescueGains:
-        """Gains from a name -> value dict (missing names keep their defaults; unknown names are refused)."""
-        unknown = set(values) - set(_GAINS)
-        if unknown:
-            raise ValueError(f"unknown rescuer gains {sorted(unknown)}; known: {sorted(_GAINS)}")
-        return RescueGains(**{k: jnp.asarray(values.get(k, d), F32) for k, (d, _, _) in _GAINS.items()})
+RescueGains = make_gains_class("RescueGains", _GAINS, "rescuer", aliases=PUSH_PLAN_ALIASES)
 
 
-def default_gains() -> RescueGains:
-    return RescueGains.from_values({})
+def default_gains() -> Any:
+    return RescueGains.defaults()
 
 
-def bounds() -> tuple[RescueGains, RescueGains]:
+def bounds() -> tuple[Any, Any]:
     """(lower, upper) gains: the box of the search space."""
-    lo = RescueGains(**{k: jnp.asarray(v[1], F32) for k, v in _GAINS.items()})
-    hi = RescueGains(**{k: jnp.asarray(v[2], F32) for k, v in _GAINS.items()})
-    return lo, hi
+    return RescueGains.bounds()
 
 
 def bay(x: jax.Array) -> jax.Array:
