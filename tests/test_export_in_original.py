@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
+from _mission_replays import row
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = json.loads(gzip.decompress((ROOT / "tests" / "golden" / "export_real_matches.json.gz").read_bytes()))
@@ -34,12 +35,6 @@ F32 = np.float32
 # The default tier replays the 生存挑战 match (600 cycles: four catches, the half-court exchange); the others
 # cost a whole-match compile and 1 200-2 400 cycles each.
 DEFAULT = ("exp_survival_selfplay",)
-
-
-def _row(traj: Any, c: int) -> Any:
-    import jax
-
-    return jax.tree_util.tree_map(lambda a: a[c], traj.states)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in DEFAULT else pytest.mark.slow)
@@ -86,7 +81,7 @@ def test_exported_strategy_inside_the_original_follows_its_jax_policy(name: str,
         if clock != (g["score"][c], g["rem"][c], g["exch"][c]):
             bad.append(f"score/clock/exchange {clock} vs {(g['score'][c], g['rem'][c], g['exch'][c])}")
         if c in (0, played) or g["ht"][c] != g["ht"][c - 1]:  # the variables where the recording changes them
-            ht = sim.mission_variables(_row(traj, c))
+            ht = sim.mission_variables(row(st, c))
             if ht != g["ht"][c]:
                 bad.append(f"HtMissionVariables {ht} vs {g['ht'][c]}")
         assert not bad, f"{name}: cycle {c}: " + "; ".join(bad)
