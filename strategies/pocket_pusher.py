@@ -84,8 +84,13 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "aim_u_mm": (1045.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
     "aim_w_mm": (0.0, -300.0, 300.0),  # ... and its offset across it (towards the far side when > 0)
     "min_push_deg": (45.0, 20.0, 80.0),  # the final push is at least this steep
-    "tail_mm": (60.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
-    "pass_z_mm": (770.0, 680.0, 950.0),  # fish go round a wall end at this |z|
+    "tail_mm": (20.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
+    "pass_z_mm": (770.0, 680.0, 950.0),
+    "top_w_mm": (450.0, 0.0, 700.0),
+    "standoff_mm": (250.0, 180.0, 450.0),  # final push: the fish's centre goes this far behind the ball ...
+    "arrive_mm": (60.0, 20.0, 200.0),  # ... to within this, turns on the spot to the push line ...
+    "align_deg": (12.0, 3.0, 40.0),  # ... until its heading is within this, then pushes ...
+    "final_lead_mm": (120.0, 0.0, 300.0),  # ... steering at the point this far beyond the ball  # a ball in front of the wall with z below this takes the top lane (z < 0)  # fish go round a wall end at this |z|
     "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m] - stuck_penalty if stuck
     "stuck_penalty": (3.0, 0.0, 10.0),  # a ball on the own end wall or a side wall (see :func:`stuck`)
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
@@ -139,6 +144,11 @@ def ball_route(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array
     u, w = s * ball[:, 0], ball[:, 1]
     aw = jnp.abs(w)
     sw = jnp.where(w >= 0, F32(1), F32(-1))
+    # the out and lane legs take the world-top lane (z < 0) for a ball in front of the wall low enough to
+    # cross over: a bounce off a wall or block sends a ball towards +z (spec 5.6), down towards the pocket's
+    # rows there, back up on the bottom lane
+    top = (w < F32(0)) | ((u < F32(WALL_X - 150)) & (w < g.top_w_mm))
+    sr = jnp.where(top, F32(-1), sw)
     lane = lane_w(g, radius)
     edge_u, edge_w = F32(FIELD_HALF_X) - g.tail_mm, F32(FIELD_HALF_Z) - g.tail_mm
     reach = F32(FISH_REACH_MM)
@@ -162,8 +172,45 @@ def ball_route(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array
     lane_at = jnp.clip(aw, F32(BLOCK_TOP + 5) + radius, lane)  # a ball below the lane height keeps it
     out_u = jnp.where(u < F32(OUT_U), F32(OUT_U), u)
     tu = jnp.where(is_in, in_u, jnp.where(is_desc, desc_u, jnp.where(is_lane, lane_u, out_u)))
-    tw = jnp.where(is_in, in_w, jnp.where(is_desc, desc_w, jnp.where(is_lane, sw * lane_at, sw * lane)))
+    tw = jnp.where(is_in, in_w, jnp.where(is_desc, desc_w, jnp.where(is_lane, sr * lane_at, sr * lane)))
     return jnp.stack([s * tu, tw], -1), is_in | is_desc
+
+
+def is_final(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array) -> jax.Array:
+    """(F,) bool: the ball is in the final push's region of :func:`ball_route` (phase 4, *in*). Args as
+    :func:`ball_route`."""
+    u, aw = s * ball[:, 0], jnp.abs(ball[:, 1])
+    pocket = (u >= F32(WALL_X + 15)) & (u < g.in_u_mm) & (aw < F32(POCKET_W))
+    return ((u >= g.in_u_mm) & (aw <= g.in_w_mm)) | pocket
+
+
+def final_push(g: PocketGains, pos: jax.Array, theta: jax.Array, ball: jax.Array, ball_dest: jax.Array
+               ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The final push as the harness's RoundAndPush that scored in the original: go to the point
+    ``standoff_mm`` behind the ball on its line (to the side first when level with or ahead of it), turn on
+    the spot (V0, TCode 0/14) to the line's heading, then push through the ball. Leaves room for the tail
+    in the corner, where a turn while pushing sweeps it into the walls.
+
+    Args: pos, ball, ball_dest (F, 2) [mm]; theta (F,) [rad].
+    Returns: (dest (F, 2) [mm], vcode (F,) float32 (-1 where the fish turns on the spot), spin_tc (F,) int32
+      TCode of the turn on the spot).
+    """
+    d = pushing.unit(ball_dest - ball)
+    n = jnp.stack([-d[:, 1], d[:, 0]], -1)
+    rel = pos - ball
+    along = rel[:, 0] * d[:, 0] + rel[:, 1] * d[:, 1]
+    lat = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+    err = pushing.wrap(pm.arctan2(d[:, 1], d[:, 0]) - theta)
+    spot = ball - g.standoff_mm * d
+    at_spot = pushing.length(spot - pos) < g.arrive_mm
+    push = (along < F32(-100)) & (jnp.abs(lat) < g.arrive_mm) & (jnp.abs(err) < g.align_deg * F32(np.pi / 180))
+    spin = ~push & at_spot
+    side = jnp.where(lat >= 0, F32(1), F32(-1))[:, None]
+    way = jnp.where((along > -g.standoff_mm * F32(0.5))[:, None], spot + side * g.detour_mm * n, spot)
+    dest = jnp.where(push[:, None], ball + g.final_lead_mm * d, way)
+    near = pushing.length(way - pos) < F32(200)
+    v = jnp.where(push, g.end_vcode, jnp.where(spin, F32(-1), jnp.where(near, g.near_vcode, g.approach_vcode)))
+    return dest, v, jnp.where(err > 0, I32(14), I32(0))
 
 
 def stuck(ball: jax.Array, s: jax.Array) -> jax.Array:
@@ -229,14 +276,20 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         narrow = pushing.push_codes(dataclasses.replace(g, cone=g.end_cone), pos, theta, obs.own.head, b, bd)
         dest, _, pushing_now, near = (jnp.where(end[:, None] if w.ndim == 2 else end, n, w)
                                       for w, n in zip(wide, narrow, strict=True))
+        fin = is_final(g, b, jnp.asarray(rad)[jnp.clip(target, 0, None)], s)
+        fdest, fv, spin_tc = final_push(g, pos, theta, b, bd)
+        dest = jnp.where(fin[:, None], fdest, dest)
         # an approach or detour point beyond the pool walls would pin the fish against them: keep it inside
         dest = jnp.stack([jnp.clip(dest[:, 0], -g.edge_x_mm, g.edge_x_mm),
                           jnp.clip(dest[:, 1], -g.edge_z_mm, g.edge_z_mm)], -1)
         dest = pushing.round_walls(pos, dest, (-WALL_X, WALL_X), WALL_HALF_Z, g.pass_z_mm)
         v = jnp.where(pushing_now, jnp.where(end, g.end_vcode, g.push_vcode),
                       jnp.where(near, g.near_vcode, g.approach_vcode))
-        vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, v.shape), g.turn_scale)
-        dec = jnp.stack([vc, tc], -1)
+        v = jnp.where(fin, fv, v)
+        spin = v < F32(0)
+        vc, tc = steer_codes(pos, theta, dest, jnp.maximum(v, F32(0)), jnp.broadcast_to(g.slow_deg, v.shape),
+                             g.turn_scale)
+        dec = jnp.stack([jnp.where(spin, I32(0), vc), jnp.where(spin, spin_tc, tc)], -1)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))
         return dec, target
 
