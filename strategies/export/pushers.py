@@ -136,7 +136,7 @@ def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], 
                     WALL_X=lit(P.WALL_X), WALL_HALF_Z=lit(P.WALL_HALF_Z), BLOCK_TOP=lit(P.BLOCK_TOP),
                     POCKET_U0=lit(P.POCKET_U[0]), POCKET_U1=lit(P.POCKET_U[1]), POCKET_W=lit(P.POCKET_W),
                     FIELD_HALF_X=lit(P.FIELD_HALF_X), FIELD_HALF_Z=lit(P.FIELD_HALF_Z), OUT_U=lit(P.OUT_U),
-                    FISH_REACH=lit(P.FISH_REACH_MM), SLOT_U=lit(P.WALL_X + 15),
+                    FISH_REACH=lit(P.FISH_REACH_MM), SLOT_U=lit(P.WALL_X + 15), TOP_LANE_U=lit(P.WALL_X - 150),
                     LANE_FLOOR=lit(P.BLOCK_TOP + 5), STUCK_W=lit(P.BLOCK_TOP + 40),
                     WALL_REACH_Z=lit(P.WALL_HALF_Z + 30.0), TEAM=team)  # round_walls' margin
         return (_gains(params, P.PocketGains), body,
