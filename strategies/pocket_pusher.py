@@ -11,32 +11,36 @@ axis), and a ball can only be that far down (|w| < ~480) with the fish above it;
 either: it has to come down a curve, steeper as it gets lower. By where the ball is:
 
 1. *out*: a ball in front of the wall (|w| below the lane) goes up to the lane, to (820, s_w x lane) or
-   straight up when nearer the wall;
+   straight up when nearer the wall; s_w is the world-top side (z < 0) for a ball in front of the wall
+   (u < WALL_X - 150) with z < ``top_w_mm``, low enough to cross over: a bounce off a wall or block always sends a ball towards +z (spec 5.6), down towards the
+   pocket's rows on the top lane, back up (onto the end wall) on the bottom one;
 2. *lane*: a ball at the lane height or over a block top goes along the lane, |w| = 557 + R + ``lane_mm``
    (just above the block tops), to ``desc_u_mm``;
 3. *descent*: beyond ``desc_u_mm`` and above ``in_w_mm`` it goes down and outwards at the steepest angle the
    side wall leaves the fish's tail (asin((1000 - ``tail_mm`` - |w|) / 512), 20..76 deg), a curve that
-   ends near (1330, 470) from (1175, 660);
+   ends near (1270, 450);
 4. *in*: below ``in_w_mm`` beyond ``in_u_mm`` (or in the pocket's slot) it goes towards the aim point
-   (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep.
+   (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep. The fish does this
+   push as the recording harness's RoundAndPush that scored in the original (:func:`final_push`): to the
+   point ``standoff_mm`` behind the ball on that line, a turn on the spot (V0, TCode 0/14) to the line's
+   heading, then the push through the ball; a turn while pushing would sweep the tail into the walls.
 
-The descent and the final push use the narrower push cone ``end_cone`` and the slower ``end_vcode``.
+The descent uses the narrower push cone ``end_cone`` and the slower ``end_vcode`` (so does the final push).
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
 radius), and in 抢球博弈 not yet scored in this pocket (``obs.info``). A new target maximises value x
 ``value_weight`` - distance / 1000 - ``stuck_penalty`` for a ball no fish gets behind (:func:`stuck`)
-(ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the team mate's. The push is
-:func:`strategies.pushing.push_codes` (hole_pusher's push, steered by ``steer_codes`` from the hull pose),
-its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that would swim through a
-wall goes round its end first (:func:`strategies.pushing.round_walls`).
+(ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the team mate's. The out, lane and
+descent pushes are :func:`strategies.pushing.push_codes` (hole_pusher's push, steered by ``steer_codes``
+from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that
+would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
 
-Known gap (issue #13): it still pockets no ball. Measured from placed scenes (noise on): a ball on the lane
-travels it at ~6 mm per cycle and, in some runs, comes down the descent curve to about (1340, 490) as
-planned, but the pushes drift flatter than commanded (the fish's velocity lags its heading in a turn), so
-most balls end on the end wall; and the final push from the strip (ball at (1220, 400), fish above it) does
-not line up in the corner: the fish drifts past the ball's line or circles. What scored in the original
-(the recording harness's RoundAndPush, ``ball_race_score``) is a ball already in the strip, the fish 320 mm
-behind it on the ball -> aim line turning on the spot before the push. The gains (:class:`PocketGains`,
-bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set.
+Measured (issue #13, noise on, the batch simulator on a 2-core CPU; see the report of branch pp-r5 and the
+slow tests): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within
+~45 cycles; from the descent's end within ~230 cycles in 2 of 3 seeds; in whole matches it scores in a
+minority of seeds: the out and lane legs are slow (a ball travels ~1 mm per cycle from the centre), the
+descent sometimes leaves the ball on the end wall, and the fish sometimes circles the standoff point in the
+corner. The gains (:class:`PocketGains`, bounds from :func:`bounds`) are the ``urwpg tune`` search space;
+the defaults are hand-set.
 """
 
 from __future__ import annotations

@@ -82,10 +82,18 @@ def test_final_push__goes_to_the_standoff_point_round_the_ball():
     assert np.linalg.norm(dest - spot) == pytest.approx(float(g.detour_mm), abs=1e-2)
 
 
-def _first_goal_cycles(name: str, n: int, cycles: int) -> list[int]:
-    """Cycle of slot 0's first goal in each of n matches of pocket_pusher against itself (noise on), -1: none."""
+def _scored(name: str, n: int) -> np.ndarray:
+    """(n, 2) bool: whether each slot scored in n 10-minute matches of pocket_pusher against itself (noise
+    on, seeds split from key 0)."""
     m = urwpg_jax.make(name)
     pol = strategies.get("pocket_pusher", mission=m)
-    r = rollout(m, (pol, pol), keys=jax.random.split(jax.random.key(0), n), num_cycles=cycles)
-    gc, gs = np.asarray(r.goal_cycles), np.asarray(r.goal_slots)
-    return [int(gc[b][gs[b] == 0][0]) if (gs[b] == 0).any() else -1 for b in range(n)]
+    r = rollout(m, (pol, pol), keys=jax.random.split(jax.random.key(0), n))
+    gs = np.asarray(r.goal_slots)
+    return np.stack([(gs == 0).any(axis=1), (gs == 1).any(axis=1)], -1)
+
+
+@pytest.mark.slow
+def test_scores_against_itself_in_ball_race():
+    """抢球大作战, 8 seeds: each slot scores in at least 2 (measured: slot 0 in 5, slot 1 in 4)."""
+    s = _scored("ball_race", 8)
+    assert s[:, 0].sum() >= 2 and s[:, 1].sum() >= 2, s.tolist()
