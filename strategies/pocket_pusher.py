@@ -12,8 +12,9 @@ either: it has to come down a curve, steeper as it gets lower. By where the ball
 
 1. *out*: a ball in front of the wall (|w| below the lane) goes up to the lane, to (820, s_w x lane) or
    straight up when nearer the wall; s_w is the world-top side (z < 0) for a ball in front of the wall
-   (u < WALL_X - 150) with z < ``top_w_mm``, low enough to cross over: a bounce off a wall or block always sends a ball towards +z (spec 5.6), down towards the
-   pocket's rows on the top lane, back up (onto the end wall) on the bottom one;
+   (u < WALL_X - 150) with z < ``top_w_mm``, low enough to cross over: a bounce off a wall or block always
+   sends a ball towards +z (spec 5.6), down towards the pocket's rows on the top lane, back up (onto the end
+   wall) on the bottom one;
 2. *lane*: a ball at the lane height or over a block top goes along the lane, |w| = 557 + R + ``lane_mm``
    (just above the block tops), to ``desc_u_mm``;
 3. *descent*: beyond ``desc_u_mm`` and above ``in_w_mm`` it goes down and outwards at the steepest angle the
@@ -89,12 +90,12 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "aim_w_mm": (0.0, -300.0, 300.0),  # ... and its offset across it (towards the far side when > 0)
     "min_push_deg": (45.0, 20.0, 80.0),  # the final push is at least this steep
     "tail_mm": (20.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
-    "pass_z_mm": (770.0, 680.0, 950.0),
-    "top_w_mm": (450.0, 0.0, 700.0),
+    "pass_z_mm": (770.0, 680.0, 950.0),  # fish go round a wall end at this |z|
+    "top_w_mm": (450.0, 0.0, 700.0),  # a ball in front of the wall with z below this takes the top lane
     "standoff_mm": (250.0, 180.0, 450.0),  # final push: the fish's centre goes this far behind the ball ...
     "arrive_mm": (60.0, 20.0, 200.0),  # ... to within this, turns on the spot to the push line ...
     "align_deg": (12.0, 3.0, 40.0),  # ... until its heading is within this, then pushes ...
-    "final_lead_mm": (120.0, 0.0, 300.0),  # ... steering at the point this far beyond the ball  # a ball in front of the wall with z below this takes the top lane (z < 0)  # fish go round a wall end at this |z|
+    "final_lead_mm": (120.0, 0.0, 300.0),  # ... steering at the point this far beyond the ball
     "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m] - stuck_penalty if stuck
     "stuck_penalty": (3.0, 0.0, 10.0),  # a ball on the own end wall or a side wall (see :func:`stuck`)
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
@@ -207,13 +208,15 @@ def final_push(g: PocketGains, pos: jax.Array, theta: jax.Array, ball: jax.Array
     err = pushing.wrap(pm.arctan2(d[:, 1], d[:, 0]) - theta)
     spot = ball - g.standoff_mm * d
     at_spot = pushing.length(spot - pos) < g.arrive_mm
-    push = (along < F32(-100)) & (jnp.abs(lat) < g.arrive_mm) & (jnp.abs(err) < g.align_deg * F32(np.pi / 180))
+    aligned = jnp.abs(err) < g.align_deg * F32(np.pi / 180)
+    push = (along < F32(-100)) & (jnp.abs(lat) < g.arrive_mm) & aligned
     spin = ~push & at_spot
     side = jnp.where(lat >= 0, F32(1), F32(-1))[:, None]
     way = jnp.where((along > -g.standoff_mm * F32(0.5))[:, None], spot + side * g.detour_mm * n, spot)
     dest = jnp.where(push[:, None], ball + g.final_lead_mm * d, way)
     near = pushing.length(way - pos) < F32(200)
-    v = jnp.where(push, g.end_vcode, jnp.where(spin, F32(-1), jnp.where(near, g.near_vcode, g.approach_vcode)))
+    go = jnp.where(near, g.near_vcode, g.approach_vcode)
+    v = jnp.where(push, g.end_vcode, jnp.where(spin, F32(-1), go))
     return dest, v, jnp.where(err > 0, I32(14), I32(0))
 
 

@@ -36,7 +36,8 @@ def test_route__balls_in_front_of_the_wall_take_the_top_lane():
     t = _route([[-500.0, low], [-500.0, -low], [-300.0, 0.0]])
     assert np.allclose(t[:, 1], -lane)
     t = _route([[-500.0, float(g.top_w_mm) + 100.0], [-1000.0, lane], [-1000.0, -lane]])
-    assert t[0, 1] == pytest.approx(lane) and t[1, 1] == pytest.approx(lane) and t[2, 1] == pytest.approx(-lane)
+    assert t[0, 1] == pytest.approx(lane) and t[1, 1] == pytest.approx(lane)
+    assert t[2, 1] == pytest.approx(-lane)
 
 
 def _final(pos: list[float], theta: float, ball: list[float]):
