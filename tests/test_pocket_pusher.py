@@ -5,6 +5,11 @@ tests/test_mission_rainbow_ball_race.py)."""
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
 import jax
@@ -14,6 +19,7 @@ import pytest
 
 import strategies
 from strategies import pocket_pusher as pp
+from strategies.pushing import unit as pushing_unit
 from urwpg_jax.rollout import rollout
 
 R = 58.0
@@ -98,3 +104,90 @@ def test_scores_against_itself_in_ball_race():
     """抢球大作战, 8 seeds: each slot scores in at least 2 (measured: slot 0 in 5, slot 1 in 4)."""
     s = _scored("ball_race", 8)
     assert s[:, 0].sum() >= 2 and s[:, 1].sum() >= 2, s.tolist()
+
+
+_FINAL_PROBE = """using System;
+using System.IO;
+using System.Reflection;
+class Probe
+{
+    static float F(string s) { return BitConverter.ToSingle(BitConverter.GetBytes(Convert.ToInt32(s)), 0); }
+    static int B(object f) { return BitConverter.ToInt32(BitConverter.GetBytes((float)f), 0); }
+    static void Main(string[] args)
+    {
+        Type t = Assembly.LoadFrom(args[0]).GetType("URWPGSim2D.Strategy.Strategy");
+        BindingFlags hidden = BindingFlags.NonPublic | BindingFlags.Static;
+        MethodInfo route = t.GetMethod("BallRoute", hidden), fin = t.GetMethod("FinalPush", hidden);
+        MethodInfo isFin = t.GetMethod("IsFinal", hidden);
+        foreach (string line in File.ReadAllLines(args[1]))
+        {
+            string[] p = line.Split(' ');
+            object[] ra = { F(p[0]), F(p[1]), F(p[2]), F(p[3]), 0f, 0f };
+            route.Invoke(null, ra);
+            bool f = (bool)isFin.Invoke(null, new object[] { F(p[0]), F(p[1]), F(p[2]), F(p[3]) });
+            object[] fa = { F(p[4]), F(p[5]), F(p[6]), F(p[0]), F(p[1]), ra[4], ra[5], 0f, 0f, 0f, 0 };
+            fin.Invoke(null, fa);
+            Console.WriteLine((f ? 1 : 0) + " " + B(fa[7]) + " " + B(fa[8]) + " " + B(fa[9]) + " " + (int)fa[10]);
+        }
+    }
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("mcs") is None or shutil.which("mono") is None, reason="needs Mono (mcs, mono)")
+def test_final_push_is_bit_for_bit_in_csharp(tmp_path: Path) -> None:
+    """is_final and final_push (which the export's 30-second compat matches do not reach: their balls stay
+    near the start) on 3000 balls in and around the strip and fish around them: the exported C# IsFinal and
+    FinalPush (called by reflection) give the JAX policy's float32 bits, flags and turn codes."""
+    from urwpg_jax.csharp.export import ASSEMBLIES, write_strategy
+    from urwpg_jax.csharp.toolchain import facade_dir
+    from urwpg_jax.reference.match import resolve_mission
+
+    fdir = facade_dir()
+    refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
+    src = write_strategy("pocket_pusher", "ball_race", tmp_path / "Strategy.cs")
+    dll, probe = tmp_path / "Strategy.dll", tmp_path / "Probe.exe"
+    (tmp_path / "Probe.cs").write_text(_FINAL_PROBE)
+    for cmd in (["mcs", "-langversion:3", "-target:library", f"-out:{dll}", *refs, str(src)],
+                ["mcs", "-langversion:3", f"-out:{probe}", str(tmp_path / "Probe.cs")]):
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        assert out.returncode == 0, (out.stdout, out.stderr)
+    g = pp.default_gains()
+    rng = np.random.default_rng(2)
+    n = 3000
+    r = np.full(n, np.float32(resolve_mission("ball_race").ball_radii[0]), np.float32)
+    s = rng.choice([-1, 1], n).astype(np.float32)
+    u, w = rng.uniform(1000, 1440, n), rng.uniform(-600, 600, n)
+    ball = np.stack([s * u, w], -1).astype(np.float32)
+    # fish around the ball: some near the standoff point on the line, some anywhere
+    ang = rng.uniform(-np.pi, np.pi, n)
+    dist = rng.uniform(150, 450, n)
+    fish = (ball + np.stack([dist * np.cos(ang), dist * np.sin(ang)], -1)).astype(np.float32)
+    theta = rng.uniform(-np.pi, np.pi, n).astype(np.float32)
+    bj, rj, sj = jnp.asarray(ball), jnp.asarray(r), jnp.asarray(s)
+    dest_r, _ = jax.vmap(lambda b, rr, ss: pp.ball_route(g, b[None], rr[None], ss))(bj, rj, sj)
+    dest_r = dest_r[:, 0]
+    # put a third of the fish on the push line at the standoff point, heading near the line's
+    d = np.asarray(pushing_unit(dest_r - bj))
+    on = rng.random(n) < 0.35
+    spot = np.asarray(bj) - float(g.standoff_mm) * d + rng.normal(0, 30, (n, 2))
+    fish = np.where(on[:, None], spot, fish).astype(np.float32)
+    theta = np.where(on, np.arctan2(d[:, 1], d[:, 0]) + rng.normal(0, 0.3, n), theta).astype(np.float32)
+    fin = np.asarray(jax.vmap(lambda b, rr, ss: pp.is_final(g, b[None], rr[None], ss)[0])(bj, rj, sj))
+    dest, v, tc = pp.final_push(g, jnp.asarray(fish), jnp.asarray(theta), bj, dest_r)
+    dest, v, tc = np.asarray(dest), np.asarray(v), np.asarray(tc)
+    assert 0.2 < fin.mean() < 0.9 and (v == -1).mean() > 0.02 and (v == np.float32(g.end_vcode)).mean() > 0.02
+
+    def bits(a: np.ndarray) -> np.ndarray:
+        return np.asarray(a, np.float32).view(np.int32)
+
+    rows = np.stack([bits(c) for c in (ball[:, 0], ball[:, 1], r, s, fish[:, 0], fish[:, 1], theta)], -1)
+    (tmp_path / "in.txt").write_text("".join(" ".join(map(str, row)) + "\n" for row in rows))
+    out = subprocess.run(["mono", str(probe), str(dll), str(tmp_path / "in.txt")], capture_output=True,
+                         text=True, env={**os.environ, "MONO_PATH": str(fdir)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    cs = np.array([[int(x) for x in line.split()] for line in out.stdout.splitlines() if line.strip()])
+    py = np.stack([fin.astype(np.int32), bits(dest[:, 0]), bits(dest[:, 1]), bits(v), tc.astype(np.int32)], -1)
+    bad = np.nonzero((cs != py).any(-1))[0]
+    assert cs.shape == py.shape and bad.size == 0, (bad.size, ball[bad[:3]], fish[bad[:3]], cs[bad[:3]],
+                                                    py[bad[:3]])
