@@ -106,6 +106,14 @@ def test_scores_against_itself_in_ball_race():
     assert s[:, 0].sum() >= 2 and s[:, 1].sum() >= 2, s.tolist()
 
 
+@pytest.mark.slow
+def test_scores_against_itself_in_rainbow_ball_race():
+    """抢球博弈, 8 seeds: a goal in at least 1 (measured: slot 0 in 2, slot 1 in 1; the weaker race, its
+    balls 3/2/1 by size and the big corner balls stuck)."""
+    s = _scored("rainbow_ball_race", 8)
+    assert s.any(axis=1).sum() >= 1, s.tolist()
+
+
 _FINAL_PROBE = """using System;
 using System.IO;
 using System.Reflection;
