@@ -35,13 +35,14 @@ descent pushes are :func:`strategies.pushing.push_codes` (hole_pusher's push, st
 from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that
 would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
 
-Measured (issue #13, noise on, the batch simulator on a 2-core CPU; see the report of branch pp-r5 and the
-slow tests): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within
-~45 cycles; from the descent's end within ~230 cycles in 2 of 3 seeds; in whole matches it scores in a
-minority of seeds: the out and lane legs are slow (a ball travels ~1 mm per cycle from the centre), the
-descent sometimes leaves the ball on the end wall, and the fish sometimes circles the standoff point in the
-corner. The gains (:class:`PocketGains`, bounds from :func:`bounds`) are the ``urwpg tune`` search space;
-the defaults are hand-set.
+Measured (issue #13, noise on, the batch simulator on a 2-core CPU, 10-minute matches, seeds split from
+key 0): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within ~45
+cycles; from the descent's end within ~230 cycles in 2 of 3 seeds. In whole matches a goal in 4 of 8
+against 抢球大作战's template and 2 of 8 against 抢球博弈's sample; against itself slots 0/1 score in 5/4 of 8
+(抢球大作战) and 2/1 of 8 (抢球博弈). Still slow: a ball travels ~1 mm per cycle from the centre to the lane,
+so most goals come after cycle 2000; the descent sometimes leaves the ball on the end wall, and the fish
+sometimes circles the standoff point in the corner. The gains (:class:`PocketGains`, bounds from
+:func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set (not yet tuned).
 """
 
 from __future__ import annotations
