@@ -38,7 +38,7 @@ would swim through a wall goes round its end first (:func:`strategies.pushing.ro
 Measured (issue #13, noise on, the batch simulator on a 2-core CPU, 10-minute matches, seeds split from
 key 0): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within ~45
 cycles; from the descent's end within ~230 cycles in 2 of 3 seeds. In whole matches a goal in 4 of 8
-against 抢球大作战's template and 2 of 8 against 抢球博弈's sample; against itself slots 0/1 score in 5/4 of 8
+against 抢球大作战's template and 2 of 8 against 抢球博弈's sample (from key 1: 6 and 4 of 8); against itself slots 0/1 score in 5/4 of 8
 (抢球大作战) and 2/1 of 8 (抢球博弈). Still slow: a ball travels ~1 mm per cycle from the centre to the lane,
 so most goals come after cycle 2000; the descent sometimes leaves the ball on the end wall, and the fish
 sometimes circles the standoff point in the corner. The gains (:class:`PocketGains`, bounds from
