@@ -11,32 +11,38 @@ axis), and a ball can only be that far down (|w| < ~480) with the fish above it;
 either: it has to come down a curve, steeper as it gets lower. By where the ball is:
 
 1. *out*: a ball in front of the wall (|w| below the lane) goes up to the lane, to (820, s_w x lane) or
-   straight up when nearer the wall;
+   straight up when nearer the wall; s_w is the world-top side (z < 0) for a ball in front of the wall
+   (u < WALL_X - 150) with z < ``top_w_mm``, low enough to cross over: a bounce off a wall or block always
+   sends a ball towards +z (spec 5.6), down towards the pocket's rows on the top lane, back up (onto the end
+   wall) on the bottom one;
 2. *lane*: a ball at the lane height or over a block top goes along the lane, |w| = 557 + R + ``lane_mm``
    (just above the block tops), to ``desc_u_mm``;
 3. *descent*: beyond ``desc_u_mm`` and above ``in_w_mm`` it goes down and outwards at the steepest angle the
    side wall leaves the fish's tail (asin((1000 - ``tail_mm`` - |w|) / 512), 20..76 deg), a curve that
-   ends near (1330, 470) from (1175, 660);
+   ends near (1270, 450);
 4. *in*: below ``in_w_mm`` beyond ``in_u_mm`` (or in the pocket's slot) it goes towards the aim point
-   (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep.
+   (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep. The fish does this
+   push as the recording harness's RoundAndPush that scored in the original (:func:`final_push`): to the
+   point ``standoff_mm`` behind the ball on that line, a turn on the spot (V0, TCode 0/14) to the line's
+   heading, then the push through the ball; a turn while pushing would sweep the tail into the walls.
 
-The descent and the final push use the narrower push cone ``end_cone`` and the slower ``end_vcode``.
+The descent uses the narrower push cone ``end_cone`` and the slower ``end_vcode`` (so does the final push).
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
 radius), and in 抢球博弈 not yet scored in this pocket (``obs.info``). A new target maximises value x
 ``value_weight`` - distance / 1000 - ``stuck_penalty`` for a ball no fish gets behind (:func:`stuck`)
-(ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the team mate's. The push is
-:func:`strategies.pushing.push_codes` (hole_pusher's push, steered by ``steer_codes`` from the hull pose),
-its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that would swim through a
-wall goes round its end first (:func:`strategies.pushing.round_walls`).
+(ball 4 is worth 3 in 抢球大作战; 3/2/1 by size in 抢球博弈), never the team mate's. The out, lane and
+descent pushes are :func:`strategies.pushing.push_codes` (hole_pusher's push, steered by ``steer_codes``
+from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that
+would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
 
-Known gap (issue #13): it still pockets no ball. Measured from placed scenes (noise on): a ball on the lane
-travels it at ~6 mm per cycle and, in some runs, comes down the descent curve to about (1340, 490) as
-planned, but the pushes drift flatter than commanded (the fish's velocity lags its heading in a turn), so
-most balls end on the end wall; and the final push from the strip (ball at (1220, 400), fish above it) does
-not line up in the corner: the fish drifts past the ball's line or circles. What scored in the original
-(the recording harness's RoundAndPush, ``ball_race_score``) is a ball already in the strip, the fish 320 mm
-behind it on the ball -> aim line turning on the spot before the push. The gains (:class:`PocketGains`,
-bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set.
+Measured (issue #13, noise on, the batch simulator on a 2-core CPU, 10-minute matches, seeds split from
+key 0): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within ~45
+cycles; from the descent's end within ~230 cycles in 2 of 3 seeds. In whole matches a goal in 4 of 8
+against 抢球大作战's template and 2 of 8 against 抢球博弈's sample (from key 1: 6 and 4 of 8); against itself slots 0/1 score in 5/4 of 8
+(抢球大作战) and 2/1 of 8 (抢球博弈). Still slow: a ball travels ~1 mm per cycle from the centre to the lane,
+so most goals come after cycle 2000; the descent sometimes leaves the ball on the end wall, and the fish
+sometimes circles the standoff point in the corner. The gains (:class:`PocketGains`, bounds from
+:func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set (not yet tuned).
 """
 
 from __future__ import annotations
@@ -84,8 +90,13 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "aim_u_mm": (1045.0, 1000.0, 1090.0),  # the aim point inside the pocket ...
     "aim_w_mm": (0.0, -300.0, 300.0),  # ... and its offset across it (towards the far side when > 0)
     "min_push_deg": (45.0, 20.0, 80.0),  # the final push is at least this steep
-    "tail_mm": (60.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
+    "tail_mm": (20.0, 5.0, 120.0),  # the pushing fish's tail end (and fin) stays this far inside the pool
     "pass_z_mm": (770.0, 680.0, 950.0),  # fish go round a wall end at this |z|
+    "top_w_mm": (450.0, 0.0, 700.0),  # a ball in front of the wall with z below this takes the top lane
+    "standoff_mm": (250.0, 180.0, 450.0),  # final push: the fish's centre goes this far behind the ball ...
+    "arrive_mm": (60.0, 20.0, 200.0),  # ... to within this, turns on the spot to the push line ...
+    "align_deg": (12.0, 3.0, 40.0),  # ... until its heading is within this, then pushes ...
+    "final_lead_mm": (120.0, 0.0, 300.0),  # ... steering at the point this far beyond the ball
     "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m] - stuck_penalty if stuck
     "stuck_penalty": (3.0, 0.0, 10.0),  # a ball on the own end wall or a side wall (see :func:`stuck`)
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
@@ -139,6 +150,11 @@ def ball_route(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array
     u, w = s * ball[:, 0], ball[:, 1]
     aw = jnp.abs(w)
     sw = jnp.where(w >= 0, F32(1), F32(-1))
+    # the out and lane legs take the world-top lane (z < 0) for a ball in front of the wall low enough to
+    # cross over: a bounce off a wall or block sends a ball towards +z (spec 5.6), down towards the pocket's
+    # rows there, back up on the bottom lane
+    top = (w < F32(0)) | ((u < F32(WALL_X - 150)) & (w < g.top_w_mm))
+    sr = jnp.where(top, F32(-1), sw)
     lane = lane_w(g, radius)
     edge_u, edge_w = F32(FIELD_HALF_X) - g.tail_mm, F32(FIELD_HALF_Z) - g.tail_mm
     reach = F32(FISH_REACH_MM)
@@ -162,8 +178,47 @@ def ball_route(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array
     lane_at = jnp.clip(aw, F32(BLOCK_TOP + 5) + radius, lane)  # a ball below the lane height keeps it
     out_u = jnp.where(u < F32(OUT_U), F32(OUT_U), u)
     tu = jnp.where(is_in, in_u, jnp.where(is_desc, desc_u, jnp.where(is_lane, lane_u, out_u)))
-    tw = jnp.where(is_in, in_w, jnp.where(is_desc, desc_w, jnp.where(is_lane, sw * lane_at, sw * lane)))
+    tw = jnp.where(is_in, in_w, jnp.where(is_desc, desc_w, jnp.where(is_lane, sr * lane_at, sr * lane)))
     return jnp.stack([s * tu, tw], -1), is_in | is_desc
+
+
+def is_final(g: PocketGains, ball: jax.Array, radius: jax.Array, s: jax.Array) -> jax.Array:
+    """(F,) bool: the ball is in the final push's region of :func:`ball_route` (phase 4, *in*). Args as
+    :func:`ball_route`."""
+    u, aw = s * ball[:, 0], jnp.abs(ball[:, 1])
+    pocket = (u >= F32(WALL_X + 15)) & (u < g.in_u_mm) & (aw < F32(POCKET_W))
+    return ((u >= g.in_u_mm) & (aw <= g.in_w_mm)) | pocket
+
+
+def final_push(g: PocketGains, pos: jax.Array, theta: jax.Array, ball: jax.Array, ball_dest: jax.Array
+               ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The final push as the harness's RoundAndPush that scored in the original: go to the point
+    ``standoff_mm`` behind the ball on its line (to the side first when level with or ahead of it), turn on
+    the spot (V0, TCode 0/14) to the line's heading, then push through the ball. Leaves room for the tail
+    in the corner, where a turn while pushing sweeps it into the walls.
+
+    Args: pos, ball, ball_dest (F, 2) [mm]; theta (F,) [rad].
+    Returns: (dest (F, 2) [mm], vcode (F,) float32 (-1 where the fish turns on the spot), spin_tc (F,) int32
+      TCode of the turn on the spot).
+    """
+    d = pushing.unit(ball_dest - ball)
+    n = jnp.stack([-d[:, 1], d[:, 0]], -1)
+    rel = pos - ball
+    along = rel[:, 0] * d[:, 0] + rel[:, 1] * d[:, 1]
+    lat = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+    err = pushing.wrap(pm.arctan2(d[:, 1], d[:, 0]) - theta)
+    spot = ball - g.standoff_mm * d
+    at_spot = pushing.length(spot - pos) < g.arrive_mm
+    aligned = jnp.abs(err) < g.align_deg * F32(np.pi / 180)
+    push = (along < F32(-100)) & (jnp.abs(lat) < g.arrive_mm) & aligned
+    spin = ~push & at_spot
+    side = jnp.where(lat >= 0, F32(1), F32(-1))[:, None]
+    way = jnp.where((along > -g.standoff_mm * F32(0.5))[:, None], spot + side * g.detour_mm * n, spot)
+    dest = jnp.where(push[:, None], ball + g.final_lead_mm * d, way)
+    near = pushing.length(way - pos) < F32(200)
+    go = jnp.where(near, g.near_vcode, g.approach_vcode)
+    v = jnp.where(push, g.end_vcode, jnp.where(spin, F32(-1), go))
+    return dest, v, jnp.where(err > 0, I32(14), I32(0))
 
 
 def stuck(ball: jax.Array, s: jax.Array) -> jax.Array:
@@ -229,14 +284,20 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         narrow = pushing.push_codes(dataclasses.replace(g, cone=g.end_cone), pos, theta, obs.own.head, b, bd)
         dest, _, pushing_now, near = (jnp.where(end[:, None] if w.ndim == 2 else end, n, w)
                                       for w, n in zip(wide, narrow, strict=True))
+        fin = is_final(g, b, jnp.asarray(rad)[jnp.clip(target, 0, None)], s)
+        fdest, fv, spin_tc = final_push(g, pos, theta, b, bd)
+        dest = jnp.where(fin[:, None], fdest, dest)
         # an approach or detour point beyond the pool walls would pin the fish against them: keep it inside
         dest = jnp.stack([jnp.clip(dest[:, 0], -g.edge_x_mm, g.edge_x_mm),
                           jnp.clip(dest[:, 1], -g.edge_z_mm, g.edge_z_mm)], -1)
         dest = pushing.round_walls(pos, dest, (-WALL_X, WALL_X), WALL_HALF_Z, g.pass_z_mm)
         v = jnp.where(pushing_now, jnp.where(end, g.end_vcode, g.push_vcode),
                       jnp.where(near, g.near_vcode, g.approach_vcode))
-        vc, tc = steer_codes(pos, theta, dest, v, jnp.broadcast_to(g.slow_deg, v.shape), g.turn_scale)
-        dec = jnp.stack([vc, tc], -1)
+        v = jnp.where(fin, fv, v)
+        spin = v < F32(0)
+        vc, tc = steer_codes(pos, theta, dest, jnp.maximum(v, F32(0)), jnp.broadcast_to(g.slow_deg, v.shape),
+                             g.turn_scale)
+        dec = jnp.stack([jnp.where(spin, I32(0), vc), jnp.where(spin, spin_tc, tc)], -1)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))
         return dec, target
 
