@@ -1,19 +1,14 @@
 """A parametric 带球接力 baseline: fish 0 carries the ball left -> right through the upper channel (trips 1
-and 3), fish 1 right -> left through the lower channel (trips 2 and 4); the other fish waits off the route.
+and 3), fish 1 right -> left through the lower channel (trips 2 and 4); the other fish waits on its side.
 
-Each trip is the same task in the active fish's frame: trips 1 and 3 as they are, trips 2 and 4 turned by
-pi ((x, z) -> (-x, -z)), so the ball always goes from the left bay (between the channel walls, left of the
-centre block) out to the left, up, right along the upper channel (z = -``lane_z_mm``), down beyond the right
-end of the channel and left into the right bay. Where the ball lies picks where it is pushed (no route
-memory; :func:`ball_goal`), and the push is :func:`strategies.pushing.push_plan` (the push that scores in
-水中搬运) steered by :func:`strategies.striker.steer_codes` from the exact hull pose.
-
-In a bay the ball is pushed into its nearer wall, slanted towards the bay's mouth (the wall turns the push
-into a slide along it): steep beside the centre block, where the fish's tail must clear the block (the
-start spot and the foul spots lie in the corners between the block and a wall), flatter as the gap grows.
-The idle fish waits in its own channel's far corner (fish 0 top left, fish 1 bottom right), reached round
-the channel wall, so it keeps out of the other fish's channel (foul 1) and out of the ball's way.
-Gains: :data:`GAINS` (``urwpg tune`` searches their box, :func:`bounds`).
+The ball follows a route of waypoints (``BALL_ROUTES``: out of the centre, into the channel, along it, down at
+the far end and into the far zone) and the active fish pushes it at the current one (:func:`carry_codes`:
+the push of 水中搬运's hole_pusher); the route index (policy state) moves on when the ball is within
+``reach_mm`` of its waypoint and restarts with each trip (``FinishedSingleTripCount`` from ``obs.info``).
+Each fish keeps out of the other's channel (the rules' foul 1), and the ball goes through the channel its
+trip allows (foul 2). A ball beside the centre block (where it starts, and the foul spots) is first kicked
+into the block's corner (:func:`kick_codes`, the recording harness's wedge kick), which squeezes it out along
+the wall. The idle fish waits off the routes (``WAIT``). Gains: :data:`GAINS`.
 """
 
 from __future__ import annotations
@@ -27,43 +22,33 @@ import jax.numpy as jnp
 import numpy as np
 
 from urwpg_jax import portable_math as pm
+from urwpg_jax.helpers import fish_of
 from urwpg_jax.observe import Observation
 from urwpg_jax.policy import Policy
 from urwpg_jax.state import F32, I32
 
 from . import pushing
-from .pushing import gains_table, length, make_gains_class, push_plan
-from .striker import hull_pose
+from .pushing import PUSH_GAINS, gains_table, goto, length, make_gains_class, push_plan
+from .striker import hull_pose, steer_codes
 
 NAME = "relay_runner"
-# where the idle fish waits, in its own frame (fish 0's = the pool's; fish 1's turned by pi): the far
-# corner of its own channel's end, top left
-WAIT = np.float32([-1200.0, -700.0])
-CHANNEL_Z = 800.0  # the channels' centre line |z| (between the pool wall and a channel wall)
-BLOCK_X = -258.0  # in a bay, the ball's x when it touches the centre block (-200 - r58)
-GAINS = gains_table({
-    "behind_mm": (180.0, 80.0, 400.0),  # push_plan: the approach point this far behind the ball
-    "lead_mm": (60.0, 0.0, 300.0),  # push_plan: the push aims this far beyond the ball
-    "cone_deg": (24.0, 5.0, 60.0),  # push_plan: half-angle of the push cone behind the ball
-    "cone_slack_mm": (25.0, 0.0, 120.0),  # push_plan: lateral slack of the cone at the ball
-    "detour_k": (1.2, 0.5, 2.5),  # push_plan: sideways detour (x behind_mm) when level with or ahead
-    "push_gain": (3.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
-    "push_vcode": (11.0, 2.0, 14.0),  # VCode while pushing
-    "approach_vcode": (12.0, 3.0, 14.0),  # VCode on the way to the approach point
-    "wait_vcode": (8.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
-    "reach_mm": (120.0, 40.0, 400.0),  # the idle fish stops this close to its waiting point
-    "turn_gain": (7.0, 2.0, 14.0),  # pushing.codes: TCode 7 + this x heading error [rad]
-    "lane_z_mm": (640.0, 600.0, 1000.0),  # the line |z| the ball is pushed along in the channel
-    "ahead_mm": (400.0, 150.0, 900.0),
-    "lane_half_mm": (130.0, 40.0, 180.0),  # in the channel the fish's destination stays this close to its
-    # centre line
-    "slide_c0_mm": (40.0, 0.0, 200.0),  # in a bay: cos(slant) = (gap to the block + this) / slide_len_mm,
-    "slide_len_mm": (350.0, 200.0, 600.0),  # ... clipped to [0.17, 0.94] (slant 80 .. 20 deg off the wall)
-    "turn_x_mm": (650.0, 0.0, 750.0),  # ... from this x on the ball leaves the wall for the drop point
-    "drop_x_mm": (1150.0, 950.0, 1350.0),
-    "drop_z_mm": (350.0, 100.0, 550.0),
-    "exit_x_mm": (1000.0, 850.0, 1200.0),  # out of a bay the ball goes up / down at |x| = this
-    "deliver_x_mm": (450.0, 250.0, 650.0),  # ... and into the far bay towards x = this
+# (trip parity, waypoint, [x, z]): the rightward route (trips 1, 3) uses the upper channel (z < 0); the
+# leftward route (trips 2, 4) mirrors it through the lower channel.
+_RIGHT = np.float32([[-1000, -250], [-1050, -800], [0, -800], [950, -800], [950, -150], [480, -80]])
+BALL_ROUTES = np.stack([_RIGHT, -_RIGHT])  # (2, K, 2)
+# where the idle fish waits: fish 0 after delivering to the right zone (top right, off every route); fish 1
+# before its first trip (right) and after delivering to the left zone (bottom left)
+WAIT = np.float32([[[1250, -650], [1250, 200]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
+GAINS = gains_table(PUSH_GAINS, {
+    "lane_z_mm": (800.0, 700.0, 900.0),  # the channel's centre line |z|
+    "wait_vcode": (6.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
+    "slow_deg": (50.0, 15.0, 120.0),  # carry: heading error above which the pushing fish turns at V1
+    "turn_scale": (0.6, 0.3, 3.0),  # carry: scales steer_codes' turn thresholds
+    "corner_x_mm": (330.0, 270.0, 360.0),  # a ball with 200 < |x| < this (beside the centre block) is kicked:
+    "kick_x_mm": (140.0, 0.0, 200.0),  # ... pushed towards (sx this, sz kick_z_mm) inside the corner
+    "kick_z_mm": (430.0, 380.0, 520.0),
+    "kick_behind_mm": (200.0, 100.0, 350.0),  # ... approach point of the kick
+    "kick_vcode": (14.0, 6.0, 14.0),
 })
 RelayGains = make_gains_class("RelayGains", GAINS)
 
@@ -73,100 +58,85 @@ def bounds() -> tuple[Any, Any]:
     return RelayGains.bounds()
 
 
-def ball_goal(g: Any, b: jax.Array) -> jax.Array:
-    """(2,) [mm] where the ball at ``b`` (2,) [mm] is pushed, both in the active fish's frame (the ball
-    goes from the left bay to the right one through the upper channel, see the module docstring)."""
-    bx, bz = b[0], b[1]
-    # in the left bay: into the nearer wall (the upper one unless the ball lies low), slanted to the mouth
-    sz = jnp.where(bz > F32(150), F32(1), F32(-1))
-    gap = jnp.maximum(F32(BLOCK_X) - bx, F32(0))
-    c = jnp.clip((gap + g.slide_c0_mm) / g.slide_len_mm, F32(0.17), F32(0.94))
-    s = jnp.sqrt(F32(1) - c * c)
-    bay = b + F32(1000) * jnp.stack([-c, sz * s])
-    # out of the left bay: up to the channel's left end (-exit_x_mm, -CHANNEL_Z); along the channel at the
-    # lane point ahead_mm on (lane_z_mm below 658 presses it onto the channel wall's face: a ball pushed along
-    # a wall stays on it, and the fish has the channel's width above it), and from turn_x_mm on slanting
-    # down past the channel wall's right end to the drop point
-    lane = jnp.stack([bx + g.ahead_mm, -g.lane_z_mm])
-    drop = jnp.stack([g.drop_x_mm, -g.drop_z_mm])
-    along = jnp.where(bx < g.turn_x_mm, lane, drop)
-    up = jnp.stack([-g.exit_x_mm, F32(-CHANNEL_Z)])
-    # right of the walls: down to the bay's mouth, then into the bay
-    down = jnp.stack([g.exit_x_mm, F32(0)])
-    into = jnp.stack([g.deliver_x_mm, F32(0)])
-    in_channel = bz < F32(-560)
-    goal = jnp.where(bx < F32(-808), jnp.where(in_channel, along, up),
-                     jnp.where(bx >= F32(808), jnp.where(jnp.abs(bz) > F32(300), down, into),
-                               jnp.where(in_channel, along, jnp.where(bx < F32(0), bay, into))))
-    return goal
+def init_state(fish_per_team: int) -> tuple[jax.Array, jax.Array]:
+    """(trips seen () int32, ball-route index () int32)."""
+    del fish_per_team
+    return jnp.zeros((), I32), jnp.zeros((), I32)
 
 
-def wait_point(g: Any, p: jax.Array) -> jax.Array:
-    """(2,) [mm] where an idle fish at ``p`` (its own frame) swims: to :data:`WAIT` through its own channel
-    (first to the channel's right end, (``exit_x_mm``, -``CHANNEL_Z``), when it is right of the
-    channel's left end and below the channel)."""
-    round_wall = (p[0] > F32(-760)) & (p[1] > F32(-560))
-    return jnp.where(round_wall, jnp.stack([g.exit_x_mm, F32(-CHANNEL_Z)]), jnp.asarray(WAIT, F32))
+def kick_codes(g: Any, fish: Any, ball: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(vcode, tcode) kicking a ball out of its corner between the centre block and a channel wall: the
+    harness's wedge kick (HStrike at ``kick_vcode``, approach ``kick_behind_mm``) at the point
+    (sx ``kick_x_mm``, sz ``kick_z_mm``) inside the corner (sx, sz the signs of the ball's x and z). Pushed
+    into the corner, the ball is squeezed out along the wall by the collision pass, away from the block."""
+    sx = jnp.where(ball[0] >= 0, F32(1), F32(-1))
+    # in a corner: into it; on the block face between the corners: down the face (ball bounces go to +z)
+    sz = jnp.where((ball[1] >= 0) | (ball[1] > F32(-280)), F32(1), F32(-1))
+    aim = jnp.stack([sx * g.kick_x_mm, sz * g.kick_z_mm])
+    dest, push, near = pushing.push_target(fish.pos[None], ball[None], aim[None], g.kick_behind_mm,
+                                           jnp.asarray(60.0, F32), jnp.asarray(0.45, F32))
+    along = (fish.pos - ball) @ pushing.unit(aim - ball)
+    v = jnp.where(push[0], jnp.where(along < F32(-250), g.kick_vcode, jnp.minimum(g.kick_vcode, F32(10))),
+                  jnp.where(near[0], jnp.minimum(g.kick_vcode, F32(6)), g.kick_vcode))
+    dec = pushing.codes(fish.pos[None], fish.theta[None], dest, v, jnp.asarray(7.0, F32))[0]
+    return dec[0], dec[1]
 
 
-def round_channel_wall(g: Any, p: jax.Array, dest: jax.Array) -> jax.Array:
-    """(2,) [mm] where a fish at ``p`` swims instead of ``dest`` (both in its frame) when the upper channel
-    wall lies between them: out of the channel (or out of the bays) at the channel's end on ``dest``'s side
-    first, (-+ ``exit_x_mm``, -``CHANNEL_Z``)."""
-    fish_in = (p[1] < F32(-560)) & (jnp.abs(p[0]) < F32(780))
-    dest_in = (dest[1] < F32(-560)) & (jnp.abs(dest[0]) < F32(780))
-    fish_bay = (jnp.abs(p[1]) < F32(420)) & (jnp.abs(p[0]) < F32(780))
-    dest_bay = (jnp.abs(dest[1]) < F32(420)) & (jnp.abs(dest[0]) < F32(780))
-    cross = (fish_in & dest_bay) | (fish_bay & dest_in)
-    end = jnp.stack([jnp.where(dest[0] < F32(0), -g.exit_x_mm, g.exit_x_mm), F32(-CHANNEL_Z)])
-    return jnp.where(cross, end, dest)
-
-
-def push_gains(g: Any) -> Any:
-    """push_plan's gain names for the relay gains."""
-    return SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
-                           cone_k=pm.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
-                           lead_mm=g.lead_mm, push_gain=g.push_gain, push_vcode=g.push_vcode,
-                           approach_vcode=g.approach_vcode)
+def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.pushing.push_plan`
+    (the push that scores in 水中搬运) steered by :func:`strategies.striker.steer_codes`, from the exact hull
+    pose."""
+    pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))
+    pg = SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
+                         cone_k=pm.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
+                         lead_mm=g.lead_mm,
+                         push_gain=g.push_gain, push_vcode=g.push_vcode, approach_vcode=g.approach_vcode)
+    dest, v, _ = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
+    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, g.turn_scale)
+    return vc[0], tc[0]
 
 
 def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Array, Any]:
-    """(2, 2) int32 decisions (the state is passed through)."""
+    """(2, 2) int32 decisions and the next (trips seen, route index)."""
+    seen, idx = state
     trips = jnp.asarray(obs.info, I32)
+    idx = jnp.where(trips != seen, 0, idx)
     parity = trips % 2  # 0: rightward (fish 0), 1: leftward (fish 1)
-    pos, theta = hull_pose(obs.own)
-    head = obs.own.hull[:, 0]
+    route = jnp.asarray(BALL_ROUTES, F32)[parity]
+    lane = jnp.where(parity == 0, -g.lane_z_mm, g.lane_z_mm)
+    route = route.at[1:4, 1].set(lane)
     ball = obs.ball_pos[0]
-    pg = push_gains(g)
-    dests, vs = [], []
+    k = route.shape[0]
+    cur = route[jnp.clip(idx, 0, k - 1)]
+    idx = jnp.where((length(cur - ball) < g.reach_mm) & (idx < k - 1), idx + 1, idx)
+    wp = route[jnp.clip(idx, 0, k - 1)]
+    # along a channel, a ball on the channel wall's outer face (|z| < 700) is pushed level, at its own depth:
+    # every wall bounce sends a ball towards +z, so it stays on the face, and an aim off the face would put
+    # the approach point inside the wall
+    in_channel = (idx >= 2) & (idx <= 3) & (jnp.abs(ball[1]) < F32(700))
+    wp = jnp.where(in_channel, jnp.stack([wp[0], ball[1]]), wp)
+    # A ball beside the centre block (its start and its foul spots lie in the corners between the block and
+    # a channel wall) cannot be pushed away from the block: the fish would have to be inside it. It is
+    # kicked into the corner instead (kick_codes), which squeezes it out along the wall.
+    ax, az = jnp.abs(ball[0]), jnp.abs(ball[1])
+    corner = (ax > F32(200)) & (ax < g.corner_x_mm) & (az < F32(360)) & (idx == 0)
+    out = []
     for j in range(2):
-        sign = F32(1) if j == 0 else F32(-1)  # fish j's frame: (x, z) -> sign (x, z)
-        p, h, b = sign * pos[j], sign * head[j], sign * ball
-        dest, v, _ = push_plan(pg, p, theta[j], h, b, ball_goal(g, b))
-        # a fish with its nose at the frame's top wall (the upper channel's outer wall) turns in place:
-        # swimming on, it stays pinned there
-        v = jnp.where(h[1] < F32(-965), F32(0), v)
-        # in the channel the detours and approach points stay in it (a fish turning against its walls jams)
-        lane = (b[1] < F32(-560)) & (jnp.abs(b[0]) < F32(800))
-        dz = jnp.clip(dest[1], F32(-CHANNEL_Z) - g.lane_half_mm, F32(-CHANNEL_Z) + g.lane_half_mm)
-        dest = jnp.where(lane, jnp.stack([dest[0], dz]), dest)
-        dest = round_channel_wall(g, p, dest)
+        fish = fish_of(obs.own, j)
+        sv, st = carry_codes(g, fish, ball, wp)
+        uv, ut = kick_codes(g, fish, ball)
+        sv, st = jnp.where(corner, uv, sv), jnp.where(corner, ut, st)
+        wait = jnp.asarray(WAIT, F32)[jnp.minimum(trips, 1), j]
+        wv, wt = goto(g, fish, wait, g.wait_vcode)
+        near = length(fish.pos - wait) < g.reach_mm
+        wv, wt = jnp.where(near, 0, wv), jnp.where(near, 7, wt)
         active = parity == j
-        w = wait_point(g, p)
-        dest = jnp.where(active, dest, w)
-        v = jnp.where(active, v, g.wait_vcode)
-        dests.append(sign * dest)
-        vs.append(v)
-    dec = pushing.codes(pos, theta, jnp.stack(dests), jnp.stack(vs), g.turn_gain)
-    vc, tc = dec[:, 0], dec[:, 1]
-    # the idle fish stops at its waiting point
-    idle_at = jnp.stack([(parity != j) & (length(pos[j] - dests[j]) < g.reach_mm) for j in range(2)])
-    vc, tc = jnp.where(idle_at, 0, vc), jnp.where(idle_at, 7, tc)
-    dec = jnp.stack([vc, tc], -1).astype(I32)
-    dec = jnp.where(trips >= 4, jnp.array([[0, 7], [0, 7]], I32), dec)
-    return dec, state
+        out.append(jnp.stack([jnp.where(active, sv, wv), jnp.where(active, st, wt)]))
+    done = trips >= 4
+    dec = jnp.where(done, jnp.array([[0, 7], [0, 7]], I32), jnp.stack(out).astype(I32))
+    return dec, (trips, idx.astype(I32))
 
 
 @functools.cache
 def make_policy() -> Policy:
-    return Policy(name=NAME, decide=decide, default_params=RelayGains.defaults())
+    return Policy(name=NAME, decide=decide, init_state=init_state, default_params=RelayGains.defaults())

@@ -64,13 +64,15 @@ def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], 
     if name == "relay_runner":
         from .. import relay_runner as R
 
-        body = fill(template("relay_runner.cs.in"), WAITX=float_literal(R.WAIT[0]),
-                    WAITZ=float_literal(R.WAIT[1]), CHANNELZ=float_literal(np.float32(R.CHANNEL_Z)),
-                    BLOCKX=float_literal(np.float32(R.BLOCK_X)), TEAM=team)
+        routes = np.asarray(R.BALL_ROUTES, np.float32)
+        body = fill(template("relay_runner.cs.in"), RX0=float_array(routes[0, :, 0]), RX1=float_array(routes[1, :, 0]),
+                    RZ0=float_array(routes[0, :, 1]), RZ1=float_array(routes[1, :, 1]),
+                    WX0=float_array(R.WAIT[0, :, 0]), WZ0=float_array(R.WAIT[0, :, 1]),
+                    WX1=float_array(R.WAIT[1, :, 0]), WZ1=float_array(R.WAIT[1, :, 1]), TEAM=team)
         return (_gains(params, R.RelayGains), body,
-                "The parametric relay_runner of urwpg-jax (strategies/relay_runner.py): the fish of the "
-                "trip's parity slides the ball out of its bay along a wall and pushes it through its channel "
-                "into the far bay, the other waits in its channel's far corner.")
+                "The parametric relay_runner of urwpg-jax (strategies/relay_runner.py): the fish of the trip's "
+                "parity kicks the ball out of the block's corner and pushes it along its channel route, the "
+                "other waits at its point.")
     if name == "pocketer":
         from .. import pocketer as P
 
