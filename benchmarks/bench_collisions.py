@@ -72,10 +72,11 @@ def crowd(seed: int, b: int, f: int = 3):  # noqa: ANN201
     return fish, balls, jnp.asarray(order)
 
 
-def recorded_play(b: int, seed: int = 3):  # noqa: ANN201
-    """B pre-collision states of striker-vs-striker play: 32 60-s matches with noise are recorded, states are
-    sampled every few cycles after kick-off, and each is advanced to just before its collision pass
-    (decisions from the next recorded cycle, ``engine.before_collisions``). Returns (fish, balls, order)."""
+def recorded_play(b: int, seed: int = 3, mission: str = "match3v3"):  # noqa: ANN201
+    """B pre-collision states of play: 32 60-s matches with noise are recorded (striker vs striker in 3v3,
+    else the mission's parametric baseline in every slot), states are sampled every few cycles after
+    kick-off, and each is advanced to just before its collision pass (decisions from the next recorded
+    cycle, ``engine.before_collisions``). Returns (fish, balls, order)."""
     import jax
     import jax.numpy as jnp
 
@@ -84,11 +85,12 @@ def recorded_play(b: int, seed: int = 3):  # noqa: ANN201
     from urwpg_jax import engine
     from urwpg_jax.rollout import rollout
 
-    m = urwpg_jax.make("match3v3", total_seconds=60)
-    p = strategies.get("striker")
+    m = urwpg_jax.make(mission, total_seconds=60)
+    name = "striker" if mission == "match3v3" else strategies.parametric_for(m.name)
+    p = strategies.get(name, mission=m)
     n, t = 32, 340
-    tr = rollout(m, (p, p), keys=jax.random.split(jax.random.PRNGKey(seed), n), num_cycles=t, record=True,
-                 devices=1).trajectory
+    tr = rollout(m, (p,) * m.num_teams, keys=jax.random.split(jax.random.PRNGKey(seed), n), num_cycles=t,
+                 record=True, devices=1).trajectory
     ts = np.linspace(20, t - 1, -(-b // n)).astype(int)
 
     def take(a, shift: int = 0):  # noqa: ANN001, ANN202
@@ -96,7 +98,8 @@ def recorded_play(b: int, seed: int = 3):  # noqa: ANN201
         return jnp.asarray(a.reshape((-1,) + a.shape[2:])[:b])
 
     states = jax.tree_util.tree_map(take, tr)
-    dec = jnp.stack([take(tr.fish.target_vcode, 1), take(tr.fish.target_tcode, 1)], -1).reshape(b, 2, 3, 2)
+    dec = jnp.stack([take(tr.fish.target_vcode, 1), take(tr.fish.target_tcode, 1)], -1).reshape(
+        b, m.num_teams, m.fish_per_team, 2)
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), b)
     s, order = jax.vmap(lambda k, st, d: engine.before_collisions(m, k, st, d))(keys, states, dec)
     return s.fish, s.balls, order
@@ -108,11 +111,12 @@ def _time(fn, args, reps: int) -> tuple[float, float]:  # noqa: ANN001
     t = time.perf_counter()
     jax.block_until_ready(fn(*args))
     compile_s = time.perf_counter() - t
-    best = np.inf
+    best, cpu = np.inf, np.inf
     for _ in range(reps):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t)
+        best, cpu = min(best, time.perf_counter() - t), min(cpu, time.process_time() - c)
+    _time.cpu = cpu  # the process CPU seconds of the fastest call (a shared machine: compare these)
     return compile_s, best
 
 
@@ -168,10 +172,18 @@ def main() -> None:
     ap.add_argument("--devices", type=int, default=1, help="host CPU devices to shard the batch over (1 or 2)")
     ap.add_argument("--ref", action="store_true", help="also time the vmapped reference at B=32 (slow compile)")
     ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
-    ap.add_argument("--variants", default=None, help="comma-separated: compact, compact-root (root-circle gates only), compact/4, select, cond")
+    ap.add_argument("--variants", default=None, help="comma-separated: compact, compact-root (root-circle gates only), "
+                    "compact/4, select, cond, compact-old (without round 5's skips: SKIP_EMPTY, RECT_GAP, BALL_SPLIT)")
     ap.add_argument("--kernels", action="store_true", help="also time each stage kernel alone (C=256 columns)")
     ap.add_argument("--scenes", choices=("crowd", "play"), default="crowd",
                     help="synthetic crowded scenes, or states recorded from striker-vs-striker play")
+    ap.add_argument("--mission", default="match3v3",
+                    help="with --scenes play: the mission played (its parametric baseline in every slot), its "
+                         "obstacles and balls in the pass")
+    ap.add_argument("--stages", action="store_true",
+                    help="per stage kind: the pass with that kind's gates shut (collisions_fast.PROFILE_SKIP), "
+                         "and with every gate shut (the fixed cost of gates, compaction and loops)")
+    ap.add_argument("--rounds", type=int, default=1, help="repeat the variants this many times, interleaved")
     args = ap.parse_args()
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
     from urwpg_jax import _xla_setup
@@ -187,41 +199,65 @@ def main() -> None:
     from urwpg_jax.params import Params
 
     params = Params.default(pose_noise=False, obs_noise=False)
+    obstacles, radii = None, None
+    if args.mission != "match3v3":
+        if args.scenes != "play":
+            ap.error("--mission needs --scenes play")
+        m = urwpg_jax.make(args.mission)
+        params, obstacles, radii = m.params, m.obstacles, m.ball_radii
     if args.kernels:
         kernel_profile(params)
     batches = [int(x) for x in args.batches.split(",")] if args.batches else (
         [64, 256] if args.quick else [64, 256, 1024, 4096])
     variants = args.variants.split(",") if args.variants else (
-        ["compact"] if args.quick else ["compact", "compact-root", "compact/2", "cond", "select"])
+        ["compact"] if args.quick or args.stages else ["compact", "compact-root", "compact/2", "cond", "select"])
+    kinds = ("pair", "pair2", "ball", "border", "rect", "round", "ball_obst", "ball_ball", "ball_border")
+    skips = [frozenset()] + ([frozenset([k]) for k in kinds] + [frozenset(kinds)] if args.stages else [])
     print(f"machine: {_cpu()}; jax {jax.__version__}; devices {jax.device_count()}; "
           f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')}")
-    print("| B | variant | devices | compile s | ms/call | fish-steps/s | live pair / ball gates |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"scenes: {args.scenes} ({args.mission})")
+    print("| B | variant | skipped | devices | compile s | ms/call | CPU ms/call | fish-steps/s | live pair / ball gates |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    fns: dict = {}
     for b in batches:
-        fish, balls, order = crowd(0, b) if args.scenes == "crowd" else recorded_play(b)
+        fish, balls, order = crowd(0, b) if args.scenes == "crowd" else recorded_play(b, mission=args.mission)
+        nf = fish.pos.shape[1]
         live = live_fraction(params, fish, balls, order)
         if args.devices > 1:
             mesh = Mesh(np.array(jax.devices()[: args.devices]), ("b",))
             shard = NamedSharding(mesh, PartitionSpec("b"))
             fish, balls, order = jax.device_put((fish, balls, order), shard)
-        for var in variants:
+        for rnd, var, skip in [(r, v, k) for r in range(args.rounds) for v in variants for k in skips]:
             gating, _, div = var.partition("/")
+            old = gating.endswith("-old")  # the pass before round 5's skips (SKIP_EMPTY, RECT_GAP, BALL_SPLIT)
+            gating = gating.removesuffix("-old")
             sub = not gating.endswith("-root")  # "compact-root": gate on the root circles only
             gating = gating.removesuffix("-root")
             cap = CF.default_capacity(b) // int(div) if div else None
-            if args.devices > 1:
+            CF.PROFILE_SKIP = skip  # read when the pass is traced: every variant compiles its own
+            CF.SKIP_EMPTY = CF.RECT_GAP = CF.BALL_SPLIT = not old
+            key = (b, var, skip)
+            if key in fns:
+                fn, comp = fns[key], 0.0
+            elif args.devices > 1:
                 # Each device runs the pass on its own half of the batch (no cross-device work).
                 fn = jax.jit(jax.shard_map(
                     lambda f, bl, o, g=gating, c=cap, sg=sub: CF.resolve_batch_fast(
-                        params, f, bl, o, gating=g, capacity=None if c is None else c // args.devices,
-                        sub_gates=sg),
+                        params, f, bl, o, obstacles, radii, gating=g,
+                        capacity=None if c is None else c // args.devices, sub_gates=sg),
                     mesh=mesh, in_specs=PartitionSpec("b"), out_specs=PartitionSpec("b")))
             else:
                 fn = jax.jit(lambda f, bl, o, g=gating, c=cap, sg=sub: CF.resolve_batch_fast(
-                    params, f, bl, o, gating=g, capacity=c, sub_gates=sg))
+                    params, f, bl, o, obstacles, radii, gating=g, capacity=c, sub_gates=sg))
             reps = 3 if b >= 1024 else 5
-            comp, dt = _time(fn, (fish, balls, order), reps)
-            print(f"| {b} | {var} | {args.devices} | {comp:.1f} | {dt * 1e3:.2f} | {b * 6 / dt:,.0f} | "
+            c0, dt = _time(fn, (fish, balls, order), reps)
+            if key not in fns:
+                fns[key], comp = fn, c0
+            CF.PROFILE_SKIP = frozenset()
+            CF.SKIP_EMPTY = CF.RECT_GAP = CF.BALL_SPLIT = True
+            what = "all" if len(skip) > 1 else ",".join(skip) or "-"
+            print(f"| {b} | {var} | {what} | {args.devices} | {comp:.1f} | {dt * 1e3:.2f} | {_time.cpu * 1e3:.2f} | "
+                  f"{b * nf / dt:,.0f} | "
                   f"{live['pair']:.2f} / {live['ball']:.2f} |", flush=True)
     if args.ref:
         b = 32

@@ -459,3 +459,152 @@ def test_resolve_batch_fast__every_obstacle_mission(name: str) -> None:
 def test_resolve_batch_fast__obstacle_missions_clean_physics(name: str) -> None:
     """The same in "clean" physics (round obstacles by the polygon-circle test, no throw)."""
     _mission_case(name, "clean")
+
+
+# --------------------------------------------------------------------------------------------------------
+# The batch-wide skips (collisions_fast.SKIP_EMPTY) and the ball-rectangle distance gate (RECT_GAP), at the
+# edges of their gates (spd-r5, issue 19)
+# --------------------------------------------------------------------------------------------------------
+def _quiet_rainbow(b: int):  # noqa: ANN201
+    """B copies of a 抢球博弈 scene where no gate of any stage opens: the 9 balls in a row along the top wall,
+    300 mm apart, the 4 fish along the bottom, 600 mm apart, heading +x. Returns numpy (pos, theta, bpos)."""
+    pos = np.tile(np.array([[-900.0, 780.0], [-300.0, 780.0], [300.0, 780.0], [900.0, 780.0]]), (b, 1, 1))
+    theta = np.zeros((b, 4))
+    bpos = np.tile(np.stack([np.linspace(-1200.0, 1200.0, 9), np.full(9, -840.0)], -1), (b, 1, 1))
+    return pos, theta, bpos
+
+
+def _scene(pos, theta, bpos):  # noqa: ANN001, ANN202
+    b, n = theta.shape
+    f32 = lambda a: jnp.asarray(np.asarray(a, np.float32))  # noqa: E731
+    zi = jnp.zeros((b, n), jnp.int32)
+    fish = FishState(pos=f32(pos), prev_pos=f32(pos), theta=f32(theta), prev_theta=f32(theta),
+                     v=f32(np.full((b, n), 120.0)), vdir=f32(theta), omega=f32(np.zeros((b, n))), vcode=zi,
+                     tcode=zi, pre_vcode=zi, pre_tcode=zi, target_vcode=zi, target_tcode=zi,
+                     tail=f32(np.zeros((b, n, 3))), init_phase=f32(np.zeros((b, n))))
+    m = bpos.shape[1]
+    k = np.arange(m)
+    balls = BallState(pos=f32(bpos), v=f32(np.tile(150.0 + 20 * k, (b, 1))), vdir=f32(np.tile(0.4 - 0.3 * k, (b, 1))))
+    return fish, balls, jnp.asarray(np.tile(np.arange(n, dtype=np.int32), (b, 1)))
+
+
+def _edge(gate, x0: float) -> tuple[float, float]:  # noqa: ANN001
+    """Two neighbouring float32 values within 256 steps of x0 where gate flips: (open, shut)."""
+    up = np.float32(np.inf)
+    x = np.float32(x0)
+    for k in range(512):  # x0, x0 + 1 step, x0 - 1 step, ...
+        y = x
+        for _ in range((k + 1) // 2):
+            y = np.nextafter(y, up if k % 2 else -up)
+        ny = np.nextafter(y, up)
+        if gate(y) != gate(ny):
+            return (float(y), float(ny)) if gate(y) else (float(ny), float(y))
+    raise AssertionError("the gate does not flip within 256 float32 steps of x0")
+
+
+def _edge_scenes():  # noqa: ANN202
+    """Columns of the quiet 抢球博弈 scene, each with one pair of objects placed exactly at a gate's edge (the
+    float32 comparison holds with equality) or one float32 step beyond it. Returns (names, pos, theta, bpos)."""
+    from urwpg_jax import missions  # noqa: PLC0415
+
+    mission = missions.make("rainbow_ball_race")
+    radii, geom = mission.ball_radii, mission.params.fish
+    names, cols = [], []
+    beyond = lambda v: float(np.nextafter(np.float32(v), np.float32(np.inf)))  # noqa: E731
+
+    def add(name: str, pos=None, theta=None, balls: dict | None = None) -> None:  # noqa: ANN001
+        p, t, bp = (a[0].copy() for a in _quiet_rainbow(1))
+        if pos is not None:  # the whole column's fish
+            p, t = np.array(pos, float), np.array(theta, float)
+        for k, xz in (balls or {}).items():
+            bp[k] = xz
+        names.append(name)
+        cols.append((p, t, bp))
+
+    # ball-ball: balls 3 and 4 (radii 78, 78) touching exactly (integer centres: the distance is exact)
+    r34 = radii[3] + radii[4]
+    add("ball-ball touching", balls={3: (0.0, 0.0), 4: (float(r34), 0.0)})
+    add("ball-ball one step apart", balls={3: (0.0, 0.0), 4: (beyond(r34), 0.0)})
+    # ball-rectangle: ball 7 (radius 58) beside the short rectangle at (-1065, 532) (x -1152..-978, z 507..557),
+    # at 1.5 r + 2 = 89 mm from its right edge (the distance gate's edge), one step beyond, and touching it
+    g = 1.5 * radii[7] + 2
+    add("ball-rect at the gap gate", balls={7: (-978.0 + g, 532.0)})
+    add("ball-rect one step beyond", balls={7: (beyond(-978.0 + g), 532.0)})
+    add("ball-rect touching", balls={7: (-978.0 + radii[7], 532.0)})
+    # ball-border: ball 0 (radius 38) at the wall band's edge, left + 11 + r
+    add("ball-border at its gate", balls={0: (float(mission.params.field.left + 11 + radii[0]), 200.0)})
+    # fish-ball: fish 0 heading +x (root circle centre rx, rz = pz), ball 8 (radius 58) ahead of it on the
+    # last float32 x where the root gate (root + r >= distance) is open, and on the next one
+    pos = np.array([-600.0, 300.0])
+    f = np.float32
+    rx = f(CF._root_center(geom, jnp.float32(pos[0]), jnp.float32(pos[1]), jnp.float32(0), jnp.float32(0.5))[0])
+    ball_gate = lambda bx: f(geom.root_radius + radii[8]) >= np.abs(rx - f(bx))  # noqa: E731  (rz == pz)
+    for name, x in zip(("fish-ball at the root gate", "fish-ball one step beyond"),
+                       _edge(ball_gate, rx + f(geom.root_radius + radii[8]))):
+        p = _quiet_rainbow(1)[0][0].copy()
+        p[0] = pos
+        add(name, p, np.zeros(4), {8: (x, 300.0)})
+    # fish-rectangle: fish 0 heading +x left of the long rectangle at (964, 0) (CircumcircleRadiusMm 554), on
+    # the last float32 x where its root gate is open, and on the next one
+    oc = np.asarray(mission.obstacles.rect_center)[5]
+    orad = int(np.asarray(mission.obstacles.rect_radius)[5])
+
+    def rect_gate(px: float) -> bool:
+        r = CF._root_center(geom, jnp.float32(px), jnp.float32(0), jnp.float32(0), jnp.float32(0.5))
+        return bool((f(geom.root_radius) + f(orad)) >= CF._length(r[0] - f(oc[0]), r[1] - f(oc[1])))
+
+    for name, x in zip(("fish-rect at the root gate", "fish-rect one step beyond"),
+                       _edge(rect_gate, f(oc[0] - (geom.root_radius + orad) - (rx - f(pos[0]))))):
+        p = _quiet_rainbow(1)[0][0].copy()
+        p[0] = (x, 0.0)
+        add(name, p, np.zeros(4))
+    pos, theta, bpos = (np.stack(a) for a in zip(*cols))
+    return mission, names, pos, theta, bpos
+
+
+def test_edge_scenes__sit_on_their_gates() -> None:
+    """The scenes below really sit where their gate's float32 comparison holds with equality (open) or fails
+    by one step (shut): otherwise the edge test tests nothing."""
+    mission, names, pos, theta, bpos = _edge_scenes()
+    radii = np.asarray(mission.ball_radii)
+    f = np.float32
+    d34 = np.sqrt(np.sum((bpos[:, 3].astype(f) - bpos[:, 4].astype(f)) ** 2, -1, dtype=f), dtype=f)
+    assert d34[names.index("ball-ball touching")] == f(radii[3] + radii[4])
+    assert d34[names.index("ball-ball one step apart")] > f(radii[3] + radii[4])
+    frame = CF._obstacles_of(mission.obstacles).rect_frame[0]
+    near = np.asarray(CF._rect_near(frame, jnp.int32(radii[7]), jnp.asarray(bpos[:, 7, 0], jnp.float32),
+                                    jnp.asarray(bpos[:, 7, 1], jnp.float32)))
+    assert near[names.index("ball-rect at the gap gate")] and near[names.index("ball-rect touching")]
+    assert not near[names.index("ball-rect one step beyond")]
+
+
+@pytest.mark.parametrize("physics", ["urwpg"])
+def test_skips_and_rect_gap__gates_at_their_edges_equal_the_reference(physics: str) -> None:
+    """Each edge scene alone beside a quiet column (so the batch-wide skip of its group is decided by that
+    one column): the pass with the skips and the distance gate, the pass without them, and the reference
+    agree bit for bit; the touching scenes really collide (a skip one step too eager would lose them)."""
+    mission, names, pos, theta, bpos = _edge_scenes()
+    params = mission.params.replace(physics=physics, pose_noise=False, obs_noise=False)
+    obst, radii = mission.obstacles, mission.ball_radii
+
+    def build(skip: bool, gap: bool):  # noqa: ANN202
+        CF.SKIP_EMPTY, CF.RECT_GAP = skip, gap  # read when the pass is traced
+        try:
+            fn = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, radii, capacity=2))
+            fn.lower(*_scene(pos[:2], theta[:2], bpos[:2])).compile()
+            return fn
+        finally:
+            CF.SKIP_EMPTY, CF.RECT_GAP = True, True
+
+    on, off = build(True, True), build(False, False)
+    qp, qt, qb = _quiet_rainbow(1)
+    for i, name in enumerate(names):
+        scene = _scene(np.concatenate([pos[i:i + 1], qp]), np.concatenate([theta[i:i + 1], qt]),
+                       np.concatenate([bpos[i:i + 1], qb]))
+        got = on(*scene)
+        assert_same(got, off(*scene))
+        assert_same(got, reference_with(params, obst, radii, *scene))
+        if name == "ball-ball touching":
+            assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "the touching balls did not collide"
+        if name == "ball-rect touching":
+            assert np.asarray(got[2].ball_obstacle)[0, 7], "the touching ball did not hit the rectangle"

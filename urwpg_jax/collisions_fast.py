@@ -423,9 +423,20 @@ def _centers(parts: list[Poly], idx: tuple[int, ...], axis_shape: tuple[int, ...
 
 _EDGE_MASKS = np.stack([np.r_[np.arange(4) < n - 1, True] for n in PART_SIZES])  # (8, 5) real edges
 _FP = R.FISH_PAIRS
-# Measurement only (benchmarks/bench_collisions.py --profile): stage kinds ("pair", "ball", "border") whose
-# gates are forced shut, so their cost can be told apart. Read at trace time; empty in every real use.
+# Measurement only (benchmarks/bench_collisions.py --stages, urwpg bench --breakdown): stage kinds ("pair",
+# "pair2", "ball", "border", "rect", "round", "ball_obst", "ball_ball", "ball_border") whose gates are forced
+# shut, so their cost can be told apart. Read at trace time; empty in every real use.
 PROFILE_SKIP: frozenset[str] = frozenset()
+# A gated stage (and a group of them: a fish's rectangles, balls; the ball loops) with no live column in the
+# batch skips its compaction altogether (a lax.cond). Results are identical either way; False only to measure
+# what it saves (benchmarks/bench_collisions.py --variants). Read at trace time.
+SKIP_EMPTY = True
+# The ball-rectangle gate measures the ball's distance from the rectangle, not from its circumcircle
+# (:func:`_rect_near`); False: the circumcircle alone (to measure it). Results identical. Read at trace time.
+RECT_GAP = True
+# A fish-ball stage runs its first detection on the gated columns and the rest (rollback, second detection,
+# response) only where a part hit, as a fish-fish stage does; False: the whole stage on the gated columns.
+BALL_SPLIT = True
 _TAIL_PART = np.arange(8) >= 3  # parts 3..7 are the tail group of the block gates
 
 
@@ -772,27 +783,35 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
             return tuple(where(gate, o, d) for o, d in zip(outs, defaults))
         return jax.lax.cond(jnp.any(gate), run, lambda _: tuple(defaults), None)
     nchunk_max = -(-b // cap)
-    idx, count = _compact_index(gate, nchunk_max * cap)
-    # The stage loop and the chunk loop are never compiled into one kernel, at any B (see geometry.unhoisted).
-    count = unhoisted(count)
 
-    # Inputs and outputs travel packed by dtype: one gather and one scatter per dtype instead of one per array
-    # (each is a kernel of its own; compile time).
-    in_packed = _pack(ins)
-    out_dtypes = [jnp.result_type(d) for d in defaults]
+    def compacted(_: None) -> tuple:
+        idx, count = _compact_index(gate, nchunk_max * cap)
+        # The stage loop and the chunk loop are never compiled into one kernel, at any B (geometry.unhoisted).
+        count = unhoisted(count)
 
-    def body(c: tuple) -> tuple:
-        k, outs = c
-        cols = jax.lax.dynamic_slice_in_dim(idx, k * cap, cap)
-        safe = jnp.minimum(cols, b - 1)
-        res = kernel(*_unpack({t: a[:, safe] for t, a in in_packed[0].items()}, in_packed[1]))
-        res_packed, _ = _pack(tuple(r.astype(t) for r, t in zip(res, out_dtypes)))
-        outs = {t: o.at[:, cols].set(res_packed[t], mode="drop") for t, o in outs.items()}
-        return unhoisted(k + 1), outs
+        # Inputs and outputs travel packed by dtype: one gather and one scatter per dtype instead of one per
+        # array (each is a kernel of its own; compile time).
+        in_packed = _pack(ins)
+        out_dtypes = [jnp.result_type(d) for d in defaults]
 
-    out_packed, out_layout = _pack(tuple(defaults))
-    _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
-    return _unpack(outs, out_layout)
+        def body(c: tuple) -> tuple:
+            k, outs = c
+            cols = jax.lax.dynamic_slice_in_dim(idx, k * cap, cap)
+            safe = jnp.minimum(cols, b - 1)
+            res = kernel(*_unpack({t: a[:, safe] for t, a in in_packed[0].items()}, in_packed[1]))
+            res_packed, _ = _pack(tuple(r.astype(t) for r, t in zip(res, out_dtypes)))
+            outs = {t: o.at[:, cols].set(res_packed[t], mode="drop") for t, o in outs.items()}
+            return unhoisted(k + 1), outs
+
+        out_packed, out_layout = _pack(tuple(defaults))
+        _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
+        return tuple(o.astype(jnp.result_type(d)) for o, d in zip(_unpack(outs, out_layout), defaults))
+
+    if not SKIP_EMPTY:
+        return compacted(None)
+    # No live column in the whole batch (most stages of a mission with many objects, most cycles): the
+    # defaults, without the compaction's scan, scatter and packing (tens of small ops each).
+    return jax.lax.cond(jnp.any(gate), compacted, lambda _: tuple(defaults), None)
 
 
 def _compact_index(live: Arr, size: int) -> tuple[Arr, Arr]:
@@ -823,6 +842,20 @@ def _pack(arrs: tuple[Arr, ...]) -> tuple[dict, list]:
 
 def _unpack(packed: dict, layout: list) -> tuple[Arr, ...]:
     return tuple(packed[t][i] for t, i in layout)
+
+
+def _skip_unless(gates: Arr, run: Callable[[dict], dict], st: dict, idle: Callable[[dict], dict] | None = None
+                 ) -> dict:
+    """``run(st)``, or ``idle(st)`` (default: st as it is) when no entry of ``gates`` is set.
+
+    For a group of stages (a fish's rectangles, its balls; ball-ball; ball-border; the ball-obstacle loops)
+    where a stage changes only its own objects, and only in the columns its gate opens: where no gate of the
+    group is open on the state at the group's start, no stage moves anything, so every later gate sees the
+    same state and stays shut; ``gates`` are those gates, computed with the stages' own operations (the same
+    booleans). ``idle`` is what the group leaves where none opens (its flags' defaults)."""
+    if not SKIP_EMPTY:
+        return run(st)
+    return jax.lax.cond(jnp.any(gates), run, idle or (lambda s: s), st)
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -948,22 +981,57 @@ def _ball_kernel(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, 
                  bvd) -> tuple[Arr, ...]:
     """One fish-ball stage (spec 5.3) against a ball of radius rb: detection, rollback, second detection
     (held polygons), response."""
+    det, rollback, respond = _ball_fns(params, rb, th, a, b, c, v1x, v1z, bv, bvd)
+    d1, d2 = _twice(det, (x, z, gx, gz, gt, bx, bz), rollback)
+    return respond(x, z, th, vd, bv, bvd, d1, d2)
+
+
+@_scoped
+def _ball_first(params: Params, rb: int | Arr, x, z, th, gx, gz, gt, a, b, c, bx, bz) -> tuple[Arr, ...]:  # noqa: ANN001
+    """The first detection of :func:`_ball_kernel` alone (``BALL_SPLIT``): its 7 poses and ball position, the
+    7 fields of its result, and whether any part hit (where none did, the stage changes nothing)."""
+    det = _ball_fns(params, rb, th, a, b, c, None, None, None, None)[0]
+    d1 = det(x, z, gx, gz, gt, bx, bz)
+    return d1[:7] + tuple(d1[7]) + (d1[8],)
+
+
+@_scoped
+def _ball_rest(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx, bz, bv,  # noqa: ANN001
+               bvd, *d1: Arr) -> tuple[Arr, ...]:
+    """The rest of :func:`_ball_kernel` after its first detection d1 (the 15 outputs of :func:`_ball_first`):
+    rollback, second detection, response; the same operations, so the same bits."""
+    det, rollback, respond = _ball_fns(params, rb, th, a, b, c, v1x, v1z, bv, bvd)
+    first = tuple(d1[:7]) + (H(*d1[7:14]), d1[14])
+    return respond(x, z, th, vd, bv, bvd, first, det(*rollback(first)))
+
+
+def _ball_fns(params: Params, rb: int | Arr, th, a, b, c, v1x, v1z, bv, bvd) -> tuple[Callable, Callable, Callable]:  # noqa: ANN001
+    """(det, rollback, respond) of a fish-ball stage: det(x, z, gx, gz, gt, bx, bz) -> (x, z, gx, gz, gt, bx,
+    bz, result, any hit), the half-cycle rollback of its output, and the response to the two detections."""
     clean = params.physics == "clean"
     geom = params.fish
     o_cur = fish_orientation(geom, th, a, b, c)
-    vbx, vbz = _vel(bv, bvd)
 
     def det(x, z, gx, gz, gt, bx, bz) -> tuple:  # noqa: ANN001
         o = fish_orientation(geom, gt, a, b, c)
         p, bb, r, _, anyh = _detect_fish_ball(geom, rb, (x, z), (gx, gz), o, o_cur, (bx, bz))
         return (p[0], p[1], where(anyh, p[0], gx), where(anyh, p[1], gz), where(anyh, th, gt),
-                bb[0], bb[1], r)
+                bb[0], bb[1], r, anyh)
 
     def rollback(prev: tuple) -> tuple:  # the half-cycle rollback (spec 5.3)
-        ux, uz, g1x, g1z, g1t, wx, wz, _ = prev
+        ux, uz, g1x, g1z, g1t, wx, wz = prev[:7]
+        vbx, vbz = _vel(bv, bvd)
         return (ux - F32(0.05) * v1x, uz - F32(0.05) * v1z, g1x, g1z, g1t, wx - vbx * F32(0.05), wz - vbz * F32(0.05))
 
-    d1, d2 = _twice(det, (x, z, gx, gz, gt, bx, bz), rollback)
+    def respond(x, z, th, vd, bv, bvd, d1, d2) -> tuple:  # noqa: ANN001
+        return _ball_response(params, clean, geom, x, z, th, vd, bv, bvd, v1x, v1z, a, b, c, d1, d2)
+
+    return det, rollback, respond
+
+
+def _ball_response(params: Params, clean: bool, geom, x, z, th, vd, bv, bvd, v1x, v1z, a, b, c, d1, d2  # noqa: ANN001
+                   ) -> tuple[Arr, ...]:
+    vbx, vbz = _vel(bv, bvd)
     r1, r2 = d1[7], d2[7]
     h2 = r2.hit
     pfx, pfz = where(h2, d2[0], d1[0]), where(h2, d2[1], d1[1])
@@ -1003,7 +1071,10 @@ class _Obst(NamedTuple):
     rect (K, 4, 2) float32 vertices [mm], rect_center (K, 2), rect_radius (K,) int32 ``CircumcircleRadiusMm``
     (the fish gates), rect_reach (K,) float32 [mm]: how far from the centre a ball's centre can be and still
     hit (the true circumradius plus 1.5 ball radii and 2 mm; +inf for a quadrilateral that is not a rectangle,
-    which is then never skipped), round_center (L, 2), round_radius (L,) int32.
+    which is then never skipped), round_center (L, 2), round_radius (L,) int32; rect_frame (K, 6) float32
+    [mm]: a rectangle's first vertex, the unit vectors from it along its first edge and along its last edge
+    (reversed), and those edges' lengths (ox, oz, ux, uz, wx, wz, lu, lw), the frame of the ball gate's
+    distance to the rectangle (:func:`_rect_gap`); +inf lengths where the shape is not a rectangle.
     """
 
     rect: Arr
@@ -1012,6 +1083,7 @@ class _Obst(NamedTuple):
     rect_reach: Arr
     round_center: Arr
     round_radius: Arr
+    rect_frame: Arr
 
 
 def _obstacles_of(obst: R.Obstacles | None) -> _Obst:
@@ -1027,13 +1099,36 @@ def _obstacles_of(obst: R.Obstacles | None) -> _Obst:
         e = np.roll(v, -1, axis=1) - v
         cos = np.abs(np.sum(e * np.roll(e, -1, axis=1), -1)) / np.maximum(
             np.linalg.norm(e, axis=-1) * np.linalg.norm(np.roll(e, -1, axis=1), axis=-1), 1e-9)
-        rectangular = jnp.asarray(np.all(cos < 1e-3, axis=-1))
+        rect_ok = np.all(cos < 1e-3, axis=-1)
+        rectangular = jnp.asarray(rect_ok)
+        lu, lw = np.linalg.norm(e[:, 0], axis=-1), np.linalg.norm(e[:, 3], axis=-1)
+        u = e[:, 0] / np.maximum(lu, 1e-9)[:, None]
+        w = -e[:, 3] / np.maximum(lw, 1e-9)[:, None]  # from the first vertex to the last
+        frame = np.concatenate([v[:, 0], u, w, np.where(rect_ok, lu, np.inf)[:, None],
+                                np.where(rect_ok, lw, np.inf)[:, None]], -1).reshape(-1, 8)
     except (TypeError, jax.errors.TracerArrayConversionError):  # traced obstacles: no skipping
         rectangular = jnp.zeros((rect.shape[0],), bool)
+        frame = np.concatenate([np.zeros((rect.shape[0], 6)), np.full((rect.shape[0], 2), np.inf)], -1)
     reach = where(rectangular, circum + F32(2), F32(np.inf))
     return _Obst(rect=rect, rect_center=centre, rect_radius=jnp.asarray(obst.rect_radius, I32),
                  rect_reach=reach, round_center=jnp.asarray(obst.round_center, F32),
-                 round_radius=jnp.asarray(obst.round_radius, I32))
+                 round_radius=jnp.asarray(obst.round_radius, I32), rect_frame=jnp.asarray(frame, F32))
+
+
+def _rect_near(frame: Arr, rb: Arr, bx: Arr, bz: Arr) -> Arr:
+    """Whether a ball of radius rb at (bx, bz) is within 1.5 rb + 2 mm of a rectangle (frame: its
+    ``_Obst.rect_frame`` row(s), broadcast against the ball): the necessary condition of :func:`_ball_rect`
+    (a ball farther than sqrt(2) rb from a rectangle cannot hit it), measured from the rectangle itself rather
+    than from its circumcircle (a long thin wall's circumcircle covers a third of the pool). The 2 mm and the
+    0.09 rb between 1.5 and sqrt(2) absorb the float32 rounding of the frame (well under 0.01 mm here).
+    Shapes that are not rectangles have infinite lengths: always near."""
+    ox, oz, ux, uz, wx, wz, lu, lw = (frame[..., q] for q in range(8))
+    dx, dz = bx - ox, bz - oz
+    a, c = dx * ux + dz * uz, dx * wx + dz * wz  # along the first edge and along the last (reversed)
+    ga = jnp.maximum(jnp.maximum(-a, a - lu), F32(0))
+    gc = jnp.maximum(jnp.maximum(-c, c - lw), F32(0))
+    reach = F32(1.5) * _f32(rb) + F32(2)
+    return (ga * ga + gc * gc <= reach * reach) | ~jnp.isfinite(lu)
 
 
 @_scoped
@@ -1370,6 +1465,8 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             gate = gate & (((F32(geom.tail_radius) + of) >= _length(a["tcx"] - oc[0], a["tcz"] - oc[1]))
                            | ((F32(geom.body_radius) + of) >= _length(a["bcx"] - oc[0], a["bcz"] - oc[1])))
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z)
+            if "rect" in PROFILE_SKIP:
+                gate = gate & False
             o = _gated(live(gate, st), ins, tuple(a[q] for q in okeys) + (jnp.zeros_like(gate),),
                        functools.partial(_fish_rect, params, verts, oc, orad), gating, cap)
             st = put(dict(st), i, okeys, o[:13])
@@ -1386,6 +1483,8 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
                            | ((F32(geom.tail_radius) + of) >= _length(a["tcx"] - oc[0], a["tcz"] - oc[1])))
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + (v1x, v1z)
             zb = jnp.zeros_like(gate)
+            if "round" in PROFILE_SKIP:
+                gate = gate & False
             o = _gated(live(gate, st), ins, tuple(a[q] for q in okeys) + (zb, zb),
                        functools.partial(_fish_round, params, oc, orad), gating, cap)
             st = put(dict(st), i, okeys, o[:13])
@@ -1394,7 +1493,16 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             return st
 
         if obst.rect.shape[0]:
-            st = jax.lax.fori_loop(0, obst.rect.shape[0], rect, st)
+            # every rectangle's gate at once (the rect stage's own booleans, rectangles down the first axis)
+            a = rows(st, i, fkeys)
+            rx, rz = root_of(a)
+            oc, of = obst.rect_center[:, :, None], obst.rect_radius.astype(F32)[:, None]
+            gs = (F32(geom.root_radius) + of) >= _length(rx - oc[:, 0], rz - oc[:, 1])
+            gs = gs & (((F32(geom.tail_radius) + of) >= _length(a["tcx"] - oc[:, 0], a["tcz"] - oc[:, 1]))
+                       | ((F32(geom.body_radius) + of) >= _length(a["bcx"] - oc[:, 0], a["bcz"] - oc[:, 1])))
+            if "rect" in PROFILE_SKIP:
+                gs = gs & False
+            st = _skip_unless(live(gs, st), lambda s: jax.lax.fori_loop(0, obst.rect.shape[0], rect, s), st)
         if obst.round_center.shape[0]:
             st = jax.lax.fori_loop(0, obst.round_center.shape[0], rnd, st)
 
@@ -1466,7 +1574,16 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
                 (v1x, v1z, bx, bz, bv, bvd)
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
-            o = _gated(gate, ins, dflt, functools.partial(_ball_kernel, params, rb), gating, cap)
+            if BALL_SPLIT:
+                # the first detection on the gated columns, the rest only where a part hit (where none did,
+                # the stage leaves everything as it is)
+                zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
+                d1 = _gated(gate, tuple(a[q] for q in ("x", "z", "th", "gx", "gz", "gth", "t0", "t1", "t2")) +
+                            (bx, bz), tuple(a[q] for q in ("x", "z", "gx", "gz", "gth")) + (bx, bz, zb) +
+                            (zf,) * 6 + (zb,), functools.partial(_ball_first, params, rb), gating, cap)
+                o = _gated(d1[14], ins + d1, dflt, functools.partial(_ball_rest, params, rb), gating, cap)
+            else:
+                o = _gated(gate, ins, dflt, functools.partial(_ball_kernel, params, rb), gating, cap)
             st = put(dict(st), i, okeys, o[:13])
             st = put(st, k, ("bx", "bz", "bv", "bvd"), o[13:17])
             st["fb"] = _set(st["fb"], i, _row(st["fb"], i) | o[17])
@@ -1475,7 +1592,17 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             return st
 
         if m:  # (a loop body over no balls would still be traced, indexing an empty array)
-            st = jax.lax.fori_loop(0, m, ball, st)
+            # every ball's gate at once (the ball stage's own booleans, balls down the first axis): a stage
+            # moves only fish i and its ball, so a ball's gate is the same at its turn where none opened before
+            a = rows(st, i, fkeys)
+            rx, rz = root_of(a)
+            rbs = radii[:, None]
+            gs = _f32(geom.root_radius + rbs) >= _length(rx - st["bx"], rz - st["bz"])
+            if sub_gates:
+                gs = gs & _ball_sub_gates(geom, rbs, a, st["bx"], st["bz"])
+            if "ball" in PROFILE_SKIP:
+                gs = gs & False
+            st = _skip_unless(live(gs, st), lambda s: jax.lax.fori_loop(0, m, ball, s), st)
         a = rows(st, i, fkeys)
         rx, rz = root_of(a)
         inside = ((rx > F32(fd.left + fd.goal_depth + geom.root_radius))
@@ -1495,12 +1622,18 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
     def ball_border(k: Arr, st: dict) -> dict:  # spec 5.6: detection, response (restitution 0.001), detection
         vals = tuple(_row(st[q], k) for q in ("bx", "bz", "bv", "bvd"))
         rb = radii[k]
-        o = _gated(live(_ball_border_live(params, rb, vals[0], vals[1]), st), vals, vals,
+        near = _ball_border_live(params, rb, vals[0], vals[1])
+        if "ball_border" in PROFILE_SKIP:
+            near = near & False
+        o = _gated(live(near, st), vals, vals,
                    functools.partial(_ball_border_kernel, params, rb), gating, cap)
         return put(dict(st), k, ("bx", "bz", "bv", "bvd"), o)
 
     if m:
-        st = jax.lax.fori_loop(0, m, ball_border, dict(st))
+        near = _ball_border_live(params, radii[:, None], st["bx"], st["bz"])  # (M, B): each ball's own gate
+        if "ball_border" in PROFILE_SKIP:
+            near = near & False
+        st = _skip_unless(live(near, st), lambda s: jax.lax.fori_loop(0, m, ball_border, s), dict(st))
     return _ball_obstacles(params, st, obst, radii, gating, cap, frozen=st["ab"] if can_throw else None)
 
 
@@ -1551,6 +1684,8 @@ def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr,
     keys = ("bx", "bz", "bv", "bvd", "bo")
 
     def gated(gate: Arr, vals: tuple, extra: tuple, kernel: Callable) -> tuple:
+        if "ball_obst" in PROFILE_SKIP:
+            gate = gate & False
         if frozen is None:
             return _gated(gate, vals[:4] + extra, vals[:4] + (jnp.zeros_like(gate),), kernel, gating, cap)
         return _gated(gate & ~frozen, vals[:4] + extra, vals[:4] + (vals[4] & frozen,), kernel, gating, cap)
@@ -1563,6 +1698,8 @@ def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr,
             vals = tuple(_row(st[q], k) for q in keys)
             c = _row(obst.rect_center, r)
             gate = _length(vals[0] - c[0], vals[1] - c[1]) <= _row(obst.rect_reach, r) + F32(1.5) * _f32(rb)
+            if RECT_GAP:
+                gate = gate & _rect_near(_row(obst.rect_frame, r), rb, vals[0], vals[1])
             o = gated(gate, vals, (bv0, bvd0), functools.partial(_ball_rect, params, _row(obst.rect, r), rb))
             return _put_rows(st, k, keys, o)
 
@@ -1577,7 +1714,28 @@ def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr,
             st = jax.lax.fori_loop(0, nr, rect, st)
         return jax.lax.fori_loop(0, nc, rnd, st) if nc else st
 
-    return jax.lax.fori_loop(0, m, per_ball, dict(st))
+    # Every (ball, obstacle) gate at once, on the balls as they are now (a ball's stages move only that ball,
+    # so where none of its gates opens it stays put and they stay shut); where none opens anywhere, every
+    # stage would leave the balls as they are and write its default flag.
+    bx, bz = st["bx"][:, None], st["bz"][:, None]  # (M, 1, B)
+    r15 = F32(1.5) * _f32(radii)[:, None, None]
+    gs = [_length(bx - obst.rect_center[:, 0, None], bz - obst.rect_center[:, 1, None])
+          <= obst.rect_reach[:, None] + r15] if nr else []
+    if nr and RECT_GAP:
+        gs[0] = gs[0] & _rect_near(obst.rect_frame[:, None], radii[:, None, None], bx, bz)
+    if nc:
+        reach = _f32(radii[:, None] + obst.round_radius[None, :])[:, :, None]  # (M, L, 1)
+        gs.append(_length(bx - obst.round_center[:, 0, None], bz - obst.round_center[:, 1, None]) <= reach)
+    gates = jnp.concatenate(gs, 1)
+    if "ball_obst" in PROFILE_SKIP:
+        gates = gates & False
+    if frozen is not None:
+        gates = gates & ~frozen
+
+    def idle(st: dict) -> dict:
+        return dict(st, bo=jnp.zeros_like(st["bo"]) if frozen is None else st["bo"] & frozen)
+
+    return _skip_unless(gates, lambda s: jax.lax.fori_loop(0, m, per_ball, s), dict(st), idle)
 
 
 def _put_rows(st: dict[str, Arr], i: Arr, keys: tuple[str, ...], vals: tuple[Arr, ...]) -> dict[str, Arr]:
@@ -1603,6 +1761,8 @@ def _ball_ball(params: Params, st: dict[str, Arr], radii: Arr, gating: str, cap:
             a = tuple(_row(st[x], k) for x in keys)
             b = tuple(_row(st[x], q) for x in keys)
             gate = _length(a[0] - b[0], a[1] - b[1]) <= _f32(radii[k] + radii[q])
+            if "ball_ball" in PROFILE_SKIP:
+                gate = gate & False
             o = _gated(gate, (a[0], a[1], b[0], b[1], a[2], a[3], bv0, bvd0, b[2], b[3]),
                        (a[0], a[1], b[0], b[1], a[2], a[3], b[2], b[3]),
                        functools.partial(_ball_pair, params, radii[k], radii[q]), gating, cap)
@@ -1611,7 +1771,13 @@ def _ball_ball(params: Params, st: dict[str, Arr], radii: Arr, gating: str, cap:
 
         return jax.lax.fori_loop(k + 1, m, per_q, st)
 
-    return jax.lax.fori_loop(0, m, per_k, dict(st))
+    # Every pair's gate at once: a pair moves only its two balls, and only where they overlap, so where no
+    # pair overlaps now none does at its turn either.
+    ka, qa = np.triu_indices(m, 1)
+    gates = _length(st["bx"][ka] - st["bx"][qa], st["bz"][ka] - st["bz"][qa]) <= _f32(radii[ka] + radii[qa])[:, None]
+    if "ball_ball" in PROFILE_SKIP:
+        gates = gates & False
+    return _skip_unless(gates, lambda s: jax.lax.fori_loop(0, m, per_k, s), dict(st))
 
 
 def default_capacity(batch: int) -> int:
