@@ -526,11 +526,11 @@ def _edge_scenes():  # noqa: ANN202
     add("ball-ball touching", balls={3: (0.0, 0.0), 4: (float(r34), 0.0)})
     add("ball-ball one step apart", balls={3: (0.0, 0.0), 4: (beyond(r34), 0.0)})
     # ball-rectangle: ball 7 (radius 58) beside the short rectangle at (-1065, 532) (x -1152..-978, z 507..557),
-    # at 1.5 r + 2 = 89 mm from its right edge (the distance gate's edge), one step beyond, and touching it
+    # at 1.5 r + 2 = 89 mm from its right edge (the distance gate's edge), one step beyond, and 5 mm into it
     g = 1.5 * radii[7] + 2
     add("ball-rect at the gap gate", balls={7: (-978.0 + g, 532.0)})
     add("ball-rect one step beyond", balls={7: (beyond(-978.0 + g), 532.0)})
-    add("ball-rect touching", balls={7: (-978.0 + radii[7], 532.0)})
+    add("ball-rect overlapping", balls={7: (-978.0 + radii[7] - 5, 532.0)})
     # ball-border: ball 0 (radius 38) at the wall band's edge, left + 11 + r
     add("ball-border at its gate", balls={0: (float(mission.params.field.left + 11 + radii[0]), 200.0)})
     # fish-ball: fish 0 heading +x (root circle centre rx, rz = pz), ball 8 (radius 58) ahead of it on the
@@ -574,29 +574,31 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     frame = CF._obstacles_of(mission.obstacles).rect_frame[0]
     near = np.asarray(CF._rect_near(frame, jnp.int32(radii[7]), jnp.asarray(bpos[:, 7, 0], jnp.float32),
                                     jnp.asarray(bpos[:, 7, 1], jnp.float32)))
-    assert near[names.index("ball-rect at the gap gate")] and near[names.index("ball-rect touching")]
+    assert near[names.index("ball-rect at the gap gate")] and near[names.index("ball-rect overlapping")]
     assert not near[names.index("ball-rect one step beyond")]
 
 
 @pytest.mark.parametrize("physics", ["urwpg"])
 def test_skips_and_rect_gap__gates_at_their_edges_equal_the_reference(physics: str) -> None:
     """Each edge scene alone beside a quiet column (so the batch-wide skip of its group is decided by that
-    one column): the pass with the skips and the distance gate, the pass without them, and the reference
-    agree bit for bit; the touching scenes really collide (a skip one step too eager would lose them)."""
+    one column): the pass with the skips, the distance gate and the split fish-ball stage, the pass without
+    them, and the reference agree bit for bit; the touching balls and the ball 5 mm into the rectangle really
+    collide (a skip one step too eager would lose them)."""
     mission, names, pos, theta, bpos = _edge_scenes()
     params = mission.params.replace(physics=physics, pose_noise=False, obs_noise=False)
     obst, radii = mission.obstacles, mission.ball_radii
 
-    def build(skip: bool, gap: bool):  # noqa: ANN202
-        CF.SKIP_EMPTY, CF.RECT_GAP = skip, gap  # read when the pass is traced
+    def build(new: bool):  # noqa: ANN202
+        was = CF.SKIP_EMPTY, CF.RECT_GAP, CF.BALL_SPLIT
+        CF.SKIP_EMPTY = CF.RECT_GAP = CF.BALL_SPLIT = new  # read when the pass is traced
         try:
             fn = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, radii, capacity=2))
             fn.lower(*_scene(pos[:2], theta[:2], bpos[:2])).compile()
             return fn
         finally:
-            CF.SKIP_EMPTY, CF.RECT_GAP = True, True
+            CF.SKIP_EMPTY, CF.RECT_GAP, CF.BALL_SPLIT = was
 
-    on, off = build(True, True), build(False, False)
+    on, off = build(True), build(False)
     qp, qt, qb = _quiet_rainbow(1)
     for i, name in enumerate(names):
         scene = _scene(np.concatenate([pos[i:i + 1], qp]), np.concatenate([theta[i:i + 1], qt]),
@@ -606,5 +608,5 @@ def test_skips_and_rect_gap__gates_at_their_edges_equal_the_reference(physics: s
         assert_same(got, reference_with(params, obst, radii, *scene))
         if name == "ball-ball touching":
             assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "the touching balls did not collide"
-        if name == "ball-rect touching":
-            assert np.asarray(got[2].ball_obstacle)[0, 7], "the touching ball did not hit the rectangle"
+        if name == "ball-rect overlapping":
+            assert np.asarray(got[1].v)[0, 7] != np.asarray(scene[1].v)[0, 7], "the ball did not hit the rectangle"

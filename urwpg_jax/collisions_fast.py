@@ -427,16 +427,19 @@ _FP = R.FISH_PAIRS
 # "pair2", "ball", "border", "rect", "round", "ball_obst", "ball_ball", "ball_border") whose gates are forced
 # shut, so their cost can be told apart. Read at trace time; empty in every real use.
 PROFILE_SKIP: frozenset[str] = frozenset()
-# A gated stage (and a group of them: a fish's rectangles, balls; the ball loops) with no live column in the
-# batch skips its compaction altogether (a lax.cond). Results are identical either way; False only to measure
-# what it saves (benchmarks/bench_collisions.py --variants). Read at trace time.
-SKIP_EMPTY = True
-# The ball-rectangle gate measures the ball's distance from the rectangle, not from its circumcircle
-# (:func:`_rect_near`); False: the circumcircle alone (to measure it). Results identical. Read at trace time.
-RECT_GAP = True
-# A fish-ball stage runs its first detection on the gated columns and the rest (rollback, second detection,
-# response) only where a part hit, as a fish-fish stage does; False: the whole stage on the gated columns.
-BALL_SPLIT = True
+# Three bit-exact options of round 5 (issue 19), each read at trace time, results identical either way. In
+# the ball races' play at B = 256 they measured no faster (benchmarks/README.md, "Round 5"), so they are off:
+# * SKIP_EMPTY: a gated stage (and a group of them: a fish's rectangles, its balls, ball-ball, ball-border,
+#   the ball-obstacle loops) with no live column in the batch skips its compaction altogether (a lax.cond);
+# * RECT_GAP: the ball-rectangle gate measures the ball's distance from the rectangle, not from its
+#   circumcircle (:func:`_rect_near`);
+# * BALL_SPLIT: a fish-ball stage runs its first detection on the gated columns and the rest (rollback,
+#   second detection, response) only where a part hit, as a fish-fish stage does (a second instance of the
+#   detection to compile).
+# benchmarks/bench_collisions.py --variants compact-old,compact compares them off and on.
+SKIP_EMPTY = False
+RECT_GAP = False
+BALL_SPLIT = False
 _TAIL_PART = np.arange(8) >= 3  # parts 3..7 are the tail group of the block gates
 
 
