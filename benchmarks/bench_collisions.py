@@ -2,7 +2,8 @@
 
 Usage:
   python benchmarks/bench_collisions.py [--quick] [--devices 1|2] [--ref] [--batches 64,256,...] [--kernels]
-                                        [--scenes crowd|play]
+                                        [--scenes crowd|play] [--mission NAME] [--stages [--kinds K,...]]
+                                        [--rounds N]
 
 Reports, per batch size B and design variant: compile seconds and fish-steps/s of one collision pass
 (``resolve_batch_fast`` on scenes where all six fish pile on the ball, near walls and goal blocks too),
@@ -12,7 +13,11 @@ XLA's device count is fixed when JAX starts). ``--kernels`` times each stage ker
 fish-ball, fish-border) on C gathered columns: microseconds per column per stage, the profile that says
 which stage to work on. ``--scenes play`` times the pass on recorded striker-vs-striker play instead of the
 synthetic crowds (the states just before the collision pass, sampled from 60-s matches with noise; its mix of
-live stages is the one a rollout sees: about 0.14 of the fish pairs root-gated against 0.31 in the crowds).
+live stages is the one a rollout sees: about 0.14 of the fish pairs root-gated against 0.31 in the crowds);
+``--mission NAME`` records that mission's play with its parametric baseline (its obstacles and balls in the
+pass). ``--stages`` also times the pass with each kind of stage's gates shut (``collisions_fast.PROFILE_SKIP``):
+a stage's cost is the difference. ``--rounds`` repeats the variants interleaved. Each row gives the process CPU
+time of the fastest call too (on a shared machine, compare that).
 Timings: best of a few calls, machine shared, +-10 % or worse.
 """
 
