@@ -356,12 +356,12 @@ def recorded_scenes(name: str, b: int, seed: int):  # noqa: ANN201
     """B states of mission ``name`` taken from the original's recorded traces of it (tests/golden/missions),
     rows with a recorded collision flag first, half of them as recorded and half nudged by a few mm and
     hundredths of a radian (new overlaps where the original resolved them), in slot order and exchanged."""
-    import _mission_replays as MR  # noqa: PLC0415
+    import _mission_replay as MR  # noqa: PLC0415
 
     rng = np.random.default_rng(seed)
     rows = []
     for path in sorted(GOLDEN_MISSIONS.glob(f"{name}_*.json.gz")):
-        g = MR.load(MR.read(path.name[: -len(".json.gz")]))
+        g = MR.arrays(MR.load(path.name[: -len(".json.gz")]))
         for i in range(len(g["rem"])):
             rows.append((bool(g["col"][i].any() or g["ball_col"][i].any()), g, i))
     assert rows, f"no recorded trace of {name} in {GOLDEN_MISSIONS}"

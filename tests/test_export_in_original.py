@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
-from _mission_replays import row
+from _mission_replay import row
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = json.loads(gzip.decompress((ROOT / "tests" / "golden" / "export_real_matches.json.gz").read_bytes()))

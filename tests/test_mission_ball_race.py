@@ -21,8 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _mission_play import placed_match, play_cli
-from _mission_replays import Runner, compare, load, read
+from _mission_replay import FISH_BALL, Runner, arrays, compare, load, placed_match, play_cli
 
 import strategies
 from urwpg_jax.engine import no_collisions
@@ -52,7 +51,7 @@ def runner(mission):
 
 @pytest.fixture(scope="module")
 def traces():
-    return {name: load(read(name)) for name in TRACES}
+    return {name: arrays(load(name)) for name in TRACES}
 
 
 # ------------------------------------------------------------------------------ recorded runs of the original
@@ -61,7 +60,7 @@ def test_ball_race__recorded_run_replays_bit_exact(mission, runner, traces, name
     """Every cycle: fish, balls, scores, clock, exchange, running, HtMissionVariables and FISH_BALL bits."""
     g = traces[name]
     traj = runner.replay(g)
-    assert compare(mission, traj, g, colbits=True) == []
+    assert compare(mission, traj, g, fish_bits=FISH_BALL, ball_fish=True) == []
 
 
 def test_ball_race__recorded_runs_fire_every_rule(traces):

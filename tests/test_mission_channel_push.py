@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
-import _m2_replay as R
-from _mission_play import placed_match, play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -43,7 +43,7 @@ def replays(mission):
     recs = [R.load(n) for n in RECORDINGS]
     gs = [R.arrays(r) for r in recs]
     decs = [np.asarray(g["dec"][: len(r["trace"]) - 1]) for g, r in zip(gs, recs, strict=True)]
-    return recs, gs, R.replay_batch(mission, recs, decs)
+    return recs, gs, [R.replay(mission, g, d) for g, d in zip(gs, decs, strict=True)]
 
 
 def _private(st) -> list:
@@ -60,10 +60,10 @@ def test_channel__names_layout_and_walls(mission):
         assert urwpg_jax.make(name).name == "channel_push"
     rec = R.load(RECORDINGS[0])
     s = mission.init(jax.random.key(0))
-    ini = np.float32(R.initial(rec)["fish"])
+    ini = np.float32(R.initial(R.arrays(rec))["fish"])
     np.testing.assert_array_equal(np.asarray(s.fish.pos), ini[:, :2])
     np.testing.assert_array_equal(np.asarray(s.fish.init_phase), [f["InitPhase"] for f in rec["inputs"]["fish"]])
-    np.testing.assert_array_equal(np.asarray(s.balls.pos), np.float32(R.initial(rec)["balls"]))
+    np.testing.assert_array_equal(np.asarray(s.balls.pos), np.float32(R.initial(R.arrays(rec))["balls"]))
     want = [o["PolygonVertices"] for o in rec["inputs"]["obstacles"]["ObstaclesRect"]]
     np.testing.assert_array_equal(np.asarray(mission.obstacles.rect), np.float32(want))
     assert mission.mission_variables(s) == rec["trace"][0]["ht"]
@@ -81,7 +81,7 @@ def test_channel__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish, ball, collision bits, tails, score, clock, the flags and task (strings), the stage
     scores and their time stamps."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], recs[i], gs[i], private=_private)
+    bad = R.compare(mission, trajs[i], gs[i], private=_private)
     assert not bad, bad[:6]
 
 

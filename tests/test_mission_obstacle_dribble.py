@@ -16,8 +16,8 @@ the black line.
 
 from __future__ import annotations
 
-import _m3_replay as R  # noqa: N812
-from _mission_play import play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -45,9 +45,9 @@ def mission():
 
 @pytest.fixture(scope="module")
 def replayed(mission):
-    """Every recorded run replayed open-loop from its row 0 in one batch (one compile)."""
-    recs = [R.load(t) for t in TRACES]
-    return recs, R.replay(mission, recs, rules_from_private, max(len(r["trace"]) for r in recs) - 1)
+    """Every recorded run replayed open-loop from its row 0 (one compile, shared with the Match test)."""
+    recs, gs, trajs = R.replay_all(mission, TRACES, rules_from_private)
+    return recs, gs, trajs, R.stack(trajs)
 
 
 def _pv_checks(rec):
@@ -63,15 +63,15 @@ def _pv_checks(rec):
 @pytest.mark.parametrize("trace", TRACES)
 def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle: fish, ball, flags, tails, clock (with the foul jumps), IsRunning, the counters."""
-    recs, traj = replayed
+    recs, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, jax.tree_util.tree_map(lambda a: a[i], traj), recs[i], _pv_checks(recs[i]))
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks(recs[i]))
     assert not bad, bad
 
 
 def test_replay__throws_where_the_original_threw(replayed):
     """``contacts.aborted`` exactly in the cycles whose rules threw (every cycle without a fish collision)."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
     for i, rec in enumerate(recs):
         n = len(rec["trace"])
         ours = np.flatnonzero(np.asarray(traj.contacts.aborted[i, :n])).tolist()
@@ -82,7 +82,7 @@ def test_replay__throws_where_the_original_threw(replayed):
 def test_replay__fouls_and_endings(replayed):
     """Fish fouls cost 50 cycles and ball fouls 30; the scripted run ends by time after 9 fish fouls, the
     black-line scene by the ball over x = -500."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
 
     def jumps(i):
         return [e["event"]["from"] - e["event"]["to"] for e in recs[i]["events"]
@@ -149,7 +149,7 @@ def test_parametric__does_better_than_idling():
     through the left passage, x > 640 through the right one) within 60 s without a foul; an idle fish never
     moves (measure 0)."""
     rec = R.load("obstacle_dribble_scripted_600")
-    assert rec["trace"][1]["fish"][0][12] & R.COL_FISH_POOL and 1 not in R.aborted_cycles(rec)
+    assert rec["trace"][1]["fish"][0][12] & R.FISH_POOL and 1 not in R.aborted_cycles(rec)
     m = urwpg_jax.make(NAME, noise=False, total_seconds=60)
     pol = strategies.get(strategies.parametric_for(NAME), mission=m)
     res = rollout(m, (pol,), keys=jax.random.split(jax.random.key(0), 1))

@@ -16,8 +16,8 @@ stages of the course (touch ball 0 at cycle 96, ball 0 home at 97, touch ball 1 
 
 from __future__ import annotations
 
-import _m3_replay as R  # noqa: N812
-from _mission_play import play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -48,9 +48,9 @@ def mission():
 
 @pytest.fixture(scope="module")
 def replayed(mission):
-    """Every recorded run replayed open-loop from its row 0 in one batch (one compile)."""
-    recs = [R.load(t) for t in TRACES]
-    return recs, R.replay(mission, recs, rules_from, max(len(r["trace"]) for r in recs) - 1)
+    """Every recorded run replayed open-loop from its row 0 (one compile, shared with the Match test)."""
+    recs, gs, trajs = R.replay_all(mission, TRACES, rules_from)
+    return recs, gs, trajs, R.stack(trajs)
 
 
 def _pv_checks(st, row, c):
@@ -62,15 +62,15 @@ def _pv_checks(st, row, c):
 @pytest.mark.parametrize("trace", TRACES)
 def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle of the recorded run: fish, balls, flags, tails, clock, IsRunning, the stage flags."""
-    recs, traj = replayed
+    _, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, jax.tree_util.tree_map(lambda a: a[i], traj), recs[i], _pv_checks)
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks)
     assert not bad, bad
 
 
 def test_replay__throws_where_the_original_threw(replayed):
     """``contacts.aborted`` in exactly the cycles the original's round-obstacle routine threw (37 in all)."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
     total = 0
     for i, rec in enumerate(recs):
         n = len(rec["trace"])
@@ -83,7 +83,7 @@ def test_replay__throws_where_the_original_threw(replayed):
 def test_replay__the_course_stages_and_game_over(replayed):
     """The goals scene: the stage flags rise one cycle apart, each with a message box; stage 4 sets
     RemainingCycles to 0 and ends the match in the same cycle."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
     i = TRACES.index("obstacle_race_goals")
     touch, goal = np.asarray(traj.rules.touch[i]), np.asarray(traj.rules.goal[i])
     first = [int(np.argmax(a)) for a in (touch[:, 0], goal[:, 0], touch[:, 1], goal[:, 1])]

@@ -19,8 +19,8 @@ the ball in the upper channel in trips 2 and 4 and in the lower one in trip 3; t
 
 from __future__ import annotations
 
-import _m3_replay as R  # noqa: N812
-from _mission_play import play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -47,9 +47,9 @@ def mission():
 
 @pytest.fixture(scope="module")
 def replayed(mission):
-    """Every recorded run replayed open-loop from its row 0 in one batch (one compile)."""
-    recs = [R.load(t) for t in TRACES]
-    return recs, R.replay(mission, recs, rules_from_private, max(len(r["trace"]) for r in recs) - 1)
+    """Every recorded run replayed open-loop from its row 0 (one compile, shared with the Match test)."""
+    recs, gs, trajs = R.replay_all(mission, TRACES, rules_from_private)
+    return recs, gs, trajs, R.stack(trajs)
 
 
 def _pv_checks(st, row, c):
@@ -61,15 +61,15 @@ def _pv_checks(st, row, c):
 @pytest.mark.parametrize("trace", TRACES)
 def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle: fish, ball, flags, tails, score (= trips), clock, IsRunning, FinishedSingleTripCount."""
-    recs, traj = replayed
+    recs, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, jax.tree_util.tree_map(lambda a: a[i], traj), recs[i], _pv_checks)
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks)
     assert not bad, bad
 
 
 def test_replay__events(replayed):
     """What the scenes were recorded for: trips in the expected cycles, fouls, the last cycle of each run."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
 
     def trace(name):
         i = TRACES.index(name)

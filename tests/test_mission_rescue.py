@@ -22,8 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _mission_play import placed_match, play_cli
-from _mission_replays import Runner, compare, load, read
+from _mission_replay import FISH_BALL, Runner, arrays, compare, load, placed_match, play_cli
 
 import strategies
 from urwpg_jax.engine import no_collisions
@@ -49,7 +48,7 @@ def runner(mission):
 def replays(runner):
     out = {}
     for name in TRACES:
-        g = load(read(name))
+        g = arrays(load(name))
         out[name] = (g, runner.replay(g))
     return out
 
@@ -60,7 +59,7 @@ def test_rescue__recorded_run_replays_bit_exact(mission, replays, name):
     """Every cycle: fish (the parked one included), balls, scores, clock (the half-end jump), exchange,
     running, HtMissionVariables (none) and FISH_BALL bits (the rules' own detections set them too)."""
     g, traj = replays[name]
-    assert compare(mission, traj, g, colbits=True) == []
+    assert compare(mission, traj, g, fish_bits=FISH_BALL, ball_fish=True) == []
 
 
 @pytest.mark.parametrize("name", TRACES)

@@ -20,8 +20,8 @@ and out of order; and a red pushed into the top-middle pocket by the fish, then 
 
 from __future__ import annotations
 
-import _m3_replay as R  # noqa: N812
-from _mission_play import play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -50,9 +50,9 @@ def mission():
 
 @pytest.fixture(scope="module")
 def replayed(mission):
-    """Every recorded run replayed open-loop from its row 0 in one batch (one compile)."""
-    recs = [R.load(t) for t in TRACES]
-    return recs, R.replay(mission, recs, rules_from_private, max(len(r["trace"]) for r in recs) - 1)
+    """Every recorded run replayed open-loop from its row 0 (one compile, shared with the Match test)."""
+    recs, gs, trajs = R.replay_all(mission, TRACES, rules_from_private)
+    return recs, gs, trajs, R.stack(trajs)
 
 
 def _pv_checks(rec):
@@ -69,16 +69,16 @@ def _pv_checks(rec):
 @pytest.mark.parametrize("trace", TRACES)
 def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle: fish, 10 balls, flags, tails, score, clock, IsRunning, BallsInFieldFlag, the counters."""
-    recs, traj = replayed
+    recs, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, jax.tree_util.tree_map(lambda a: a[i], traj), recs[i], _pv_checks(recs[i]))
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks(recs[i]))
     assert not bad, bad
 
 
 def test_replay__scores_and_game_over(replayed):
     """The scores the scenes were recorded for: 1 then 3 (red, then yellow), 1 then 5 (red, brown), 14 at
     the end of the colours (game over in cycle 4), 0 for colours out of order, 1 for the pushed red."""
-    recs, traj = replayed
+    recs, _, _, traj = replayed
     final = {t: int(traj.scores[i, len(recs[i]["trace"]) - 1, 0]) for i, t in enumerate(TRACES)}
     assert final == {"snooker_scripted_600": 0, "snooker_pots": 3, "snooker_alternate": 5,
                      "snooker_endgame": 14, "snooker_badorder": 0, "snooker_push": 1}

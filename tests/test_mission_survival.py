@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
-import _m2_replay as R
-from _mission_play import placed_match, play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -40,7 +40,7 @@ def replays(mission):
     recs = [R.load(n) for n in RECORDINGS]
     gs = [R.arrays(r) for r in recs]
     decs = [np.asarray(g["dec"][: len(r["trace"]) - 1]) for g, r in zip(gs, recs, strict=True)]
-    return recs, gs, R.replay_batch(mission, recs, decs)
+    return recs, gs, [R.replay(mission, g, d) for g, d in zip(gs, decs, strict=True)]
 
 
 def _private(st) -> list:
@@ -55,7 +55,7 @@ def test_survival__names_layout_and_obstacles(mission):
         assert urwpg_jax.make(name).name == "survival"
     rec = R.load(RECORDINGS[0])
     s = mission.init(jax.random.key(0))
-    ini = np.float32(R.initial(rec)["fish"])
+    ini = np.float32(R.initial(R.arrays(rec))["fish"])
     np.testing.assert_array_equal(np.asarray(s.fish.pos), ini[:, :2])
     np.testing.assert_array_equal(np.asarray(s.fish.theta), ini[:, 2])
     phases = {(f["team"], f["fish"]): f["InitPhase"] for f in rec["inputs"]["fish"]}
@@ -74,7 +74,7 @@ def test_survival__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish (catch corrections, parking), collision bits, tails, scores, clock, exchange,
     HtMissionVariables and the catch flags and times."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], recs[i], gs[i], private=_private)
+    bad = R.compare(mission, trajs[i], gs[i], private=_private)
     assert not bad, bad[:6]
 
 

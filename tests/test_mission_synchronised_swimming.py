@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
 
-import _m2_replay as R
-from _mission_play import placed_match, play_cli
+import _mission_replay as R  # noqa: N812
+from _mission_replay import placed_match, play_cli
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -53,7 +53,7 @@ def replays(mission):
         d = np.array(g["dec"][: len(r["trace"]) - 1])
         d[:, 0, 0, 0], d[:, 0, 0, 1] = g["tV"][1:, 0], g["tT"][1:, 0]  # the server's draws, as recorded
         decs.append(d)
-    return recs, gs, R.replay_batch(mission, recs, decs)
+    return recs, gs, [R.replay(mission, g, d) for g, d in zip(gs, decs, strict=True)]
 
 
 def test_synchro__names_and_placement():
@@ -82,7 +82,7 @@ def test_synchro__names_and_placement():
 def test_synchro__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish (clamped codes included), collision bits, tails, score -1, clock and Mission.count."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], recs[i], gs[i], private=lambda st: [int(st.rules.count)])
+    bad = R.compare(mission, trajs[i], gs[i], private=lambda st: [int(st.rules.count)])
     assert not bad, bad[:6]
 
 
