@@ -252,6 +252,7 @@ def col_bits(contacts: Any) -> np.ndarray:
 
 def compare(mission: Any, traj: Any, g: dict[str, Any], *, fish_bits: int = ALL_FISH_BITS,
             ball_fish: bool = False, ball_obstacle: bool = False, ht_row0: bool = True,
+            done: str | None = "running",
             private: Callable[[Any], list[Any]] | None = None,
             checks: Callable[[Any, dict[str, Any], int], list[str]] | None = None) -> list[str]:
     """The mismatches of the first row where a replay ``traj`` (rows as in the trace) and the recording's
@@ -260,9 +261,10 @@ def compare(mission: Any, traj: Any, g: dict[str, Any], *, fish_bits: int = ALL_
     Compared bit for bit in every row: every fish X/Z/th/V/VDir/W, gears in force and target, tails (residues
     of sin(2 pi k) below 1e-12 rad compared to that size, as tests/test_golden_matches.py), the ``fish_bits``
     of its collision bits (default all four); every ball X/Z/V/VDir; scores, RemainingCycles, TotalSeconds,
-    IsExchangedHalfCourt; from row 1 on ``done`` against IsRunning (or the last row of a run the server's
-    loop stopped early); the HtMissionVariables (from row 1 where not ``ht_row0``: private fields placed at
-    row 0 are published only in cycle 1).
+    IsExchangedHalfCourt; from row 1 on ``done`` against IsRunning (``done="running"``; ``"stopped"``: also
+    done in the last row of a run the server's loop stopped early; None: not compared); the
+    HtMissionVariables (from row 1 where not ``ht_row0``: private fields placed at row 0 are published only
+    in cycle 1).
     Optional: ``ball_fish``: where a ball's last recorded collision is FISH_BALL, ours has a fish contact (a
     ball keeps only its last one); ``ball_obstacle``: the balls' BALL_OBSTACLE bits exactly (from row 1);
     ``private(state) -> list`` equals the row's ``pv`` (its first fields); ``checks(state, raw row, c)``.
@@ -288,10 +290,10 @@ def compare(mission: Any, traj: Any, g: dict[str, Any], *, fish_bits: int = ALL_
         exact = np.abs(wt) > 1e-12
         if not (np.array_equal(tail[exact], wt[exact]) and np.all(np.abs(tail[~exact]) < 1e-12)):
             bad.append(f"cycle {c} tail: ours {tail.tolist()} original {wt.tolist()}")
-        over = g["run"][c] == 0 or (c == last and g["stopped"])
-        if c > 0 and bool(traj.done[c]) != over:
+        stop = done == "stopped" and c == last and g["stopped"]
+        if c > 0 and done is not None and bool(traj.done[c]) != (g["run"][c] == 0 or stop):
             bad.append(f"cycle {c} done: ours {bool(traj.done[c])} original running {g['run'][c]}"
-                       f"{' (the run stopped here)' if c == last and g['stopped'] else ''}")
+                       f"{' (the run stopped here)' if stop else ''}")
         if c > 0 and ball_fish:
             bb = g["ball_col"][c] == FISH_BALL
             got = np.asarray(traj.contacts.ball_fish[c])

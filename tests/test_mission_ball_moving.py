@@ -71,7 +71,7 @@ def test_ball_moving__names_and_layout(mission):
 def test_ball_moving__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish, balls, collision bits, tails, score, clock, HtMissionVariables, private fields."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], private=_private)
+    bad = R.compare(mission, trajs[i], gs[i], done=None, private=_private)
     assert not bad, bad[:6]
 
 

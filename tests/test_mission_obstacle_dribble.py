@@ -65,7 +65,8 @@ def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle: fish, ball, flags, tails, clock (with the foul jumps), IsRunning, the counters."""
     recs, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks(recs[i]))
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, done="stopped",
+                    checks=_pv_checks(recs[i]))
     assert not bad, bad
 
 

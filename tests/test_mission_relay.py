@@ -63,7 +63,8 @@ def test_replay__bit_exact(mission, replayed, trace):
     """Every cycle: fish, ball, flags, tails, score (= trips), clock, IsRunning, FinishedSingleTripCount."""
     recs, gs, trajs, _ = replayed
     i = TRACES.index(trace)
-    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, checks=_pv_checks)
+    bad = R.compare(mission, trajs[i], gs[i], ball_obstacle=True, ht_row0=False, done="stopped",
+                    checks=_pv_checks)
     assert not bad, bad
 
 

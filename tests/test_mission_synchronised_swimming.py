@@ -82,7 +82,7 @@ def test_synchro__names_and_placement():
 def test_synchro__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish (clamped codes included), collision bits, tails, score -1, clock and Mission.count."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], private=lambda st: [int(st.rules.count)])
+    bad = R.compare(mission, trajs[i], gs[i], done=None, private=lambda st: [int(st.rules.count)])
     assert not bad, bad[:6]
 
 
