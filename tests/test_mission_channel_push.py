@@ -81,7 +81,7 @@ def test_channel__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish, ball, collision bits, tails, score, clock, the flags and task (strings), the stage
     scores and their time stamps."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], done=None, private=_private)
+    bad = R.compare(mission, trajs[i], gs[i], done="stopped", private=_private)
     assert not bad, bad[:6]
 
 

@@ -74,7 +74,7 @@ def test_survival__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish (catch corrections, parking), collision bits, tails, scores, clock, exchange,
     HtMissionVariables and the catch flags and times."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], done=None, private=_private)
+    bad = R.compare(mission, trajs[i], gs[i], done="stopped", private=_private)
     assert not bad, bad[:6]
 
 
