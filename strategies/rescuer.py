@@ -7,10 +7,15 @@ x = 0 (|z| > 550). A ball is pushed (:func:`strategies.pushing.push_codes`, the 
 水中搬运, steered by :func:`strategies.striker.steer_codes`) to the gate of its bay towards the zone,
 ``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1): (-550 + lead, s_j
 ``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then into the zone
-at (``zone_x_mm``, s_j ``zone_z_mm``). A fish in another bay than its ball swims through the gates first (to
+at (``zone_x_mm``, s_j ``zone_z_mm``). At the -+550 gates (|z| < 400) a ball whose z is ``gate_tol_mm`` or
+more off that line is first pushed to ``gate_pre_mm`` before the gate on it: the straight way from the ball's
+start (or from the x = 0 gate) past the gate clips the wall end, where balls stuck (the x = 0 gate, |z| > 550,
+is wide open and needs no such point). A fish in another bay than its ball swims through the gates first (to
 ``fish_gate_mm`` past each one). A ball already in the zone is left alone (its fish waits at (1300, s_j
 300)). Fish poses come from the hulls (exact). The gains (:class:`RescueGains`, :func:`bounds`) are the
-``urwpg tune`` search space; the defaults are hand-set.
+``urwpg tune`` search space; the defaults are hand-set. With noise on, in 10-minute matches (16 seeds) it
+rescues a ball in 7 of 32 halves (both in 1), 250-299 s into the half (:mod:`tests.test_rescuer`): a ball
+needs most of a 5-minute half to cross the three gates.
 """
 
 from __future__ import annotations
@@ -37,18 +42,20 @@ ZONE = (1850.0, 2250.0, -500.0, 500.0)
 _GAINS: dict[str, tuple[float, float, float]] = {
     "behind_mm": (120.0, 80.0, 400.0),  # approach point this far behind the ball on its route
     "lead_mm": (40.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
-    "cone": (0.45, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + cone_mm
+    "cone": (0.8, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + cone_mm
     "push_vcode": (12.0, 3.0, 14.0),
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
     "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
+    "gate_pre_mm": (200.0, 100.0, 500.0),  # a ball off its gate's line is first pushed to this far before it
+    "gate_tol_mm": (200.0, 30.0, 300.0),  # ... until its z is within this of the gate's line
     "fish_gate_mm": (150.0, 50.0, 400.0),  # a fish changing bays aims this far past the gate
     "low_gate_z_mm": (150.0, 0.0, 300.0),  # |z| of the route through the x = -+550 gates
     "mid_gate_z_mm": (950.0, 700.0, 1300.0),  # |z| of the route through the x = 0 gate
     "zone_x_mm": (2050.0, 1900.0, 2150.0),  # the ball's goal in the zone ...
     "zone_z_mm": (150.0, 0.0, 400.0),
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
-    "cone_mm": (25.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
+    "cone_mm": (60.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
     "push_gain": (2.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
     "slow_deg": (50.0, 15.0, 120.0),  # steer_codes: heading error above which a fish turns at V1
     "turn_scale": (0.6, 0.3, 3.0),  # steer_codes: scales the turn thresholds
@@ -99,9 +106,13 @@ def _make() -> Policy:
         side = jnp.where(jnp.arange(f) == 0, F32(1), F32(-1))
         bf, bb = bay(pos[:, 0]), bay(ball[:, 0])
         # the ball's next point: past the gate of its bay, or into the zone
+        # (first, while off a -+550 gate's line, to gate_pre_mm before it: the straight way clips a wall end)
+        past = gate_point(g, bb, side, g.gate_lead_mm)
+        pre = gate_point(g, bb, side, -g.gate_pre_mm)
+        lined = (jnp.abs(ball[:, 1] - past[:, 1]) < g.gate_tol_mm) | (bb == 1)  # x = 0's gate is wide open
         ball_dest = jnp.where((bb == 3)[:, None],
                               jnp.stack([jnp.broadcast_to(g.zone_x_mm, (f,)), side * g.zone_z_mm], -1),
-                              gate_point(g, bb, side, g.gate_lead_mm))
+                              jnp.where(lined[:, None], past, pre))
         dest, _, pushing_now, near = pushing.push_codes(g, pos, theta, obs.own.head, ball, ball_dest)
         # a fish in another bay swims through the gates towards its ball first
         to_ball = jnp.where((bf < bb)[:, None], gate_point(g, bf, side, g.fish_gate_mm),
