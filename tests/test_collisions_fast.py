@@ -578,6 +578,7 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     assert not near[names.index("ball-rect one step beyond")]
 
 
+@pytest.mark.slow  # ~80 s of compiles on 2 cores; the three options it checks are off by default
 @pytest.mark.parametrize("physics", ["urwpg"])
 def test_skips_and_rect_gap__gates_at_their_edges_equal_the_reference(physics: str) -> None:
     """Each edge scene alone beside a quiet column (so the batch-wide skip of its group is decided by that
