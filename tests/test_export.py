@@ -306,17 +306,7 @@ def test_exported_strategy_decides_as_its_jax_policy(tmp_path: Path, policy_file
     assert report.cycles == (seconds * 10,)
 
 
-_ROUTE_PROBE = """using System;
-using System.IO;
-using System.Reflection;
-class Probe
-{
-    static float F(string s) { return BitConverter.ToSingle(BitConverter.GetBytes(Convert.ToInt32(s)), 0); }
-    static int B(object f) { return BitConverter.ToInt32(BitConverter.GetBytes((float)f), 0); }
-    static void Main(string[] args)
-    {
-        Type t = Assembly.LoadFrom(args[0]).GetType("URWPGSim2D.Strategy.Strategy");
-        BindingFlags hidden = BindingFlags.NonPublic | BindingFlags.Static;
+_ROUTE_PROBE = """\
         MethodInfo route = t.GetMethod("BallRoute", hidden), walls = t.GetMethod("RoundWalls", hidden);
         foreach (string line in File.ReadAllLines(args[1]))
         {
@@ -328,8 +318,6 @@ class Probe
             Console.WriteLine(B(ra[4]) + " " + B(ra[5]) + " " + (end ? 1 : 0) + " " + B(wa[2]) + " "
                               + B(wa[3]));
         }
-    }
-}
 """
 
 
@@ -338,24 +326,13 @@ def test_pocket_pusher_route_and_wall_detour_are_bit_for_bit_in_csharp(tmp_path:
     """pocket_pusher's ball_route (out, lane, descent, in) and round_walls, which the 30-second matches barely
     reach (their balls stay near the start), on 4000 scattered balls and fish: the exported C# BallRoute and
     RoundWalls (called by reflection) give the JAX policy's float32 bits and branch flags."""
-    import os
-
+    import _export_probe as export_probe
     import jax
     import jax.numpy as jnp
+    from _export_probe import bits
 
     from strategies import pocket_pusher, pushing
-    from urwpg_jax.csharp.toolchain import facade_dir
 
-    fdir = facade_dir()
-    refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
-    mcs = shutil.which("mcs") or "mcs"
-    src = write_strategy("pocket_pusher", "rainbow_ball_race", tmp_path / "Strategy.cs")
-    dll, probe = tmp_path / "Strategy.dll", tmp_path / "Probe.exe"
-    (tmp_path / "Probe.cs").write_text(_ROUTE_PROBE)
-    for cmd in ([mcs, "-langversion:3", "-target:library", f"-out:{dll}", *refs, str(src)],
-                [mcs, "-langversion:3", f"-out:{probe}", str(tmp_path / "Probe.cs")]):
-        out = subprocess.run(cmd, capture_output=True, text=True)
-        assert out.returncode == 0, (out.stdout, out.stderr)
     P = pocket_pusher  # noqa: N806
     g = P.default_gains()
     rng = np.random.default_rng(1)
@@ -376,16 +353,9 @@ def test_pocket_pusher_route_and_wall_detour_are_bit_for_bit_in_csharp(tmp_path:
                                             P.WALL_HALF_Z, g.pass_z_mm))
     assert 0.2 < end.mean() < 0.8 and 0.2 < (walled != dest).any(-1).mean() < 0.8  # every branch occurs
 
-    def bits(a: np.ndarray) -> np.ndarray:
-        return np.asarray(a, np.float32).view(np.int32)
-
     cols = (ball[:, 0], ball[:, 1], r, s, fish[:, 0], fish[:, 1])
-    rows = np.stack([bits(c) for c in cols], -1)
-    (tmp_path / "in.txt").write_text("".join(" ".join(map(str, row)) + "\n" for row in rows))
-    out = subprocess.run([shutil.which("mono") or "mono", str(probe), str(dll), str(tmp_path / "in.txt")],
-                         capture_output=True, text=True, env={**os.environ, "MONO_PATH": str(fdir)})
-    assert out.returncode == 0, out.stderr[-2000:]
-    cs = np.array([[int(v) for v in line.split()] for line in out.stdout.splitlines() if line.strip()])
+    cs = export_probe.run(tmp_path, "pocket_pusher", "rainbow_ball_race", _ROUTE_PROBE,
+                          np.stack([bits(c) for c in cols], -1))
     py = np.stack([bits(dest[:, 0]), bits(dest[:, 1]), end.astype(np.int32), bits(walled[:, 0]),
                    bits(walled[:, 1])], -1)
     bad = np.nonzero((cs != py).any(-1))[0]

@@ -5,9 +5,7 @@ tests/test_mission_rainbow_ball_race.py)."""
 
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
 from pathlib import Path
 
 import urwpg_jax  # noqa: F401  (XLA flags before jax)
@@ -17,7 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import _export_probe as export_probe
 import strategies
+from _export_probe import bits
 from strategies import pocket_pusher as pp
 from strategies.pushing import unit as pushing_unit
 from urwpg_jax.rollout import rollout
@@ -114,17 +114,7 @@ def test_scores_against_itself_in_rainbow_ball_race():
     assert s.any(axis=1).sum() >= 1, s.tolist()
 
 
-_FINAL_PROBE = """using System;
-using System.IO;
-using System.Reflection;
-class Probe
-{
-    static float F(string s) { return BitConverter.ToSingle(BitConverter.GetBytes(Convert.ToInt32(s)), 0); }
-    static int B(object f) { return BitConverter.ToInt32(BitConverter.GetBytes((float)f), 0); }
-    static void Main(string[] args)
-    {
-        Type t = Assembly.LoadFrom(args[0]).GetType("URWPGSim2D.Strategy.Strategy");
-        BindingFlags hidden = BindingFlags.NonPublic | BindingFlags.Static;
+_FINAL_PROBE = """\
         MethodInfo route = t.GetMethod("BallRoute", hidden), fin = t.GetMethod("FinalPush", hidden);
         MethodInfo isFin = t.GetMethod("IsFinal", hidden);
         foreach (string line in File.ReadAllLines(args[1]))
@@ -137,8 +127,6 @@ class Probe
             fin.Invoke(null, fa);
             Console.WriteLine((f ? 1 : 0) + " " + B(fa[7]) + " " + B(fa[8]) + " " + B(fa[9]) + " " + (int)fa[10]);
         }
-    }
-}
 """
 
 
@@ -147,19 +135,8 @@ def test_final_push_is_bit_for_bit_in_csharp(tmp_path: Path) -> None:
     """is_final and final_push (which the export's 30-second compat matches do not reach: their balls stay
     near the start) on 3000 balls in and around the strip and fish around them: the exported C# IsFinal and
     FinalPush (called by reflection) give the JAX policy's float32 bits, flags and turn codes."""
-    from urwpg_jax.csharp.export import ASSEMBLIES, write_strategy
-    from urwpg_jax.csharp.toolchain import facade_dir
     from urwpg_jax.reference.match import resolve_mission
 
-    fdir = facade_dir()
-    refs = [f"-r:{fdir / (a + '.dll')}" for a in ASSEMBLIES]
-    src = write_strategy("pocket_pusher", "ball_race", tmp_path / "Strategy.cs")
-    dll, probe = tmp_path / "Strategy.dll", tmp_path / "Probe.exe"
-    (tmp_path / "Probe.cs").write_text(_FINAL_PROBE)
-    for cmd in (["mcs", "-langversion:3", "-target:library", f"-out:{dll}", *refs, str(src)],
-                ["mcs", "-langversion:3", f"-out:{probe}", str(tmp_path / "Probe.cs")]):
-        out = subprocess.run(cmd, capture_output=True, text=True)
-        assert out.returncode == 0, (out.stdout, out.stderr)
     g = pp.default_gains()
     rng = np.random.default_rng(2)
     n = 3000
@@ -186,15 +163,8 @@ def test_final_push_is_bit_for_bit_in_csharp(tmp_path: Path) -> None:
     dest, v, tc = np.asarray(dest), np.asarray(v), np.asarray(tc)
     assert 0.2 < fin.mean() < 0.9 and (v == -1).mean() > 0.02 and (v == np.float32(g.end_vcode)).mean() > 0.02
 
-    def bits(a: np.ndarray) -> np.ndarray:
-        return np.asarray(a, np.float32).view(np.int32)
-
     rows = np.stack([bits(c) for c in (ball[:, 0], ball[:, 1], r, s, fish[:, 0], fish[:, 1], theta)], -1)
-    (tmp_path / "in.txt").write_text("".join(" ".join(map(str, row)) + "\n" for row in rows))
-    out = subprocess.run(["mono", str(probe), str(dll), str(tmp_path / "in.txt")], capture_output=True,
-                         text=True, env={**os.environ, "MONO_PATH": str(fdir)})
-    assert out.returncode == 0, out.stderr[-2000:]
-    cs = np.array([[int(x) for x in line.split()] for line in out.stdout.splitlines() if line.strip()])
+    cs = export_probe.run(tmp_path, "pocket_pusher", "ball_race", _FINAL_PROBE, rows)
     py = np.stack([fin.astype(np.int32), bits(dest[:, 0]), bits(dest[:, 1]), bits(v), tc.astype(np.int32)], -1)
     bad = np.nonzero((cs != py).any(-1))[0]
     assert cs.shape == py.shape and bad.size == 0, (bad.size, ball[bad[:3]], fish[bad[:3]], cs[bad[:3]],
