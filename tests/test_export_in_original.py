@@ -57,10 +57,10 @@ def test_exported_strategy_inside_the_original_follows_its_jax_policy(name: str,
     with Match(sim, g["specs"], seed=0, initial=g.get("initial")) as m:
         result, traj = m.run(n)
     assert result.errors == []
-    # 水中搬运 ends the match when its clock reaches 0 (docs/missions.md: the original never stops it itself;
-    # its server runs one more cycle, whose decisions are never applied); every other match runs to the end
+    # 水中搬运, 带球接力 and 水球斯诺克 leave IsRunning set at time-up: both sides play the server's one cycle at
+    # RemainingCycles -1 (whose decisions are never applied), so every match runs to the recording's end
     played = result.cycles
-    assert played == n or (g["mission"] == "ball_moving" and played == n - 1 and g["rem"][played] == 0), played
+    assert played == n, played
     st = traj.states
     ours = np.stack([st.fish.pos[..., 0], st.fish.pos[..., 1], st.fish.theta, st.fish.v, st.fish.vdir,
                      st.fish.omega, st.fish.target_vcode, st.fish.target_tcode], -1)

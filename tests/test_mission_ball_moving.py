@@ -71,19 +71,23 @@ def test_ball_moving__names_and_layout(mission):
 def test_ball_moving__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish, balls, collision bits, tails, score, clock, HtMissionVariables, private fields."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], done=None, private=_private)
+    # the six-ball run's last row: ours ends the match, the original would loop for ever (module docstring);
+    # test_ball_moving__six_balls_end_the_match checks its done flags
+    bad = R.compare(mission, trajs[i], gs[i], private=_private, done=None if i == 1 else "running")
     assert not bad, bad[:6]
 
 
 def test_ball_moving__six_balls_end_the_match(mission, replays):
     """The recorded six-ball run: 4 balls in at cycle 1, ball 0 at 42, ball 4 (pushed by ball 0) at 130, which
-    sets the clock to 0 and ends the match with straight tails; the time-out run ends at cycle 600."""
+    sets the clock to 0 and ends the match with straight tails; the time-out run still runs at RemainingCycles 0
+    (cycle 600) with straight tails, as recorded."""
     recs, gs, trajs = replays
     six = trajs[1]
     assert np.flatnonzero(np.diff(six.scores[:, 0])).tolist() == [0, 41, 129]
     assert np.asarray(six.done).tolist() == [False] * 130 + [True]
     assert int(six.remaining_cycles[-1]) == 0 and np.all(six.fish.tail[-1] == 0)
-    assert np.asarray(trajs[0].done).tolist() == [False] * 600 + [True]
+    assert not np.any(trajs[0].done) and int(trajs[0].remaining_cycles[-1]) == 0
+    assert np.all(trajs[0].fish.tail[-1] == 0)
     m = mission.measure(jax.tree_util.tree_map(lambda a: a[-1], six))
     np.testing.assert_allclose(np.asarray(m), [6 + 470 / 601], rtol=1e-6)  # ball 4 went in at RemainingCycles 470
 
@@ -140,6 +144,20 @@ def test_hole__six_balls_end_the_match_at_once(bare, run):
     np.testing.assert_allclose(np.asarray(bare.measure(s)), [6 + 599 / 601], rtol=1e-6)
     s2 = run(s, 4)
     assert int(s2.remaining_cycles) == 0 and int(s2.scores[0]) == 6  # absorbing
+
+
+def test_time_up__one_more_cycle_at_minus_one(bare, run):
+    """Time-up leaves IsRunning set: the cycle at RemainingCycles 0 shows the box (tails straight) and runs on;
+    the server plays one more cycle at -1, where a ball still scores (its stamp -1, tie-break 0), and stops."""
+    s = run(bare.init(jax.random.key(0)).replace(remaining_cycles=jnp.asarray(2, jnp.int32)))
+    s = run(s)
+    assert (int(s.remaining_cycles), bool(s.done)) == (0, False) and np.all(np.asarray(s.fish.tail) == 0)
+    s = run(_with_balls(s, {2: tuple(hole_positions()[2])}))
+    assert (int(s.remaining_cycles), bool(s.done), int(s.scores[0])) == (-1, True, 1)
+    assert int(s.rules.last_remaining) == -1
+    np.testing.assert_allclose(np.asarray(bare.measure(s)), [1.0])
+    s2 = run(s, 3)
+    assert int(s2.remaining_cycles) == -1  # absorbing
 
 
 def test_ball_moving__variables_round_trip(bare, run):

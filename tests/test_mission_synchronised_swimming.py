@@ -82,7 +82,7 @@ def test_synchro__names_and_placement():
 def test_synchro__recorded_run_replays_bit_exact(mission, replays, i):
     """Every cycle: fish (clamped codes included), collision bits, tails, score -1, clock and Mission.count."""
     recs, gs, trajs = replays
-    bad = R.compare(mission, trajs[i], gs[i], done=None, private=lambda st: [int(st.rules.count)])
+    bad = R.compare(mission, trajs[i], gs[i], private=lambda st: [int(st.rules.count)])
     assert not bad, bad[:6]
 
 
@@ -105,11 +105,15 @@ def test_synchro__recorded_server_draws_follow_the_rule(replays):
     assert low.sum() > 50 and high.sum() > 50
 
 
-def test_synchro__game_over_straightens_the_tails(replays):
-    """At RemainingCycles 0 the match ends (done) with straight tails, as the original's message box does."""
-    _, _, trajs = replays
+def test_synchro__game_over_straightens_the_tails(mission, replays):
+    """At RemainingCycles 0 the message box straightens the tails and the match runs on (as recorded); the server
+    plays one more cycle, at -1 (the box again, tails kept straight), and stops."""
+    _, gs, trajs = replays
     t = trajs[0]
-    assert np.asarray(t.done).tolist() == [False] * 600 + [True] and np.all(t.fish.tail[-1] == 0)
+    assert not np.any(t.done) and int(t.remaining_cycles[-1]) == 0 and np.all(t.fish.tail[-1] == 0)
+    last = R.replay(mission, gs[0], dec=gs[0]["dec"][-1:], start=R.row(t, -1), cycles=1)
+    assert (int(last.remaining_cycles[-1]), bool(last.done[-1])) == (-1, True)
+    assert np.all(last.fish.tail[-1] == 0) and int(last.rules.cycles[-1]) == int(t.rules.cycles[-1]) + 1
 
 
 # ------------------------------------------------------------------------------------ the server's drive

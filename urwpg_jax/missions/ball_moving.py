@@ -22,11 +22,12 @@ Rules (``ProcessControlRules``: ``ScoreCalculationHandler``, ``GameOverHandler``
   they are (a ball pushed on through its hole still counts).
 - ``Para.Score`` = the number of balls scored.
 - Game over: ``RemainingCycles == 0`` shows the "Time Over" box; a score of 6 shows the "Congratulations" box
-  and sets ``RemainingCycles = 0``. The original never sets ``IsRunning`` false here (its server stops once the
-  clock is below 0, after a cycle or two more, or loops when the 6-ball box keeps resetting the clock to 0); we
-  end the match (``done``) when the clock reaches 0. Because the original keeps running, its ``Draw`` then
-  animates the tails with ``IsPauseNeeded`` set, i.e. straightens them: the last state has straight tails
-  (recorded in mission_moving_600).
+  and sets ``RemainingCycles = 0``. The original never sets ``IsRunning`` false here. At time-up its server's
+  loop plays one more cycle, at ``RemainingCycles`` -1 (balls can still go in), and stops; the engine does the
+  same (:func:`urwpg_jax.engine.after_collisions`), as in 带球接力 and 水球斯诺克. After the sixth ball the
+  original loops for ever (the box resets the clock to 0 every cycle); we end the match (``done``) in that
+  cycle. The box's ``IsPauseNeeded`` makes ``Draw`` straighten the tails (recorded in mission_moving_600, at
+  RemainingCycles 0), and the cycle that ends the match keeps them straight.
 
 HtMissionVariables: ``"Ball0InHole"`` .. ``"Ball5InHole"``, C# ints boxed in the Hashtable, so a strategy sees
 "0" / "1". :meth:`Match1V1Moving.public_info` gives them as a (6,) int32 array.
@@ -153,9 +154,10 @@ class Match1V1Moving(Mission):
         all_in = score == NUM_BALLS
         state = message_box(state, (state.remaining_cycles == 0) | all_in)
         rem = where(all_in, 0, state.remaining_cycles).astype(I32)
-        over = rem <= 0
-        state = state.replace(remaining_cycles=rem, done=state.done | over)
-        return straighten_tails(state, over & state.pause_needed)
+        # Time-up leaves IsRunning set: the engine plays the server's one cycle at RemainingCycles -1. A full
+        # score would loop for ever in the original (the clock reset to 0 every cycle): we end the match there.
+        state = state.replace(remaining_cycles=rem, done=state.done | all_in)
+        return straighten_tails(state, all_in)
 
     # ---------------------------------------------------------------------------------- what others read
     def mission_variables(self, state: MatchState) -> dict[str, str]:
@@ -170,9 +172,10 @@ class Match1V1Moving(Mission):
         return jnp.asarray([int(variables[f"Ball{k}InHole"]) for k in range(NUM_BALLS)], I32)
 
     def measure(self, state: MatchState) -> jax.Array:
-        """(1,) float32 balls in holes + the fraction of the match left when the last one went in."""
+        """(1,) float32 balls in holes + the fraction of the match left when the last one went in (0 for a ball
+        in the cycle after time-up, at RemainingCycles -1)."""
         n = jnp.sum(state.rules.in_hole).astype(F32)
-        frac = state.rules.last_remaining.astype(F32) / F32(self.total_cycles + 1)
+        frac = jnp.maximum(state.rules.last_remaining, 0).astype(F32) / F32(self.total_cycles + 1)
         return (n + where(n > 0, frac, F32(0)))[None]
 
     def progress(self, state: MatchState) -> jax.Array:

@@ -24,9 +24,9 @@ the key ``set_decisions`` is given (a key of its own per cycle, :func:`urwpg_jax
 run replays exactly from its ``TargetTactic`` codes. The other fish are clamped to 0..15 as usual.
 
 Rules (``ProcessControlRules`` = ``GameOverHandler``): at ``RemainingCycles <= 0`` the "Time Over!" message box.
-The original never sets ``IsRunning`` false (its server stops once the clock is below 0); we end the match
-(``done``) when the clock reaches 0, with the tails straightened as the original's ``Draw`` does under the
-message box (recorded in mission_synchro_600). ``Para.Score`` is -1 (not shown). No HtMissionVariables.
+The original never sets ``IsRunning`` false: its server's loop plays one more cycle, at RemainingCycles -1,
+and stops (the engine does the same, as in 带球接力). The box's ``IsPauseNeeded`` makes ``Draw`` straighten
+the tails (recorded in mission_synchro_600, at RemainingCycles 0). ``Para.Score`` is -1 (not shown). No HtMissionVariables.
 
 Exceptions: none of the original's step throws in this mission (no ``can_abort``; no exception in the
 recorded runs).
@@ -52,7 +52,6 @@ from ..ops import where
 from ..params import FIELD_4500_NO_GOALS, FieldGeometry
 from ..rules.common import message_box
 from ..state import F32, I32, FishState
-from .ball_moving import straighten_tails
 from .base import Mission
 
 COUNT_START = 400  # Mission.count's initial value (a static field of Common/Mission.cs)
@@ -163,10 +162,9 @@ class MatchSynchronisedSwimming(Mission):
         ct = state.contacts
         clean = (state.fish.v >= F32(SWIM_MMPS)) & ~ct.fish_fish & ~ct.fish_pool
         r = r.replace(count=c, clean_swim=r.clean_swim + jnp.sum(clean[1:]).astype(I32), cycles=r.cycles + 1)
-        over = state.remaining_cycles <= 0
-        state = message_box(state.replace(rules=r), over)
-        state = state.replace(done=state.done | over)
-        return straighten_tails(state, over)
+        # The box leaves IsRunning set: the engine plays the server's one cycle at RemainingCycles -1, and the
+        # box's IsPauseNeeded straightens the tails in Draw.
+        return message_box(state.replace(rules=r), state.remaining_cycles <= 0)
 
     def measure(self, state: MatchState) -> jax.Array:
         """(1,) float32 the clean-swimming fraction of fish 1-9 (0 before the first cycle)."""
