@@ -176,10 +176,11 @@ def test_rescue__conformance(mission):
 
 def test_match__plays_from_a_given_placement(mission):
     """reference.Match(mission, [rescuer, rescuer], initial=...) starts from the placement; ball 0 lies in the
-    zone, so slot 0 (the rescuers) scores 1 in the first cycle."""
+    zone, so slot 0 (the rescuers) scores 1 in the first cycle. (The module's mission: its compiled cycle is the
+    replays' one, no compile of its own.)"""
     fish = [[1300.0, 600.0, 3.0], [1200.0, -650.0, 3.1], [-1350.0, 0.0, 0.0], [-2115.0, 1591.0, 0.0]]
     balls = [[2000.0, 0.0], [-1350.0, -1050.0]]
-    result, _ = placed_match(mission.replace(collide=no_collisions), ["rescuer", "rescuer"], fish, balls)
+    result, _ = placed_match(mission, ["rescuer", "rescuer"], fish, balls)
     assert result.cycles == 3 and result.scores == (1, 0)
 
 

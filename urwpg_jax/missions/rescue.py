@@ -135,28 +135,35 @@ class Rescue(Mission):
         pos, bpos = fish.pos, balls.pos
         gpos, gth = c.polygon_pos, c.polygon_theta
         f_ball, b_fish = c.fish_ball, c.ball_fish
-        r: RescueRules = state.rules
-        scores, pause = state.scores, state.pause_needed
         rb = int(params.ball_radius)
-        for j in range(self.num_balls):
-            for i in range(f):
-                k = team * f + i
-                p, b, hit, gp, gt = detect_fish_ball(params, pos[k], fish.theta[k], c.polygon_tail[k], bpos[j],
-                                                    gpos[k], gth[k], rb)
-                pos, bpos = pos.at[k].set(p), bpos.at[j].set(b)
-                gpos, gth = gpos.at[k].set(gp), gth.at[k].set(gt)
-                f_ball, b_fish = f_ball.at[k].set(f_ball[k] | hit.hit), b_fish.at[j].set(b_fish[j] | hit.hit)
-                first = hit.hit & ~r.touched[team]
-                r = r.replace(touched=r.touched.at[team].set(r.touched[team] | hit.hit),
-                              times=r.times.at[team, 0].set(jnp.where(first, t_ms, r.times[team, 0])))
-                pause = pause | first
-            home = box_contains(bpos[j], *ZONE[:2], *ZONE[2:]) & (r.rescued[team, j] == 0)
+
+        def body(n: jax.Array, carry: tuple) -> tuple:
+            """Rescuer i against ball j (n = j F + i, the original's nested loops), then, after the last
+            rescuer, ball j's rescue test. A loop, not unrolled: one copy of the detection to compile."""
+            pos, bpos, gpos, gth, f_ball, b_fish, r, scores, pause = carry
+            j, i = n // f, n % f
+            k = team * f + i
+            p, b, hit, gp, gt = detect_fish_ball(params, pos[k], fish.theta[k], c.polygon_tail[k], bpos[j],
+                                                gpos[k], gth[k], rb)
+            pos, bpos = pos.at[k].set(p), bpos.at[j].set(b)
+            gpos, gth = gpos.at[k].set(gp), gth.at[k].set(gt)
+            f_ball, b_fish = f_ball.at[k].set(f_ball[k] | hit.hit), b_fish.at[j].set(b_fish[j] | hit.hit)
+            first = hit.hit & ~r.touched[team]
+            r = r.replace(touched=r.touched.at[team].set(r.touched[team] | hit.hit),
+                          times=r.times.at[team, 0].set(jnp.where(first, t_ms, r.times[team, 0])))
+            pause = pause | first
+            home = ((i == f - 1) & box_contains(bpos[j], *ZONE[:2], *ZONE[2:])
+                    & (r.rescued[team, j] == 0))
             new_score = scores[team] + 1
             scores = scores.at[team].set(jnp.where(home, new_score, scores[team]))
             slot = jnp.clip(new_score, 0, 2)  # ltime[Score]: at most 2 rescues per half
             r = r.replace(rescued=r.rescued.at[team, j].set(jnp.where(home, 1, r.rescued[team, j])),
                           times=r.times.at[team, slot].set(jnp.where(home, t_ms, r.times[team, slot])))
-            pause = pause | home
+            return pos, bpos, gpos, gth, f_ball, b_fish, r, scores, pause | home
+
+        carry = (pos, bpos, gpos, gth, f_ball, b_fish, state.rules, state.scores, state.pause_needed)
+        pos, bpos, gpos, gth, f_ball, b_fish, r, scores, pause = jax.lax.fori_loop(
+            0, self.num_balls * f, body, carry)
         c = c.replace(polygon_pos=gpos, polygon_theta=gth, fish_ball=f_ball, ball_fish=b_fish)
         state = state.replace(fish=fish.replace(pos=pos), balls=balls.replace(pos=bpos), contacts=c, rules=r,
                               scores=scores.astype(I32), pause_needed=pause)
