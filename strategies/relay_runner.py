@@ -44,10 +44,12 @@ GAINS = gains_table(PUSH_GAINS, {
     "wait_vcode": (6.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
     "slow_deg": (50.0, 15.0, 120.0),  # carry: heading error above which the pushing fish turns at V1
     "turn_scale": (0.6, 0.3, 3.0),  # carry: scales steer_codes' turn thresholds
-    "corner_x_mm": (330.0, 270.0, 360.0),  # a ball with 200 < |x| < this (beside the centre block) is kicked:
-    "kick_x_mm": (140.0, 0.0, 200.0),  # ... pushed towards (sx this, sz kick_z_mm) inside the corner
-    "kick_z_mm": (430.0, 380.0, 520.0),
+    "corner_x_mm": (600.0, 270.0, 650.0),  # a ball with 200 < |x| < this (beside the centre block) is kicked:
+    "kick_deg": (15.0, 5.0, 60.0),  # ... pushed this far off the z axis, away from the block, at the block,
+    "kick_far_deg": (60.0, 20.0, 89.0),  # ... this far at |x| = corner_x_mm (linear in between)
+    "kick_split_z_mm": (200.0, -300.0, 300.0),  # ... towards the upper wall above this z, else the lower one
     "kick_behind_mm": (200.0, 100.0, 350.0),  # ... approach point of the kick
+    "kick_clear_mm": (235.0, 215.0, 300.0),  # ... but at least this far from the block's centre line (|x|)
     "kick_vcode": (14.0, 6.0, 14.0),
 })
 RelayGains = make_gains_class("RelayGains", GAINS)
@@ -64,17 +66,27 @@ def init_state(fish_per_team: int) -> tuple[jax.Array, jax.Array]:
     return jnp.zeros((), I32), jnp.zeros((), I32)
 
 
-def kick_codes(g: Any, fish: Any, ball: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """(vcode, tcode) kicking a ball out of its corner between the centre block and a channel wall: the
-    harness's wedge kick (HStrike at ``kick_vcode``, approach ``kick_behind_mm``) at the point
-    (sx ``kick_x_mm``, sz ``kick_z_mm``) inside the corner (sx, sz the signs of the ball's x and z). Pushed
-    into the corner, the ball is squeezed out along the wall by the collision pass, away from the block."""
+def kick_codes(g: Any, fish: Any, ball: jax.Array, up: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(vcode, tcode) getting a ball beside the centre block out into the open: the harness's wedge kick
+    (HStrike at ``kick_vcode``, approach ``kick_behind_mm``) at the point 300 mm from the ball in the direction
+    ``kick_deg`` off the z axis, away from the block (sx, the sign of the ball's x) and towards the channel wall
+    beside it (sz -1 above ``kick_split_z_mm``, else +1; the split mirrored to -z when the trip uses the lower
+    channel, ``up`` false). The fish comes along the block's face, nose into the
+    ball's block-side flank: a ball against the wall slides along its face away from the block (a bounce only
+    keeps the tangential speed), a ball off the wall goes out diagonally, and none is pushed into the block
+    (whose bounces send it down its face, spec 5.6)."""
     sx = jnp.where(ball[0] >= 0, F32(1), F32(-1))
-    # in a corner: into it; on the block face between the corners: down the face (ball bounces go to +z)
-    sz = jnp.where((ball[1] >= 0) | (ball[1] > F32(-280)), F32(1), F32(-1))
-    aim = jnp.stack([sx * g.kick_x_mm, sz * g.kick_z_mm])
+    sz = jnp.where(jnp.where(up, ball[1] < g.kick_split_z_mm, ball[1] < -g.kick_split_z_mm), F32(-1), F32(1))
+    # steep at the block (the fish has only the face's width beside the ball), flatter further out, where
+    # the fish fits beside the ball and a steep push only pins it nose-first on the wall
+    t = jnp.clip((jnp.abs(ball[0]) - F32(258)) / (g.corner_x_mm - F32(258)), F32(0), F32(1))
+    a = (g.kick_deg + t * (g.kick_far_deg - g.kick_deg)) * F32(np.pi / 180)
+    aim = ball + F32(300) * jnp.stack([sx * pm.sin(a), sz * pm.cos(a)])
     dest, push, near = pushing.push_target(fish.pos[None], ball[None], aim[None], g.kick_behind_mm,
                                            jnp.asarray(60.0, F32), jnp.asarray(0.45, F32))
+    # the approach point behind the ball lies in the block for a ball on its face: the fish goes to the face
+    # instead (its centre kick_clear_mm off it), below (above) the ball, and comes up (down) along it
+    dest = dest.at[0, 0].set(jnp.where(push[0], dest[0, 0], sx * jnp.maximum(sx * dest[0, 0], g.kick_clear_mm)))
     along = (fish.pos - ball) @ pushing.unit(aim - ball)
     v = jnp.where(push[0], jnp.where(along < F32(-250), g.kick_vcode, jnp.minimum(g.kick_vcode, F32(10))),
                   jnp.where(near[0], jnp.minimum(g.kick_vcode, F32(6)), g.kick_vcode))
@@ -124,7 +136,7 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     for j in range(2):
         fish = fish_of(obs.own, j)
         sv, st = carry_codes(g, fish, ball, wp)
-        uv, ut = kick_codes(g, fish, ball)
+        uv, ut = kick_codes(g, fish, ball, parity == 0)
         sv, st = jnp.where(corner, uv, sv), jnp.where(corner, ut, st)
         wait = jnp.asarray(WAIT, F32)[jnp.minimum(trips, 1), j]
         wv, wt = goto(g, fish, wait, g.wait_vcode)
