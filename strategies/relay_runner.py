@@ -120,7 +120,11 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     ball = obs.ball_pos[0]
     k = route.shape[0]
     cur = route[jnp.clip(idx, 0, k - 1)]
-    idx = jnp.where((length(cur - ball) < g.reach_mm) & (idx < k - 1), idx + 1, idx)
+    # along a channel (waypoints 2, 3) a ball past its waypoint's x counts as there: one that passed it more
+    # than reach_mm off it would otherwise be pushed back, the fish circling it in the narrow channel
+    sdir = jnp.where(parity == 0, F32(1), F32(-1))
+    passed = (idx >= 2) & (idx <= 3) & (sdir * ball[0] > sdir * cur[0])
+    idx = jnp.where(((length(cur - ball) < g.reach_mm) | passed) & (idx < k - 1), idx + 1, idx)
     wp = route[jnp.clip(idx, 0, k - 1)]
     # along a channel, a ball on the channel wall's outer face (|z| < 700) is pushed level, at its own depth:
     # every wall bounce sends a ball towards +z, so it stays on the face, and an aim off the face would put
