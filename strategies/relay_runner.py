@@ -6,9 +6,19 @@ the far end and into the far zone) and the active fish pushes it at the current 
 the push of 水中搬运's hole_pusher); the route index (policy state) moves on when the ball is within
 ``reach_mm`` of its waypoint and restarts with each trip (``FinishedSingleTripCount`` from ``obs.info``).
 Each fish keeps out of the other's channel (the rules' foul 1), and the ball goes through the channel its
-trip allows (foul 2). A ball beside the centre block (where it starts, and the foul spots) is first kicked
-into the block's corner (:func:`kick_codes`, the recording harness's wedge kick), which squeezes it out along
-the wall. The idle fish waits off the routes (``WAIT``). Gains: :data:`GAINS`.
+trip allows (foul 2). Along a channel a ball past its waypoint's x counts as there (no pushing it back). A ball
+beside the centre block (where it starts, and the foul spots) is first kicked out (:func:`kick_codes`, the
+recording harness's wedge kick): the fish comes along the block's face, nose into the ball's block-side flank,
+steep at the block and flatter further out, so the ball slides out along the channel wall's face (a ball pushed
+into the corner, as before, jammed there or ran down the block's face into the far corner). The idle fish waits
+off the routes (``WAIT``). Gains: :data:`GAINS`.
+
+Measured (10-minute matches, pose and observation noise on, keys ``jax.random.split(jax.random.key(0), 16)``,
+2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 346-549 s, median 403 s; the ball is out of the
+start pocket at about 90-145 s, in the upper channel at 180-310 s), no second trip, no foul. Before the kick
+along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes now: the upper channel (the fish swings
+nose-first against the pool wall behind the ball, 60-250 s) and the far end, down and into the zone
+(60-190 s); trip 2 then loses 60-100 s getting the ball out of the right pocket.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """relay_runner (带球接力's parametric baseline) in whole matches with noise on.
 
 Measured (strategies/relay_runner.py, 10-minute matches, pose and observation noise on, keys
-``jax.random.split(jax.random.key(0), 16)``, 2-core CPU): 5 of 16 matches finish trip 1 (in 342-573 s), none a
-second trip in the time left, 1 foul in all. The thresholds below leave margin under that; they check that the
-baseline scores from kick-off with noise, not that it finishes the relay (it does not yet).
+``jax.random.split(jax.random.key(0), 16)``, 2-core Intel Xeon VM): 14 of 16 matches finish trip 1 (in 346-549 s;
+5 of 16 before the start-corner kick went along the block's face), none a second trip in the time left, no
+foul. The thresholds below leave margin under that; they check that the baseline gets the ball out of its
+start corner and scores from kick-off in most noisy matches, not that it finishes the relay (it does not yet).
 """
 
 from __future__ import annotations
@@ -21,13 +22,14 @@ SEEDS = 16
 
 @pytest.mark.slow
 def test_relay_runner_finishes_trip_one_with_noise():
-    """From kick-off (the ball in the corner between the centre block and the upper channel wall), at least 2
-    of 16 noisy 10-minute matches finish trip 1 (measured 5), with at most 3 fouls in all (measured 1)."""
+    """From kick-off (the ball in the corner between the centre block and the upper channel wall), at least 10
+    of 16 noisy 10-minute matches finish trip 1 (measured 14; 5 with the former corner kick), with at most 3
+    fouls in all (measured 0)."""
     m = urwpg_jax.make("relay", noise=True, total_seconds=600)
     keys = jax.random.split(jax.random.key(0), SEEDS)
     res = rollout(m, (strategies.get("relay_runner", mission=m),), keys=keys)
     trips = np.asarray(res.final.rules.trips)
     fouls = np.asarray(res.final.rules.fouls)
-    assert int((trips >= 1).sum()) >= 2, trips.tolist()
+    assert int((trips >= 1).sum()) >= 10, trips.tolist()
     assert int(fouls.sum()) <= 3, fouls.tolist()
     np.testing.assert_array_equal(np.asarray(res.scores[:, 0]), trips)  # a trip is a point
