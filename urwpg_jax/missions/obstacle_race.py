@@ -111,11 +111,13 @@ class ObstacleRace(Mission):
         r = state.rules
         fish, balls, con = state.fish, state.balls, state.contacts
 
-        def touched(k: int) -> tuple[jax.Array, Any]:
+        def touched(k: jax.Array) -> tuple[jax.Array, Any]:
             """The rule's own DetectCollisionBetweenFishAndBall(fish 0, ball k), with its side effects."""
+            radii = self.ball_radii
+            radius = radii[0] if len(set(radii)) == 1 else jnp.asarray(radii, I32)[k]
             pos, bpos, res, gp, gt = collisions.detect_fish_ball(p, fish.pos[0], fish.theta[0], fish.tail[0],
                                                                  balls.pos[k], con.polygon_pos[0],
-                                                                 con.polygon_theta[0], self.ball_radii[k])
+                                                                 con.polygon_theta[0], radius)
             c2 = con.replace(fish_ball=con.fish_ball.at[0].set(con.fish_ball[0] | res.hit),
                              ball_fish=con.ball_fish.at[k].set(con.ball_fish[k] | res.hit),
                              ball_obstacle=con.ball_obstacle.at[k].set(con.ball_obstacle[k] & ~res.hit),
@@ -130,14 +132,15 @@ class ObstacleRace(Mission):
             dz = balls.pos[k, 1] - F32(TARGETS[k][1])
             return dx * dx + dz * dz <= F32(TARGET_R2)  # float32 sum, compared as double with 484.0
 
-        hit0, s0 = touched(0)
-        hit1, s1 = touched(1)
         stage = jnp.where(r.touch[0] == 0, 0, jnp.where((r.touch[0] == 1) & (r.goal[0] == 0), 1,
                           jnp.where((r.goal[0] == 1) & (r.touch[1] == 0), 2,
                                     jnp.where((r.touch[1] == 1) & (r.goal[1] == 0), 3, 4))))
-        s = select(stage == 0, s0, select(stage == 2, s1, state))
-        reached = jnp.where(stage == 0, hit0, jnp.where(stage == 1, at_target(0),
-                            jnp.where(stage == 2, hit1, jnp.where(stage == 3, at_target(1), False))))
+        # Only the stage's own touch test runs (stage 0: ball 0, stage 2: ball 1): one detection to compile
+        # and run instead of both.
+        hit, s_hit = touched(jnp.where(stage == 2, 1, 0))
+        s = select((stage == 0) | (stage == 2), s_hit, state)
+        reached = jnp.where(stage == 0, hit, jnp.where(stage == 1, at_target(0),
+                            jnp.where(stage == 2, hit, jnp.where(stage == 3, at_target(1), False))))
         touch = r.touch.at[0].set(jnp.where(reached & (stage == 0), 1, r.touch[0]))
         touch = touch.at[1].set(jnp.where(reached & (stage == 2), 1, touch[1]))
         goal = r.goal.at[0].set(jnp.where(reached & (stage == 1), 1, r.goal[0]))
