@@ -38,6 +38,8 @@ NAME = "rescuer"
 MISSIONS = ("rescue",)
 GATES_X = (-550.0, 0.0, 550.0)
 ZONE = (1850.0, 2250.0, -500.0, 500.0)
+MID_END_MM = 608.0  # a ball centre passing the x = 0 wall's end: its half-length 550 + radius 58
+FACE_MM = 108.0  # a ball centre touching a wall face lies this far from the wall's x (half-width 50 + 58)
 
 _GAINS: dict[str, tuple[float, float, float]] = {
     "behind_mm": (120.0, 80.0, 400.0),  # approach point this far behind the ball on its route
@@ -49,6 +51,11 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
     "gate_pre_mm": (200.0, 100.0, 500.0),  # a ball off its gate's line is first pushed to this far before it
     "gate_tol_mm": (200.0, 30.0, 300.0),  # ... until its z is within this of the gate's line
+    "pin_gap_mm": (40.0, 0.0, 150.0),  # a ball this close to the face of the wall behind it is pinned ...
+    "pin_out_mm": (100.0, 0.0, 300.0),  # ... and slid along it to this far off the face ...
+    "pin_past_mm": (100.0, 0.0, 300.0),  # ... this far past the wall's open end (x = 0: |z| 550, -+550: 400)
+    "line_clear_mm": (300.0, 0.0, 342.0),  # straight through a -+550 gate if its line's |z| at the wall <
+    "mid_margin_mm": (50.0, 0.0, 400.0),  # ... through the x = 0 gate if that |z| is this far past its end
     "fish_gate_mm": (150.0, 50.0, 400.0),  # a fish changing bays aims this far past the gate
     "low_gate_z_mm": (150.0, 0.0, 300.0),  # |z| of the route through the x = -+550 gates
     "mid_gate_z_mm": (950.0, 700.0, 1300.0),  # |z| of the route through the x = 0 gate
@@ -91,6 +98,40 @@ def in_zone(ball: jax.Array) -> jax.Array:
     return (ball[:, 0] >= F32(x0)) & (ball[:, 0] <= F32(x1)) & (ball[:, 1] >= F32(z0)) & (ball[:, 1] <= F32(z1))
 
 
+def ball_goal(g: RescueGains, ball: jax.Array, side: jax.Array) -> jax.Array:
+    """(F, 2) [mm] where each fish pushes its ball next; ball (F, 2) [mm], side (F,) +-1 (the ball's side)."""
+    bb = bay(ball[:, 0])
+    # the ball's next point: past the gate of its bay, or into the zone (while its z is gate_tol_mm or more
+    # off the gate's line, first to gate_pre_mm before the gate: the straight way clips a wall end ...)
+    past = gate_point(g, bb, side, g.gate_lead_mm)
+    pre = gate_point(g, bb, side, -g.gate_pre_mm)
+    lined = jnp.abs(ball[:, 1] - past[:, 1]) < g.gate_tol_mm
+    # ... unless the straight line from the ball through the gate's point clears the wall end where the
+    # ball reaches the wall (-+550: |z| < 400 - 58, x = 0: |z| > 550 + 58): then on that line, gate_lead_mm
+    # past the gate's point (no turn at the approach point)
+    aim = gate_point(g, bb, side, F32(0))
+    dx = aim[:, 0] - ball[:, 0]
+    far = dx > F32(FACE_MM)
+    z_wall = aim[:, 1] + (ball[:, 1] - aim[:, 1]) * F32(FACE_MM) / jnp.where(far, dx, F32(1))
+    clear = jnp.where(bb == 1, side * z_wall > F32(MID_END_MM) + g.mid_margin_mm,
+                      jnp.abs(z_wall) < g.line_clear_mm)
+    straight = far & clear
+    through = aim + pushing.unit(aim - ball) * g.gate_lead_mm
+    ball_dest = jnp.where((bb == 3)[:, None],
+                          jnp.stack([jnp.broadcast_to(g.zone_x_mm, side.shape), side * g.zone_z_mm], -1),
+                          jnp.where(lined[:, None], past, jnp.where(straight[:, None], through, pre)))
+    # a ball against the face of the wall behind it (on the bay's -x side) leaves no room behind it for a
+    # fish pushing it on (balls stuck there for the rest of the half): slide it along the face, a little
+    # outwards, towards the wall's open end
+    face = jnp.asarray(GATES_X, F32)[jnp.clip(bb - 1, 0, 2)] + F32(FACE_MM)
+    zs = jnp.where(ball[:, 1] >= 0, F32(1), F32(-1))
+    span = jnp.where(bb == 2, jnp.abs(ball[:, 1]) < F32(550), jnp.abs(ball[:, 1]) > F32(400))
+    pinned = (bb >= 1) & span & (ball[:, 0] - face < g.pin_gap_mm)
+    slide = jnp.stack([face + g.pin_out_mm,
+                       zs * jnp.where(bb == 2, F32(550) + g.pin_past_mm, F32(400) - g.pin_past_mm)], -1)
+    return jnp.where(pinned[:, None], slide, ball_dest)
+
+
 def make_policy(mission: Any = None) -> Policy:
     """The rescuer (the mission only picks the policy: 急速救援's layout is fixed)."""
     return _make()
@@ -105,14 +146,7 @@ def _make() -> Policy:
         ball = obs.ball_pos[:f]  # fish j fetches ball j
         side = jnp.where(jnp.arange(f) == 0, F32(1), F32(-1))
         bf, bb = bay(pos[:, 0]), bay(ball[:, 0])
-        # the ball's next point: past the gate of its bay, or into the zone
-        # (first, while off a -+550 gate's line, to gate_pre_mm before it: the straight way clips a wall end)
-        past = gate_point(g, bb, side, g.gate_lead_mm)
-        pre = gate_point(g, bb, side, -g.gate_pre_mm)
-        lined = (jnp.abs(ball[:, 1] - past[:, 1]) < g.gate_tol_mm) | (bb == 1)  # x = 0's gate is wide open
-        ball_dest = jnp.where((bb == 3)[:, None],
-                              jnp.stack([jnp.broadcast_to(g.zone_x_mm, (f,)), side * g.zone_z_mm], -1),
-                              jnp.where(lined[:, None], past, pre))
+        ball_dest = ball_goal(g, ball, side)
         dest, _, pushing_now, near = pushing.push_codes(g, pos, theta, obs.own.head, ball, ball_dest)
         # a fish in another bay swims through the gates towards its ball first
         to_ball = jnp.where((bf < bb)[:, None], gate_point(g, bf, side, g.fish_gate_mm),

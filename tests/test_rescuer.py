@@ -13,6 +13,7 @@ ends beside the -+550 gates. The thresholds below leave margin under what it doe
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -49,3 +50,44 @@ def test_rescuer_rescues_with_noise():
     assert int(rescued.sum()) >= 4, times.tolist()
     assert (times[:, :, 1] <= 300_000).all() and (times[:, :, 0][rescued] < times[:, :, 1][rescued]).all(), \
         times.tolist()
+
+
+def _goal(ball: tuple[float, float], side: float = 1.0, **gains: float) -> np.ndarray:
+    from strategies import rescuer
+
+    g = rescuer.RescueGains.from_values(gains)
+    return np.asarray(rescuer.ball_goal(g, jnp.asarray([ball], jnp.float32), jnp.asarray([side], jnp.float32)))[0]
+
+
+def test_ball_goal__straight_through_a_gate_when_the_line_clears_the_wall_end():
+    """From its start (-1350, 1050) ball 0's line through the gate point (-550, 150) meets x = -658 at
+    |z| 271.5 < line_clear_mm 300: it is pushed on that line to 200 mm past the gate point; the mirrored ball 1
+    mirrored; with line_clear_mm 0 it goes to the approach point (-750, 150) first, as before."""
+    d = np.asarray([800.0, -900.0]) / np.hypot(800.0, 900.0)
+    np.testing.assert_allclose(_goal((-1350, 1050)), np.asarray([-550.0, 150.0]) + 200 * d, atol=1e-3)
+    np.testing.assert_allclose(_goal((-1350, -1050), -1.0), (np.asarray([-550.0, -150.0])
+                                                              + 200 * d * [1, -1]), atol=1e-3)
+    np.testing.assert_allclose(_goal((-1350, 1050), line_clear_mm=0.0), [-750.0, 150.0])
+
+
+def test_ball_goal__approach_point_when_the_line_clips_the_wall_end():
+    """A ball close before a -+550 gate and far off its line (|z| 978 at the wall) goes to the approach point;
+    one within gate_tol_mm of the line goes past the gate on it; in the middle bay a ball at (-350, 150) passes
+    x = -108 at z 703 > 608 + 50: straight through (0, 950); at (-250, 150) (z 561 there) first to (-200, 950)."""
+    np.testing.assert_allclose(_goal((-700, 1300)), [-750.0, 150.0])
+    np.testing.assert_allclose(_goal((-900, 250)), [-350.0, 150.0])
+    d = np.asarray([350.0, 800.0]) / np.hypot(350.0, 800.0)
+    np.testing.assert_allclose(_goal((-350, 150)), np.asarray([0.0, 950.0]) + 200 * d, atol=1e-3)
+    np.testing.assert_allclose(_goal((-250, 150)), [-200.0, 950.0])
+    np.testing.assert_allclose(_goal((-100, 1000)), [200.0, 950.0])  # lined: past the gate
+
+
+def test_ball_goal__a_ball_pinned_to_the_wall_behind_it_slides_along_the_face():
+    """A ball within pin_gap_mm (40) of the face of the wall behind it (x = 0's right face at 108 for its
+    centre) is slid to 100 mm off the face, 100 mm past the open end (|z| 550 + 100) on its side of z; at the
+    -+550 walls (|z| > 400) towards the gate (|z| 400 - 100); farther off the face it goes on normally."""
+    np.testing.assert_allclose(_goal((130, 300)), [208.0, 650.0])
+    np.testing.assert_allclose(_goal((130, -20)), [208.0, -650.0])
+    np.testing.assert_allclose(_goal((-440, -665), -1.0), [-342.0, -300.0])
+    np.testing.assert_allclose(_goal((690, 900)), [758.0, 300.0])
+    assert _goal((200, 300))[0] > 500  # 92 mm off the face: towards the gate at x = 550

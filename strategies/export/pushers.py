@@ -148,7 +148,9 @@ def _body(name: str, params: Any, mission: Any) -> tuple[dict[str, np.float32], 
 
         x0, x1, z0, z1 = (float_literal(np.float32(v)) for v in R.ZONE)
         body = fill(template("rescuer.cs.in"), GATESX=float_array(np.asarray(R.GATES_X, np.float32)),
-                    ZONE_X0=x0, ZONE_X1=x1, ZONE_Z0=z0, ZONE_Z1=z1, TEAM=team)
+                    ZONE_X0=x0, ZONE_X1=x1, ZONE_Z0=z0, ZONE_Z1=z1,
+                    FACE_MM=float_literal(np.float32(R.FACE_MM)),
+                    MID_END_MM=float_literal(np.float32(R.MID_END_MM)), TEAM=team)
         return (_gains(params, R.RescueGains), body,
                 "The parametric rescuer of urwpg-jax (strategies/rescuer.py) for 急速救援: on the left half "
                 "fish j pushes ball j through the wall gates into the zone; on the right half the team holds "
