@@ -7,15 +7,23 @@ x = 0 (|z| > 550). A ball is pushed (:func:`strategies.pushing.push_codes`, the 
 水中搬运, steered by :func:`strategies.striker.steer_codes`) to the gate of its bay towards the zone,
 ``gate_lead_mm`` past it, on its own side s_j (+ for ball 0, - for ball 1): (-550 + lead, s_j
 ``low_gate_z_mm``), (lead, s_j ``mid_gate_z_mm``), (550 + lead, s_j ``low_gate_z_mm``), then into the zone
-at (``zone_x_mm``, s_j ``zone_z_mm``). At the -+550 gates (|z| < 400) a ball whose z is ``gate_tol_mm`` or
-more off that line is first pushed to ``gate_pre_mm`` before the gate on it: the straight way from the ball's
-start (or from the x = 0 gate) past the gate clips the wall end, where balls stuck (the x = 0 gate, |z| > 550,
-is wide open and needs no such point). A fish in another bay than its ball swims through the gates first (to
-``fish_gate_mm`` past each one). A ball already in the zone is left alone (its fish waits at (1300, s_j
-300)). Fish poses come from the hulls (exact). The gains (:class:`RescueGains`, :func:`bounds`) are the
-``urwpg tune`` search space; the defaults are hand-set. With noise on, in 10-minute matches (16 seeds) it
-rescues a ball in 7 of 32 halves (both in 1), 250-299 s into the half (:mod:`tests.test_rescuer`): a ball
-needs most of a 5-minute half to cross the three gates.
+at (``zone_x_mm``, s_j ``zone_z_mm``) (:func:`ball_goal`). A ball whose z is ``gate_tol_mm`` or more off
+its gate's line goes straight at the gate's point ((-+550, s_j ``low_gate_z_mm``) or (0, s_j
+``mid_gate_z_mm``)), on to ``gate_lead_mm`` past it, while that line clears the wall end where the ball
+reaches the wall (|z| < ``line_clear_mm`` at the -+550 walls, |z| > 608 + ``mid_margin_mm`` at x = 0): no turn
+and re-approach on the way; otherwise it is first pushed to ``gate_pre_mm`` before the gate on its line (the
+straight way clips the wall end, where balls stuck). A ball within ``pin_gap_mm`` of the face of the wall
+behind it (the bay's -x wall) leaves no room for a fish behind it: it is slid along the face, out to
+``pin_out_mm`` off it, towards the wall's open end (``pin_past_mm`` past it); such balls stayed there for the
+rest of the half. A fish in another bay than its ball swims through the gates first (to ``fish_gate_mm`` past
+each one). A ball already in the zone is left alone (its fish waits at (1300, s_j 300)). Fish poses come from
+the hulls (exact). The gains (:class:`RescueGains`, :func:`bounds`) are the ``urwpg tune`` search space; the
+defaults are hand-set, the push gear measured (``push_vcode`` 12 -> 8: the noisy pushes lost the ball less).
+Measured with noise on, in 10-minute matches (16 seeds, self-play, 2-core Intel Xeon VM, shared;
+:mod:`tests.test_rescuer`): it rescues a ball in 27 of the 32 halves, both balls in 5 (32 balls in all), the
+first 186-298 s into the half (10 before 250 s); before the straight lines, the pinned-ball slide and the
+slower push it rescued in 7 halves (both in 1, 8 balls), 250-299 s in. Crossing the three gates still takes
+most of a 5-minute half.
 """
 
 from __future__ import annotations
@@ -45,7 +53,7 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "behind_mm": (120.0, 80.0, 400.0),  # approach point this far behind the ball on its route
     "lead_mm": (40.0, 0.0, 300.0),  # a push steers at the point this far beyond the ball
     "cone": (0.8, 0.1, 1.5),  # push while the lateral offset < cone x distance behind + cone_mm
-    "push_vcode": (12.0, 3.0, 14.0),
+    "push_vcode": (8.0, 3.0, 14.0),  # slow: at 12 the noisy pushes lost the ball (12 -> 8: 5 -> 17 balls)
     "approach_vcode": (10.0, 3.0, 14.0),
     "near_vcode": (6.0, 1.0, 14.0),  # approach VCode within 200 mm of the approach point
     "gate_lead_mm": (200.0, 50.0, 500.0),  # the ball is pushed this far past each gate
