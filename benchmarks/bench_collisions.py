@@ -178,8 +178,7 @@ def main() -> None:
     ap.add_argument("--ref", action="store_true", help="also time the vmapped reference at B=32 (slow compile)")
     ap.add_argument("--batches", default=None, help="comma-separated batch sizes")
     ap.add_argument("--variants", default=None, help="comma-separated: compact, compact-root (root-circle gates only), "
-                    "compact/4, select, cond (each with round 5's options SKIP_EMPTY, RECT_GAP, BALL_SPLIT on), compact-old "
-                    "(the three off, the default pass), compact-old+skip / +gap / +split (one of them on)")
+                    "compact/4, select, cond")
     ap.add_argument("--kernels", action="store_true", help="also time each stage kernel alone (C=256 columns)")
     ap.add_argument("--scenes", choices=("crowd", "play"), default="crowd",
                     help="synthetic crowded scenes, or states recorded from striker-vs-striker play")
@@ -240,14 +239,10 @@ def main() -> None:
             fish, balls, order = jax.device_put((fish, balls, order), shard)
         for rnd, var, skip in [(r, v, k) for r in range(args.rounds) for v in variants for k in skips]:
             gating, _, div = var.partition("/")
-            gating, *plus = gating.split("+")  # compact-old+skip: the old pass with SKIP_EMPTY only (+gap, +split)
-            old = gating.endswith("-old")  # the pass before round 5's skips (SKIP_EMPTY, RECT_GAP, BALL_SPLIT)
-            gating = gating.removesuffix("-old")
             sub = not gating.endswith("-root")  # "compact-root": gate on the root circles only
             gating = gating.removesuffix("-root")
             cap = CF.default_capacity(b) // int(div) if div else None
             CF.PROFILE_SKIP = skip  # read when the pass is traced: every variant compiles its own
-            CF.SKIP_EMPTY, CF.RECT_GAP, CF.BALL_SPLIT = (not old or f in plus for f in ("skip", "gap", "split"))
             key = (b, var, skip)
             if key in fns:
                 fn, comp = fns[key], 0.0
@@ -266,7 +261,6 @@ def main() -> None:
             if key not in fns:
                 fns[key], comp = fn, c0
             CF.PROFILE_SKIP = frozenset()
-            CF.SKIP_EMPTY = CF.RECT_GAP = CF.BALL_SPLIT = False
             what = "all" if len(skip) > 1 else ",".join(skip) or "-"
             print(f"| {b} | {var} | {what} | {args.devices} | {comp:.1f} | {dt * 1e3:.2f} | {_time.cpu * 1e3:.2f} | "
                   f"{b * nf / dt:,.0f} | "

@@ -462,8 +462,8 @@ def test_resolve_batch_fast__obstacle_missions_clean_physics(name: str) -> None:
 
 
 # --------------------------------------------------------------------------------------------------------
-# The batch-wide skips (collisions_fast.SKIP_EMPTY) and the ball-rectangle distance gate (RECT_GAP), at the
-# edges of their gates (spd-r5, issue 19)
+# The batch-wide skips (a stage, or a group of stages, with no live column in the batch: collisions_fast._gated,
+# _skip_unless), at the edges of their gates (spd-r5, spd-r6; issue 19)
 # --------------------------------------------------------------------------------------------------------
 def _quiet_rainbow(b: int):  # noqa: ANN201
     """B copies of a 抢球博弈 scene where no gate of any stage opens: the 9 balls in a row along the top wall,
@@ -525,18 +525,23 @@ def _edge_scenes():  # noqa: ANN202
     r34 = radii[3] + radii[4]
     add("ball-ball touching", balls={3: (0.0, 0.0), 4: (float(r34), 0.0)})
     add("ball-ball one step apart", balls={3: (0.0, 0.0), 4: (beyond(r34), 0.0)})
-    # ball-rectangle: ball 7 (radius 58) beside the short rectangle at (-1065, 532) (x -1152..-978, z 507..557),
-    # at 1.5 r + 2 = 89 mm from its right edge (the distance gate's edge), one step beyond, and 5 mm into it
-    g = 1.5 * radii[7] + 2
-    add("ball-rect at the gap gate", balls={7: (-978.0 + g, 532.0)})
-    add("ball-rect one step beyond", balls={7: (beyond(-978.0 + g), 532.0)})
+    # ball-rectangle: ball 7 (radius 58) right of the short rectangle at (-1065, 532) (x -1152..-978, z
+    # 507..557), on the last float32 x where its gate (centre distance <= reach + 1.5 r) is open, on the next
+    # one, and 5 mm into the rectangle
+    f = np.float32
+    ob = CF._obstacles_of(mission.obstacles)
+    oc0, reach0 = np.asarray(ob.rect_center)[0], f(np.asarray(ob.rect_reach)[0])
+    ball_rect_gate = lambda bx: bool(CF._length(jnp.float32(bx) - f(oc0[0]), f(532.0) - f(oc0[1]))  # noqa: E731
+                                     <= reach0 + f(1.5) * f(radii[7]))
+    for name, x in zip(("ball-rect at its gate", "ball-rect one step beyond"),
+                       _edge(ball_rect_gate, f(oc0[0]) + reach0 + f(1.5) * f(radii[7]))):
+        add(name, balls={7: (x, 532.0)})
     add("ball-rect overlapping", balls={7: (-978.0 + radii[7] - 5, 532.0)})
     # ball-border: ball 0 (radius 38) at the wall band's edge, left + 11 + r
     add("ball-border at its gate", balls={0: (float(mission.params.field.left + 11 + radii[0]), 200.0)})
     # fish-ball: fish 0 heading +x (root circle centre rx, rz = pz), ball 8 (radius 58) ahead of it on the
     # last float32 x where the root gate (root + r >= distance) is open, and on the next one
     pos = np.array([-600.0, 300.0])
-    f = np.float32
     rx = f(CF._root_center(geom, jnp.float32(pos[0]), jnp.float32(pos[1]), jnp.float32(0), jnp.float32(0.5))[0])
     ball_gate = lambda bx: f(geom.root_radius + radii[8]) >= np.abs(rx - f(bx))  # noqa: E731  (rz == pz)
     for name, x in zip(("fish-ball at the root gate", "fish-ball one step beyond"),
@@ -571,43 +576,60 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     d34 = np.sqrt(np.sum((bpos[:, 3].astype(f) - bpos[:, 4].astype(f)) ** 2, -1, dtype=f), dtype=f)
     assert d34[names.index("ball-ball touching")] == f(radii[3] + radii[4])
     assert d34[names.index("ball-ball one step apart")] > f(radii[3] + radii[4])
-    frame = CF._obstacles_of(mission.obstacles).rect_frame[0]
-    near = np.asarray(CF._rect_near(frame, jnp.int32(radii[7]), jnp.asarray(bpos[:, 7, 0], jnp.float32),
-                                    jnp.asarray(bpos[:, 7, 1], jnp.float32)))
-    assert near[names.index("ball-rect at the gap gate")] and near[names.index("ball-rect overlapping")]
+    ob = CF._obstacles_of(mission.obstacles)
+    oc, reach = np.asarray(ob.rect_center)[0], f(np.asarray(ob.rect_reach)[0])
+    d7 = np.asarray(CF._length(jnp.asarray(bpos[:, 7, 0], jnp.float32) - f(oc[0]),
+                               jnp.asarray(bpos[:, 7, 1], jnp.float32) - f(oc[1])))
+    near = d7 <= reach + f(1.5) * f(radii[7])
+    assert near[names.index("ball-rect at its gate")] and near[names.index("ball-rect overlapping")]
     assert not near[names.index("ball-rect one step beyond")]
+    x_open, x_shut = (f(bpos[names.index(k), 7, 0]) for k in ("ball-rect at its gate", "ball-rect one step beyond"))
+    assert np.nextafter(x_open, x_shut) == x_shut  # neighbouring float32 values
 
 
-@pytest.mark.slow  # ~80 s of compiles on 2 cores; the three options it checks are off by default
+def _edge_collided(names: list[str], name: str, got, scene) -> None:  # noqa: ANN001
+    """The touching balls and the ball 5 mm into the rectangle really collide (a skip one step too eager would
+    lose them)."""
+    if name == "ball-ball touching":
+        assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "the touching balls did not collide"
+    if name == "ball-rect overlapping":
+        assert np.asarray(got[1].v)[0, 7] != np.asarray(scene[1].v)[0, 7], "the ball did not hit the rectangle"
+
+
+def test_skips__gates_at_their_edges_as_where_nothing_is_skipped() -> None:
+    """Each edge scene with quiet columns beside it (so the batch-wide skip of its group and its stage is
+    decided by that one column) against the same scene in the batch of all the edge scenes (where the touching
+    balls, the overlapping ball, fish 0 at its ball and its rectangle open those groups and stages in some
+    column, so they run compacted and the scene's own gate decides): bit for bit, one compile. (The reference
+    itself: the slow test below.)"""
+    mission, names, pos, theta, bpos = _edge_scenes()
+    params = mission.params.replace(pose_noise=False, obs_noise=False)
+    obst, radii = mission.obstacles, mission.ball_radii
+    fn = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, radii, capacity=2))
+    n = len(names)
+    whole = fn(*_scene(pos, theta, bpos))
+    qp, qt, qb = (np.repeat(a, n - 1, 0) for a in _quiet_rainbow(1))
+    for i, name in enumerate(names):
+        scene = _scene(np.concatenate([pos[i:i + 1], qp]), np.concatenate([theta[i:i + 1], qt]),
+                       np.concatenate([bpos[i:i + 1], qb]))
+        got = fn(*scene)
+        assert_same(jax.tree.map(lambda a: a[:1], got), jax.tree.map(lambda a, i=i: a[i:i + 1], whole))
+        _edge_collided(names, name, got, scene)
+
+
+@SLOW
 @pytest.mark.parametrize("physics", ["urwpg"])
-def test_skips_and_rect_gap__gates_at_their_edges_equal_the_reference(physics: str) -> None:
+def test_skips__gates_at_their_edges_equal_the_reference(physics: str) -> None:
     """Each edge scene alone beside a quiet column (so the batch-wide skip of its group is decided by that
-    one column): the pass with the skips, the distance gate and the split fish-ball stage, the pass without
-    them, and the reference agree bit for bit; the touching balls and the ball 5 mm into the rectangle really
-    collide (a skip one step too eager would lose them)."""
+    one column): the pass and the reference agree bit for bit."""
     mission, names, pos, theta, bpos = _edge_scenes()
     params = mission.params.replace(physics=physics, pose_noise=False, obs_noise=False)
     obst, radii = mission.obstacles, mission.ball_radii
-
-    def build(new: bool):  # noqa: ANN202
-        was = CF.SKIP_EMPTY, CF.RECT_GAP, CF.BALL_SPLIT
-        CF.SKIP_EMPTY = CF.RECT_GAP = CF.BALL_SPLIT = new  # read when the pass is traced
-        try:
-            fn = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, radii, capacity=2))
-            fn.lower(*_scene(pos[:2], theta[:2], bpos[:2])).compile()
-            return fn
-        finally:
-            CF.SKIP_EMPTY, CF.RECT_GAP, CF.BALL_SPLIT = was
-
-    on, off = build(True), build(False)
+    fn = jax.jit(lambda a, b, o: CF.resolve_batch_fast(params, a, b, o, obst, radii, capacity=2))
     qp, qt, qb = _quiet_rainbow(1)
     for i, name in enumerate(names):
         scene = _scene(np.concatenate([pos[i:i + 1], qp]), np.concatenate([theta[i:i + 1], qt]),
                        np.concatenate([bpos[i:i + 1], qb]))
-        got = on(*scene)
-        assert_same(got, off(*scene))
+        got = fn(*scene)
         assert_same(got, reference_with(params, obst, radii, *scene))
-        if name == "ball-ball touching":
-            assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "the touching balls did not collide"
-        if name == "ball-rect overlapping":
-            assert np.asarray(got[1].v)[0, 7] != np.asarray(scene[1].v)[0, 7], "the ball did not hit the rectangle"
+        _edge_collided(names, name, got, scene)

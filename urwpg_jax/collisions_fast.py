@@ -17,6 +17,11 @@ batch-major with tiny reductions and gathers, ~1 % of peak, and the unrolled pas
   compacted into a fixed-capacity buffer, the narrow phase runs on the buffer, and results are scattered back;
   more live columns than capacity run as extra chunks (``gating="compact"``). ``gating="select"`` computes all
   columns and selects (the vmap semantics); ``"cond"`` skips a stage only when no column needs it.
+* A stage whose gate is shut in every column of the batch skips its compaction (a ``lax.cond``), and so does a
+  group of stages where each stage moves only its own objects and only where its gate opens (a fish's
+  rectangles, a fish's balls, ball-ball, ball-border, the ball-obstacle loops): the group's gates, computed at
+  once on the state at its start, are the gates each stage would see (:func:`_skip_unless`). In a mission
+  with many objects most stages are empty in most cycles (the ball races' pass: 40 % less CPU).
 * XLA's CPU backend has no multi-output fusion, so every array a loop body returns would recompute all it
   depends on; :func:`_barrier` (an identity ``lax.cond``) materialises shared intermediates once. This was
   the dominant cost (the SAT step ran ~8x its work; fixing it made the pair kernel ~10x faster).
@@ -427,19 +432,6 @@ _FP = R.FISH_PAIRS
 # "pair2", "ball", "border", "rect", "round", "ball_obst", "ball_ball", "ball_border") whose gates are forced
 # shut, so their cost can be told apart. Read at trace time; empty in every real use.
 PROFILE_SKIP: frozenset[str] = frozenset()
-# Three bit-exact options of round 5 (issue 19), each read at trace time, results identical either way. In
-# the ball races' play at B = 256 they measured no faster (benchmarks/README.md, "Round 5"), so they are off:
-# * SKIP_EMPTY: a gated stage (and a group of them: a fish's rectangles, its balls, ball-ball, ball-border,
-#   the ball-obstacle loops) with no live column in the batch skips its compaction altogether (a lax.cond);
-# * RECT_GAP: the ball-rectangle gate measures the ball's distance from the rectangle, not from its
-#   circumcircle (:func:`_rect_near`);
-# * BALL_SPLIT: a fish-ball stage runs its first detection on the gated columns and the rest (rollback,
-#   second detection, response) only where a part hit, as a fish-fish stage does (a second instance of the
-#   detection to compile).
-# benchmarks/bench_collisions.py --variants compact-old,compact compares them off and on.
-SKIP_EMPTY = False
-RECT_GAP = False
-BALL_SPLIT = False
 _TAIL_PART = np.arange(8) >= 3  # parts 3..7 are the tail group of the block gates
 
 
@@ -810,10 +802,9 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
         return tuple(o.astype(jnp.result_type(d)) for o, d in zip(_unpack(outs, out_layout), defaults))
 
-    if not SKIP_EMPTY:
-        return compacted(None)
     # No live column in the whole batch (most stages of a mission with many objects, most cycles): the
-    # defaults, without the compaction's scan, scatter and packing (tens of small ops each).
+    # defaults, without the compaction's scan, scatter and packing (tens of small ops each). Measured on a
+    # quiet machine: the ball races' pass takes 40 % less CPU with it (benchmarks/README.md, rounds 5-6).
     return jax.lax.cond(jnp.any(gate), compacted, lambda _: tuple(defaults), None)
 
 
@@ -856,8 +847,6 @@ def _skip_unless(gates: Arr, run: Callable[[dict], dict], st: dict, idle: Callab
     group is open on the state at the group's start, no stage moves anything, so every later gate sees the
     same state and stays shut; ``gates`` are those gates, computed with the stages' own operations (the same
     booleans). ``idle`` is what the group leaves where none opens (its flags' defaults)."""
-    if not SKIP_EMPTY:
-        return run(st)
     return jax.lax.cond(jnp.any(gates), run, idle or (lambda s: s), st)
 
 
@@ -989,25 +978,6 @@ def _ball_kernel(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, 
     return respond(x, z, th, vd, bv, bvd, d1, d2)
 
 
-@_scoped
-def _ball_first(params: Params, rb: int | Arr, x, z, th, gx, gz, gt, a, b, c, bx, bz) -> tuple[Arr, ...]:  # noqa: ANN001
-    """The first detection of :func:`_ball_kernel` alone (``BALL_SPLIT``): its 7 poses and ball position, the
-    7 fields of its result, and whether any part hit (where none did, the stage changes nothing)."""
-    det = _ball_fns(params, rb, th, a, b, c, None, None, None, None)[0]
-    d1 = det(x, z, gx, gz, gt, bx, bz)
-    return d1[:7] + tuple(d1[7]) + (d1[8],)
-
-
-@_scoped
-def _ball_rest(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, c, v1x, v1z, bx, bz, bv,  # noqa: ANN001
-               bvd, *d1: Arr) -> tuple[Arr, ...]:
-    """The rest of :func:`_ball_kernel` after its first detection d1 (the 15 outputs of :func:`_ball_first`):
-    rollback, second detection, response; the same operations, so the same bits."""
-    det, rollback, respond = _ball_fns(params, rb, th, a, b, c, v1x, v1z, bv, bvd)
-    first = tuple(d1[:7]) + (H(*d1[7:14]), d1[14])
-    return respond(x, z, th, vd, bv, bvd, first, det(*rollback(first)))
-
-
 def _ball_fns(params: Params, rb: int | Arr, th, a, b, c, v1x, v1z, bv, bvd) -> tuple[Callable, Callable, Callable]:  # noqa: ANN001
     """(det, rollback, respond) of a fish-ball stage: det(x, z, gx, gz, gt, bx, bz) -> (x, z, gx, gz, gt, bx,
     bz, result, any hit), the half-cycle rollback of its output, and the response to the two detections."""
@@ -1074,10 +1044,7 @@ class _Obst(NamedTuple):
     rect (K, 4, 2) float32 vertices [mm], rect_center (K, 2), rect_radius (K,) int32 ``CircumcircleRadiusMm``
     (the fish gates), rect_reach (K,) float32 [mm]: how far from the centre a ball's centre can be and still
     hit (the true circumradius plus 1.5 ball radii and 2 mm; +inf for a quadrilateral that is not a rectangle,
-    which is then never skipped), round_center (L, 2), round_radius (L,) int32; rect_frame (K, 6) float32
-    [mm]: a rectangle's first vertex, the unit vectors from it along its first edge and along its last edge
-    (reversed), and those edges' lengths (ox, oz, ux, uz, wx, wz, lu, lw), the frame of the ball gate's
-    distance to the rectangle (:func:`_rect_gap`); +inf lengths where the shape is not a rectangle.
+    which is then never skipped), round_center (L, 2), round_radius (L,) int32.
     """
 
     rect: Arr
@@ -1086,7 +1053,6 @@ class _Obst(NamedTuple):
     rect_reach: Arr
     round_center: Arr
     round_radius: Arr
-    rect_frame: Arr
 
 
 def _obstacles_of(obst: R.Obstacles | None) -> _Obst:
@@ -1102,36 +1068,13 @@ def _obstacles_of(obst: R.Obstacles | None) -> _Obst:
         e = np.roll(v, -1, axis=1) - v
         cos = np.abs(np.sum(e * np.roll(e, -1, axis=1), -1)) / np.maximum(
             np.linalg.norm(e, axis=-1) * np.linalg.norm(np.roll(e, -1, axis=1), axis=-1), 1e-9)
-        rect_ok = np.all(cos < 1e-3, axis=-1)
-        rectangular = jnp.asarray(rect_ok)
-        lu, lw = np.linalg.norm(e[:, 0], axis=-1), np.linalg.norm(e[:, 3], axis=-1)
-        u = e[:, 0] / np.maximum(lu, 1e-9)[:, None]
-        w = -e[:, 3] / np.maximum(lw, 1e-9)[:, None]  # from the first vertex to the last
-        frame = np.concatenate([v[:, 0], u, w, np.where(rect_ok, lu, np.inf)[:, None],
-                                np.where(rect_ok, lw, np.inf)[:, None]], -1).reshape(-1, 8)
+        rectangular = jnp.asarray(np.all(cos < 1e-3, axis=-1))
     except (TypeError, jax.errors.TracerArrayConversionError):  # traced obstacles: no skipping
         rectangular = jnp.zeros((rect.shape[0],), bool)
-        frame = np.concatenate([np.zeros((rect.shape[0], 6)), np.full((rect.shape[0], 2), np.inf)], -1)
     reach = where(rectangular, circum + F32(2), F32(np.inf))
     return _Obst(rect=rect, rect_center=centre, rect_radius=jnp.asarray(obst.rect_radius, I32),
                  rect_reach=reach, round_center=jnp.asarray(obst.round_center, F32),
-                 round_radius=jnp.asarray(obst.round_radius, I32), rect_frame=jnp.asarray(frame, F32))
-
-
-def _rect_near(frame: Arr, rb: Arr, bx: Arr, bz: Arr) -> Arr:
-    """Whether a ball of radius rb at (bx, bz) is within 1.5 rb + 2 mm of a rectangle (frame: its
-    ``_Obst.rect_frame`` row(s), broadcast against the ball): the necessary condition of :func:`_ball_rect`
-    (a ball farther than sqrt(2) rb from a rectangle cannot hit it), measured from the rectangle itself rather
-    than from its circumcircle (a long thin wall's circumcircle covers a third of the pool). The 2 mm and the
-    0.09 rb between 1.5 and sqrt(2) absorb the float32 rounding of the frame (well under 0.01 mm here).
-    Shapes that are not rectangles have infinite lengths: always near."""
-    ox, oz, ux, uz, wx, wz, lu, lw = (frame[..., q] for q in range(8))
-    dx, dz = bx - ox, bz - oz
-    a, c = dx * ux + dz * uz, dx * wx + dz * wz  # along the first edge and along the last (reversed)
-    ga = jnp.maximum(jnp.maximum(-a, a - lu), F32(0))
-    gc = jnp.maximum(jnp.maximum(-c, c - lw), F32(0))
-    reach = F32(1.5) * _f32(rb) + F32(2)
-    return (ga * ga + gc * gc <= reach * reach) | ~jnp.isfinite(lu)
+                 round_radius=jnp.asarray(obst.round_radius, I32))
 
 
 @_scoped
@@ -1577,16 +1520,7 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             ins = tuple(a[q] for q in ("x", "z", "th", "vd", "gx", "gz", "gth", "t0", "t1", "t2")) + \
                 (v1x, v1z, bx, bz, bv, bvd)
             dflt = tuple(a[q] for q in okeys) + (bx, bz, bv, bvd, jnp.zeros_like(gate))
-            if BALL_SPLIT:
-                # the first detection on the gated columns, the rest only where a part hit (where none did,
-                # the stage leaves everything as it is)
-                zf, zb = jnp.zeros(gate.shape, F32), jnp.zeros_like(gate)
-                d1 = _gated(gate, tuple(a[q] for q in ("x", "z", "th", "gx", "gz", "gth", "t0", "t1", "t2")) +
-                            (bx, bz), tuple(a[q] for q in ("x", "z", "gx", "gz", "gth")) + (bx, bz, zb) +
-                            (zf,) * 6 + (zb,), functools.partial(_ball_first, params, rb), gating, cap)
-                o = _gated(d1[14], ins + d1, dflt, functools.partial(_ball_rest, params, rb), gating, cap)
-            else:
-                o = _gated(gate, ins, dflt, functools.partial(_ball_kernel, params, rb), gating, cap)
+            o = _gated(gate, ins, dflt, functools.partial(_ball_kernel, params, rb), gating, cap)
             st = put(dict(st), i, okeys, o[:13])
             st = put(st, k, ("bx", "bz", "bv", "bvd"), o[13:17])
             st["fb"] = _set(st["fb"], i, _row(st["fb"], i) | o[17])
@@ -1701,8 +1635,6 @@ def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr,
             vals = tuple(_row(st[q], k) for q in keys)
             c = _row(obst.rect_center, r)
             gate = _length(vals[0] - c[0], vals[1] - c[1]) <= _row(obst.rect_reach, r) + F32(1.5) * _f32(rb)
-            if RECT_GAP:
-                gate = gate & _rect_near(_row(obst.rect_frame, r), rb, vals[0], vals[1])
             o = gated(gate, vals, (bv0, bvd0), functools.partial(_ball_rect, params, _row(obst.rect, r), rb))
             return _put_rows(st, k, keys, o)
 
@@ -1724,8 +1656,6 @@ def _ball_obstacles(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr,
     r15 = F32(1.5) * _f32(radii)[:, None, None]
     gs = [_length(bx - obst.rect_center[:, 0, None], bz - obst.rect_center[:, 1, None])
           <= obst.rect_reach[:, None] + r15] if nr else []
-    if nr and RECT_GAP:
-        gs[0] = gs[0] & _rect_near(obst.rect_frame[:, None], radii[:, None, None], bx, bz)
     if nc:
         reach = _f32(radii[:, None] + obst.round_radius[None, :])[:, :, None]  # (M, L, 1)
         gs.append(_length(bx - obst.round_center[:, 0, None], bz - obst.round_center[:, 1, None]) <= reach)
