@@ -761,11 +761,13 @@ def _detect_ball_border(params: Params, rb: int | Arr, bx: Arr, bz: Arr) -> tupl
 # Stage gating across the batch
 # --------------------------------------------------------------------------------------------------------
 def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: Callable, gating: str,
-           cap: int) -> tuple[Arr, ...]:
+           cap: int, skip_empty: bool = True) -> tuple[Arr, ...]:
     """outs[c] = kernel(ins[c]) where gate[c], else defaults[c]; all arrays (B,) (kernel is elementwise in c).
 
     "compact": the live columns are gathered into buffers of ``cap`` columns (as many chunks as needed, none
-    when no column is live), the kernel runs on the buffer and the results are scattered back.
+    when no column is live), the kernel runs on the buffer and the results are scattered back; where no column
+    is live in the whole batch, the compaction is skipped (a ``lax.cond``) unless ``skip_empty`` is False (a
+    stage live in almost every batch, where the test costs and never skips: the fish-fish stages).
     """
     b = gate.shape[0]
     if gating == "select":
@@ -802,6 +804,8 @@ def _gated(gate: Arr, ins: tuple[Arr, ...], defaults: tuple[Arr, ...], kernel: C
         _, outs = jax.lax.while_loop(lambda c: c[0] * cap < count, body, (I32(0), out_packed))
         return tuple(o.astype(jnp.result_type(d)) for o, d in zip(_unpack(outs, out_layout), defaults))
 
+    if not skip_empty:
+        return compacted(None)
     # No live column in the whole batch (most stages of a mission with many objects, most cycles): the
     # defaults, without the compaction's scan, scatter and packing (tens of small ops each). Measured on a
     # quiet machine: the ball races' pass takes 40 % less CPU with it (benchmarks/README.md, rounds 5-6).
@@ -1465,7 +1469,7 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
             carry = tuple(start) + (zb,) + (zf,) * 7 + (zb,)
             for k, gk in enumerate(gates):
                 kern = functools.partial(_block_det, params, k)
-                carry = _gated(gk, held + carry, carry, kern, gating, cap)
+                carry = _gated(gk, held + carry, carry, kern, gating, cap, skip_empty=False)
             x1, z1, x2, z2 = carry[:4]
             anyh = carry[12]
             h1 = (where(anyh, x1, held[0]), where(anyh, z1, held[1]), where(anyh, th[0], held[2]))
@@ -1493,13 +1497,14 @@ def _pass(params: Params, st: dict[str, Arr], obst: _Obst, radii: Arr, gating: s
                 d1 = blocks(held, (a["x"], a["z"], b["x"], b["z"]), (a["th"], b["th"]),
                             [gate & gk for gk in _block_gates(geom, a, b)])
             else:
-                d1 = _gated(gate, start + orient, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det_k, gating, cap)
+                d1 = _gated(gate, start + orient, (zf,) * 10 + (zb,) + (zf,) * 6 + (zb,), det_k, gating, cap,
+                            skip_empty=False)
             ins = d1 + (a["th"], a["vd"], b["th"], b["vd"], b["sp"], v1x, v1z, a["t0"], a["t1"], a["t2"],
                         b["t0"], b["t1"], b["t2"])
             dflt = tuple(a[k] for k in okeys[:9]) + tuple(b[k] for k in okeys[:9]) + (zb,) + \
                 tuple(a[k] for k in ckeys) + tuple(b[k] for k in ckeys)
             g2 = d1[17] & False if "pair2" in PROFILE_SKIP else d1[17]
-            o = _gated(g2, ins, dflt, second_k, gating, cap)
+            o = _gated(g2, ins, dflt, second_k, gating, cap, skip_empty=False)
             st = put(put(dict(st), i, okeys, o[:9] + o[19:23]), j, okeys, o[9:18] + o[23:27])
             st["ff"] = _set(_set(st["ff"], i, _row(st["ff"], i) | o[18]), j, _row(st["ff"], j) | o[18])
             return st
