@@ -534,7 +534,7 @@ def _edge_scenes():  # noqa: ANN202
     ball_rect_gate = lambda bx: bool(CF._length(jnp.float32(bx) - f(oc0[0]), f(532.0) - f(oc0[1]))  # noqa: E731
                                      <= reach0 + f(1.5) * f(radii[7]))
     for name, x in zip(("ball-rect at its gate", "ball-rect one step beyond"),
-                       _edge(ball_rect_gate, f(oc0[0]) + reach0 + f(1.5) * f(radii[7]))):
+                       _edge(ball_rect_gate, f(oc0[0]) + reach0 + f(1.5) * f(radii[7])), strict=True):
         add(name, balls={7: (x, 532.0)})
     add("ball-rect overlapping", balls={7: (-978.0 + radii[7] - 5, 532.0)})
     # ball-border: ball 0 (radius 38) at the wall band's edge, left + 11 + r
@@ -583,7 +583,8 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     near = d7 <= reach + f(1.5) * f(radii[7])
     assert near[names.index("ball-rect at its gate")] and near[names.index("ball-rect overlapping")]
     assert not near[names.index("ball-rect one step beyond")]
-    x_open, x_shut = (f(bpos[names.index(k), 7, 0]) for k in ("ball-rect at its gate", "ball-rect one step beyond"))
+    x_open, x_shut = (f(bpos[names.index(k), 7, 0])
+                      for k in ("ball-rect at its gate", "ball-rect one step beyond"))
     assert np.nextafter(x_open, x_shut) == x_shut  # neighbouring float32 values
 
 
@@ -591,9 +592,9 @@ def _edge_collided(names: list[str], name: str, got, scene) -> None:  # noqa: AN
     """The touching balls and the ball 5 mm into the rectangle really collide (a skip one step too eager would
     lose them)."""
     if name == "ball-ball touching":
-        assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "the touching balls did not collide"
+        assert np.asarray(got[1].v)[0, 3] != np.asarray(scene[1].v)[0, 3], "touching balls: no collision"
     if name == "ball-rect overlapping":
-        assert np.asarray(got[1].v)[0, 7] != np.asarray(scene[1].v)[0, 7], "the ball did not hit the rectangle"
+        assert np.asarray(got[1].v)[0, 7] != np.asarray(scene[1].v)[0, 7], "overlapping ball: no hit"
 
 
 def test_skips__gates_at_their_edges_as_where_nothing_is_skipped() -> None:
