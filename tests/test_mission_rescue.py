@@ -201,8 +201,15 @@ def test_rescue__names_and_scene(mission):
 
 # ------------------------------------------------------------------------------ strategies
 def test_parametric__rescues_balls_pushed_from_near_the_zone(mission, runner):
-    """The rescuer brings both balls, placed in the right bay, into the zone and ends the half (idle opponent;
-    balls left alone there are never rescued). Default tier: the module's runner is compiled anyway."""
+    """The rescuer brings both balls, placed in the right bay, into the zone and so ends the half before its
+    clock does (idle opponent; balls left alone there are never rescued). A 3-minute match (the menu's shortest
+    but one; the clock is match state, so the module's compiled runner plays it): the half would end at cycle
+    900. Default tier: the runner is compiled anyway."""
     s0 = mission.place(mission.init(jax.random.key(0)), balls=[[1500.0, 500.0], [1300.0, -400.0]])
-    traj = runner.play(s0, 300)
-    assert np.asarray(traj.scores[-1]).tolist() == [2, 0] and bool(traj.exchanged[-1])
+    s0 = s0.replace(total_seconds=jnp.asarray(180, jnp.int32), remaining_cycles=jnp.asarray(1800, jnp.int32))
+    traj = runner.play(s0, 900)
+    ex = np.asarray(traj.exchanged)
+    assert ex.any(), np.asarray(traj.scores[-1]).tolist()
+    c = int(np.argmax(ex))  # the cycle of the exchange: both rescued, the clock jumped to half time
+    assert np.asarray(traj.scores[c]).tolist() == [2, 0] and c < 900
+    assert int(traj.remaining_cycles[c]) == 900
