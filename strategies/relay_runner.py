@@ -61,6 +61,12 @@ GAINS = gains_table(PUSH_GAINS, {
     "kick_behind_mm": (200.0, 100.0, 350.0),  # ... approach point of the kick
     "kick_clear_mm": (235.0, 215.0, 300.0),  # ... but at least this far from the block's centre line (|x|)
     "kick_vcode": (14.0, 6.0, 14.0),
+    # along a channel (route waypoints 2, 3) the carry uses these instead of push_gain, turn_scale, push_vcode
+    "chan_push_gain": (3.0, 0.5, 6.0),
+    "chan_turn_scale": (0.6, 0.3, 3.0),
+    "chan_push_vcode": (8.0, 2.0, 14.0),
+    # ... and, while not yet behind the ball, keeps its way point within this of the channel's centre line (z)
+    "chan_clamp_mm": (1000.0, 50.0, 1000.0),
 })
 RelayGains = make_gains_class("RelayGains", GAINS)
 
@@ -104,17 +110,24 @@ def kick_codes(g: Any, fish: Any, ball: jax.Array, up: jax.Array) -> tuple[jax.A
     return dec[0], dec[1]
 
 
-def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.Array, jax.Array]:
+def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array, chan: jax.Array | bool = False,
+                lane: jax.Array | float = 0.0) -> tuple[jax.Array, jax.Array]:
     """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.pushing.push_plan`
     (the push that scores in 水中搬运) steered by :func:`strategies.striker.steer_codes`, from the exact hull
-    pose."""
+    pose; along a channel (``chan``, centre line z = ``lane``) with the gains chan_push_gain, chan_turn_scale,
+    chan_push_vcode, and the approach (detour) point kept within chan_clamp_mm of the centre line."""
     pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))
     pg = SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
                          cone_k=pm.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
                          lead_mm=g.lead_mm,
-                         push_gain=g.push_gain, push_vcode=g.push_vcode, approach_vcode=g.approach_vcode)
-    dest, v, _ = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
-    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, g.turn_scale)
+                         push_gain=jnp.where(chan, g.chan_push_gain, g.push_gain),
+                         push_vcode=jnp.where(chan, g.chan_push_vcode, g.push_vcode),
+                         approach_vcode=g.approach_vcode)
+    dest, v, behind = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
+    clamped = jnp.clip(dest[1], lane - g.chan_clamp_mm, lane + g.chan_clamp_mm)
+    dest = dest.at[1].set(jnp.where(chan & ~behind, clamped, dest[1]))
+    ts = jnp.where(chan, g.chan_turn_scale, g.turn_scale)
+    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, ts)
     return vc[0], tc[0]
 
 
@@ -149,7 +162,7 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     out = []
     for j in range(2):
         fish = fish_of(obs.own, j)
-        sv, st = carry_codes(g, fish, ball, wp)
+        sv, st = carry_codes(g, fish, ball, wp, (idx >= 2) & (idx <= 3), lane)
         uv, ut = kick_codes(g, fish, ball, parity == 0)
         sv, st = jnp.where(corner, uv, sv), jnp.where(corner, ut, st)
         wait = jnp.asarray(WAIT, F32)[jnp.minimum(trips, 1), j]
