@@ -50,6 +50,7 @@ BALL_ROUTES = np.stack([_RIGHT, -_RIGHT])  # (2, K, 2)
 # before its first trip (right) and after delivering to the left zone (bottom left)
 WAIT = np.float32([[[1250, -650], [1250, 200]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
 GAINS = gains_table(PUSH_GAINS, {
+    "push_gain": (2.5, 0.5, 6.0),  # PUSH_GAINS' (3): the climb out to the channel and the far end faster
     "lane_z_mm": (800.0, 700.0, 900.0),  # the channel's centre line |z|
     "wait_vcode": (6.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
     "slow_deg": (50.0, 15.0, 120.0),  # carry: heading error above which the pushing fish turns at V1
@@ -63,7 +64,7 @@ GAINS = gains_table(PUSH_GAINS, {
     "kick_vcode": (14.0, 6.0, 14.0),
     # along a channel (route waypoints 2, 3) the carry uses these instead of push_gain, turn_scale, push_vcode
     "chan_push_gain": (3.0, 0.5, 6.0),
-    "chan_turn_scale": (0.6, 0.3, 3.0),
+    "chan_turn_scale": (3.0, 0.3, 5.0),  # a coarse turn gear: no swing nose-first into the pool wall
     "chan_push_vcode": (8.0, 2.0, 14.0),
     # ... and, while not yet behind the ball, keeps its way point within this of the channel's centre line (z)
     "chan_clamp_mm": (1000.0, 50.0, 1000.0),
