@@ -6,7 +6,8 @@ the far end and into the far zone) and the active fish pushes it at the current 
 the push of 水中搬运's hole_pusher); the route index (policy state) moves on when the ball is within
 ``reach_mm`` of its waypoint and restarts with each trip (``FinishedSingleTripCount`` from ``obs.info``).
 Each fish keeps out of the other's channel (the rules' foul 1), and the ball goes through the channel its
-trip allows (foul 2). Along a channel a ball past its waypoint's x counts as there (no pushing it back). A ball
+trip allows (foul 2). Along a channel a ball past its waypoint's x counts as there (no pushing it back), and
+the carry uses its own gains (``chan_*``: a coarse turn gear, so the fish does not swing at the pool wall). A ball
 beside the centre block (where it starts, and the foul spots) is first kicked out (:func:`kick_codes`, the
 recording harness's wedge kick): the fish comes along the block's face, nose into the ball's block-side flank,
 steep at the block and flatter further out, so the ball slides out along the channel wall's face (a ball pushed
@@ -14,11 +15,14 @@ into the corner, as before, jammed there or ran down the block's face into the f
 off the routes (``WAIT``). Gains: :data:`GAINS`.
 
 Measured (10-minute matches, pose and observation noise on, keys ``jax.random.split(jax.random.key(0), 16)``,
-2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 346-549 s, median 403 s; the ball is out of the
-start pocket at about 90-145 s, in the upper channel at 180-310 s), no second trip, no foul. Before the kick
-along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes now: the upper channel (the fish swings
-nose-first against the pool wall behind the ball, 60-250 s) and the far end, down and into the zone
-(60-190 s); trip 2 then loses 60-100 s getting the ball out of the right pocket.
+2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 296-513 s, median 363 s), no second trip, no
+foul; on the keys of ``jax.random.key(1)``: 12 of 16 (median 371 s), one of them a second trip, 1 foul.
+Noise-free: trip 1 at 267 s. Before the coarse turn gear along the channel (``chan_turn_scale`` 3, was 0.6)
+and ``push_gain`` 2.5 (was 3): 14 of 16 (346-549 s, median 403 s), no foul; key(1): 11 of 16 (median 443 s);
+noise-free 298 s. Along the channel the fine gear had the fish swing nose-first into the pool wall behind the
+ball. Before the kick along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes: the far end, down
+and into the zone, and trip 2's start (getting the ball out of the right pocket; fish 1 there can stray into
+the upper channel, foul 1).
 """
 
 from __future__ import annotations

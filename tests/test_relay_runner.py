@@ -1,10 +1,11 @@
 """relay_runner (带球接力's parametric baseline) in whole matches with noise on.
 
 Measured (strategies/relay_runner.py, 10-minute matches, pose and observation noise on, keys
-``jax.random.split(jax.random.key(0), 16)``, 2-core Intel Xeon VM): 14 of 16 matches finish trip 1 (in 346-549 s;
-5 of 16 before the start-corner kick went along the block's face), none a second trip in the time left, no
-foul. The thresholds below leave margin under that; they check that the baseline gets the ball out of its
-start corner and scores from kick-off in most noisy matches, not that it finishes the relay (it does not yet).
+``jax.random.split(jax.random.key(0), 16)``, 2-core Intel Xeon VM): 14 of 16 matches finish trip 1 (in
+296-513 s, median 363 s; 346-549 s, median 403 s, before the channel's coarse turn gear; 5 of 16 before the
+start-corner kick went along the block's face), none a second trip in the time left, no foul. The thresholds
+below leave margin under that; they check that the baseline gets the ball out of its start corner and scores
+from kick-off in most noisy matches, not that it finishes the relay (it does not yet).
 """
 
 from __future__ import annotations
@@ -23,13 +24,17 @@ SEEDS = 16
 @pytest.mark.slow
 def test_relay_runner_finishes_trip_one_with_noise():
     """From kick-off (the ball in the corner between the centre block and the upper channel wall), at least 10
-    of 16 noisy 10-minute matches finish trip 1 (measured 14; 5 with the former corner kick), with at most 3
-    fouls in all (measured 0)."""
+    of 16 noisy 10-minute matches finish trip 1 (measured 14; 5 with the former corner kick), their median
+    trip-1 time at most 400 s (measured 363 s; 403 s with the former fine turn gear along the channel), with
+    at most 3 fouls in all (measured 0)."""
     m = urwpg_jax.make("relay", noise=True, total_seconds=600)
     keys = jax.random.split(jax.random.key(0), SEEDS)
     res = rollout(m, (strategies.get("relay_runner", mission=m),), keys=keys)
     trips = np.asarray(res.final.rules.trips)
     fouls = np.asarray(res.final.rules.fouls)
     assert int((trips >= 1).sum()) >= 10, trips.tolist()
+    rem = np.asarray(res.final.rules.trip_remaining)[:, 0]  # RemainingCycles when trip 1 ended
+    secs = (m.total_cycles - rem[trips >= 1]) * m.params.ms_per_cycle / 1000
+    assert float(np.median(secs)) <= 400.0, np.round(secs).tolist()
     assert int(fouls.sum()) <= 3, fouls.tolist()
     np.testing.assert_array_equal(np.asarray(res.scores[:, 0]), trips)  # a trip is a point
