@@ -6,7 +6,8 @@ the far end and into the far zone) and the active fish pushes it at the current 
 the push of 水中搬运's hole_pusher); the route index (policy state) moves on when the ball is within
 ``reach_mm`` of its waypoint and restarts with each trip (``FinishedSingleTripCount`` from ``obs.info``).
 Each fish keeps out of the other's channel (the rules' foul 1), and the ball goes through the channel its
-trip allows (foul 2). Along a channel a ball past its waypoint's x counts as there (no pushing it back). A ball
+trip allows (foul 2). Along a channel a ball past its waypoint's x counts as there (no pushing it back), and
+the carry uses its own gains (``chan_*``: a coarse turn gear, so the fish does not swing at the pool wall). A ball
 beside the centre block (where it starts, and the foul spots) is first kicked out (:func:`kick_codes`, the
 recording harness's wedge kick): the fish comes along the block's face, nose into the ball's block-side flank,
 steep at the block and flatter further out, so the ball slides out along the channel wall's face (a ball pushed
@@ -14,11 +15,14 @@ into the corner, as before, jammed there or ran down the block's face into the f
 off the routes (``WAIT``). Gains: :data:`GAINS`.
 
 Measured (10-minute matches, pose and observation noise on, keys ``jax.random.split(jax.random.key(0), 16)``,
-2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 346-549 s, median 403 s; the ball is out of the
-start pocket at about 90-145 s, in the upper channel at 180-310 s), no second trip, no foul. Before the kick
-along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes now: the upper channel (the fish swings
-nose-first against the pool wall behind the ball, 60-250 s) and the far end, down and into the zone
-(60-190 s); trip 2 then loses 60-100 s getting the ball out of the right pocket.
+2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 296-513 s, median 363 s), no second trip, no
+foul; on the keys of ``jax.random.key(1)``: 12 of 16 (median 371 s), one of them a second trip, 1 foul.
+Noise-free: trip 1 at 267 s. Before the coarse turn gear along the channel (``chan_turn_scale`` 3, was 0.6)
+and ``push_gain`` 2.5 (was 3): 14 of 16 (346-549 s, median 403 s), no foul; key(1): 11 of 16 (median 443 s);
+noise-free 298 s. Along the channel the fine gear had the fish swing nose-first into the pool wall behind the
+ball. Before the kick along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes: the far end, down
+and into the zone, and trip 2's start (getting the ball out of the right pocket; fish 1 there can stray into
+the upper channel, foul 1).
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ BALL_ROUTES = np.stack([_RIGHT, -_RIGHT])  # (2, K, 2)
 # before its first trip (right) and after delivering to the left zone (bottom left)
 WAIT = np.float32([[[1250, -650], [1250, 200]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
 GAINS = gains_table(PUSH_GAINS, {
+    "push_gain": (2.5, 0.5, 6.0),  # PUSH_GAINS' (3): the climb out to the channel and the far end faster
     "lane_z_mm": (800.0, 700.0, 900.0),  # the channel's centre line |z|
     "wait_vcode": (6.0, 1.0, 14.0),  # VCode of the idle fish on its way to its waiting point
     "slow_deg": (50.0, 15.0, 120.0),  # carry: heading error above which the pushing fish turns at V1
@@ -61,6 +66,12 @@ GAINS = gains_table(PUSH_GAINS, {
     "kick_behind_mm": (200.0, 100.0, 350.0),  # ... approach point of the kick
     "kick_clear_mm": (235.0, 215.0, 300.0),  # ... but at least this far from the block's centre line (|x|)
     "kick_vcode": (14.0, 6.0, 14.0),
+    # along a channel (route waypoints 2, 3) the carry uses these instead of push_gain, turn_scale, push_vcode
+    "chan_push_gain": (3.0, 0.5, 6.0),
+    "chan_turn_scale": (3.0, 0.3, 5.0),  # a coarse turn gear: no swing nose-first into the pool wall
+    "chan_push_vcode": (8.0, 2.0, 14.0),
+    # ... and, while not yet behind the ball, keeps its way point within this of the channel's centre line (z)
+    "chan_clamp_mm": (1000.0, 50.0, 1000.0),
 })
 RelayGains = make_gains_class("RelayGains", GAINS)
 
@@ -104,17 +115,24 @@ def kick_codes(g: Any, fish: Any, ball: jax.Array, up: jax.Array) -> tuple[jax.A
     return dec[0], dec[1]
 
 
-def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array) -> tuple[jax.Array, jax.Array]:
+def carry_codes(g: Any, fish: Any, ball: jax.Array, wp: jax.Array, chan: jax.Array | bool = False,
+                lane: jax.Array | float = 0.0) -> tuple[jax.Array, jax.Array]:
     """(vcode, tcode) pushing the ball at the waypoint ``wp``: :func:`strategies.pushing.push_plan`
     (the push that scores in 水中搬运) steered by :func:`strategies.striker.steer_codes`, from the exact hull
-    pose."""
+    pose; along a channel (``chan``, centre line z = ``lane``) with the gains chan_push_gain, chan_turn_scale,
+    chan_push_vcode, and the approach (detour) point kept within chan_clamp_mm of the centre line."""
     pos, theta = hull_pose(jax.tree_util.tree_map(lambda a: a[None], fish))
     pg = SimpleNamespace(approach_mm=g.behind_mm, detour_mm=g.detour_k * g.behind_mm,
                          cone_k=pm.tan(g.cone_deg * F32(np.pi / 180)), cone_mm=g.cone_slack_mm,
                          lead_mm=g.lead_mm,
-                         push_gain=g.push_gain, push_vcode=g.push_vcode, approach_vcode=g.approach_vcode)
-    dest, v, _ = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
-    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, g.turn_scale)
+                         push_gain=jnp.where(chan, g.chan_push_gain, g.push_gain),
+                         push_vcode=jnp.where(chan, g.chan_push_vcode, g.push_vcode),
+                         approach_vcode=g.approach_vcode)
+    dest, v, behind = push_plan(pg, pos[0], theta[0], fish.hull[0], ball, wp)
+    clamped = jnp.clip(dest[1], lane - g.chan_clamp_mm, lane + g.chan_clamp_mm)
+    dest = dest.at[1].set(jnp.where(chan & ~behind, clamped, dest[1]))
+    ts = jnp.where(chan, g.chan_turn_scale, g.turn_scale)
+    vc, tc = steer_codes(pos, theta, dest[None], v, g.slow_deg, ts)
     return vc[0], tc[0]
 
 
@@ -149,7 +167,7 @@ def decide(g: Any, obs: Observation, key: jax.Array, state: Any) -> tuple[jax.Ar
     out = []
     for j in range(2):
         fish = fish_of(obs.own, j)
-        sv, st = carry_codes(g, fish, ball, wp)
+        sv, st = carry_codes(g, fish, ball, wp, (idx >= 2) & (idx <= 3), lane)
         uv, ut = kick_codes(g, fish, ball, parity == 0)
         sv, st = jnp.where(corner, uv, sv), jnp.where(corner, ut, st)
         wait = jnp.asarray(WAIT, F32)[jnp.minimum(trips, 1), j]
