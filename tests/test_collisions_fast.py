@@ -488,6 +488,21 @@ def _scene(pos, theta, bpos):  # noqa: ANN001, ANN202
     return fish, balls, jnp.asarray(np.tile(np.arange(n, dtype=np.int32), (b, 1)))
 
 
+def _rect0(mission):  # noqa: ANN001, ANN202
+    """(centre (2,), reach) [mm] of the mission's rectangle 0 as the batch pass holds them."""
+    ob = CF._obstacles_of(mission.obstacles)
+    return np.asarray(ob.rect_center)[0], np.float32(np.asarray(ob.rect_reach)[0])
+
+
+def _ball_rect0_gate(mission, bx, bz) -> np.ndarray:  # noqa: ANN001
+    """Whether the pass's ball-rectangle gate for ball 7 (radius 58) against rectangle 0 is open at (bx, bz):
+    centre distance <= reach + 1.5 r, in float32 as the pass computes it."""
+    f = np.float32
+    oc, reach = _rect0(mission)
+    d = CF._length(jnp.asarray(bx, jnp.float32) - f(oc[0]), jnp.asarray(bz, jnp.float32) - f(oc[1]))
+    return np.asarray(d <= reach + f(1.5) * f(mission.ball_radii[7]))
+
+
 def _edge(gate, x0: float) -> tuple[float, float]:  # noqa: ANN001
     """Two neighbouring float32 values within 256 steps of x0 where gate flips: (open, shut)."""
     up = np.float32(np.inf)
@@ -529,12 +544,10 @@ def _edge_scenes():  # noqa: ANN202
     # 507..557), on the last float32 x where its gate (centre distance <= reach + 1.5 r) is open, on the next
     # one, and 5 mm into the rectangle
     f = np.float32
-    ob = CF._obstacles_of(mission.obstacles)
-    oc0, reach0 = np.asarray(ob.rect_center)[0], f(np.asarray(ob.rect_reach)[0])
-    ball_rect_gate = lambda bx: bool(CF._length(jnp.float32(bx) - f(oc0[0]), f(532.0) - f(oc0[1]))  # noqa: E731
-                                     <= reach0 + f(1.5) * f(radii[7]))
+    oc0, reach0 = _rect0(mission)
     for name, x in zip(("ball-rect at its gate", "ball-rect one step beyond"),
-                       _edge(ball_rect_gate, f(oc0[0]) + reach0 + f(1.5) * f(radii[7])), strict=True):
+                       _edge(lambda bx: bool(_ball_rect0_gate(mission, bx, 532.0)),
+                             f(oc0[0]) + reach0 + f(1.5) * f(radii[7])), strict=True):
         add(name, balls={7: (x, 532.0)})
     add("ball-rect overlapping", balls={7: (-978.0 + radii[7] - 5, 532.0)})
     # ball-border: ball 0 (radius 38) at the wall band's edge, left + 11 + r
@@ -576,11 +589,7 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     d34 = np.sqrt(np.sum((bpos[:, 3].astype(f) - bpos[:, 4].astype(f)) ** 2, -1, dtype=f), dtype=f)
     assert d34[names.index("ball-ball touching")] == f(radii[3] + radii[4])
     assert d34[names.index("ball-ball one step apart")] > f(radii[3] + radii[4])
-    ob = CF._obstacles_of(mission.obstacles)
-    oc, reach = np.asarray(ob.rect_center)[0], f(np.asarray(ob.rect_reach)[0])
-    d7 = np.asarray(CF._length(jnp.asarray(bpos[:, 7, 0], jnp.float32) - f(oc[0]),
-                               jnp.asarray(bpos[:, 7, 1], jnp.float32) - f(oc[1])))
-    near = d7 <= reach + f(1.5) * f(radii[7])
+    near = _ball_rect0_gate(mission, bpos[:, 7, 0], bpos[:, 7, 1])
     assert near[names.index("ball-rect at its gate")] and near[names.index("ball-rect overlapping")]
     assert not near[names.index("ball-rect one step beyond")]
     x_open, x_shut = (f(bpos[names.index(k), 7, 0])
@@ -588,7 +597,7 @@ def test_edge_scenes__sit_on_their_gates() -> None:
     assert np.nextafter(x_open, x_shut) == x_shut  # neighbouring float32 values
 
 
-def _edge_collided(names: list[str], name: str, got, scene) -> None:  # noqa: ANN001
+def _edge_collided(name: str, got, scene) -> None:  # noqa: ANN001
     """The touching balls and the ball 5 mm into the rectangle really collide (a skip one step too eager would
     lose them)."""
     if name == "ball-ball touching":
@@ -615,7 +624,7 @@ def test_skips__gates_at_their_edges_as_where_nothing_is_skipped() -> None:
                        np.concatenate([bpos[i:i + 1], qb]))
         got = fn(*scene)
         assert_same(jax.tree.map(lambda a: a[:1], got), jax.tree.map(lambda a, i=i: a[i:i + 1], whole))
-        _edge_collided(names, name, got, scene)
+        _edge_collided(name, got, scene)
 
 
 @SLOW
@@ -633,4 +642,4 @@ def test_skips__gates_at_their_edges_equal_the_reference(physics: str) -> None:
                        np.concatenate([bpos[i:i + 1], qb]))
         got = fn(*scene)
         assert_same(got, reference_with(params, obst, radii, *scene))
-        _edge_collided(names, name, got, scene)
+        _edge_collided(name, got, scene)
