@@ -329,7 +329,7 @@ def record_matches(
 
     Args:
       mission, contestants: as given to :func:`simulator_play_fn`. seed: the tournament's ``--seed``.
-      num_cycles: cycles per match (default: the mission's normal time).
+      num_cycles: cycles per match (default: the rollout's, ``mission.match_cycles``).
     Raises:
       ValueError: a match index outside 0..n-1, or a replay whose score differs from the tournament's.
     """

@@ -104,6 +104,36 @@ def test_reference_match__one_strategy(mission):
         Match(mission, [_Fast, _Fast])
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class LateWhistle(Sprint):
+    """Sprint whose time-up leaves IsRunning set (as 带球接力's does): the server's loop plays one more cycle,
+    at RemainingCycles -1, and this toy scores in that cycle only."""
+
+    plays_past_time_up: ClassVar[bool] = True
+
+    def apply_rules(self, state: MatchState) -> MatchState:
+        late = state.remaining_cycles < 0
+        return select(late, state.replace(scores=state.scores + 1), state)
+
+
+def test_rollout__plays_the_cycle_past_time_up_as_the_reference_match_does():
+    """A mission whose server plays the cycle at RemainingCycles -1: rollout's default length
+    (``match_cycles``) plays it, as reference.Match does, so what happens in it counts in both; stopping at
+    ``total_cycles`` misses it."""
+    late = LateWhistle(name="late", fish_per_team=1, num_balls=0, params=sprint().params, num_teams=1,
+                       total_seconds=2, collide=engine.no_collisions)
+    assert (late.total_cycles, late.match_cycles, sprint().match_cycles) == (20, 21, 200)
+    keys = jax.random.split(jax.random.key(0), 2)
+    idle = constant_policy(0, 7)
+    r = rollout(late, idle, keys=keys, record=True)
+    assert r.trajectory.fish.pos.shape[1] == 22 and bool(np.asarray(r.done).all())
+    assert np.asarray(r.scores).tolist() == [[1], [1]]
+    short = rollout(late, idle, keys=keys, num_cycles=late.total_cycles)
+    assert np.asarray(short.scores).tolist() == [[0], [0]] and not bool(np.asarray(short.done).any())
+    result, traj = Match(late, _Fast, seed=1).run()
+    assert result.scores == (1,) and result.done and traj.decisions.shape[0] == late.match_cycles
+
+
 def _contestant(label: str, policy: Policy) -> Contestant:
     return Contestant(label=label, base=label, policy=policy, params=policy.default_params, spec=label)
 

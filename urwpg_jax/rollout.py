@@ -258,7 +258,8 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
         Policy is accepted for one-team missions); ignored when ``decisions`` is given.
       policy_params: their parameter pytrees (default: each policy's ``default_params``).
       keys: (B,) PRNG keys, one per match (pose noise, observation noise, policy randomness).
-      num_cycles: T (default: the mission's normal time, ``total_seconds * 1000 / ms``).
+      num_cycles: T (default :attr:`Mission.match_cycles`: the normal time, ``total_seconds * 1000 / ms``,
+        plus the server's cycle at RemainingCycles -1 in the missions that play it, as ``reference.Match`` does).
       record: also return the (B, T+1) trajectory.
       decisions: (B, T, S, F, 2) integer decisions for open-loop replay (``decisions[:, t]`` acts in cycle
         t+1).
@@ -276,7 +277,7 @@ def rollout(mission: Mission, policies: tuple[Policy, ...] | None = None,
     if keys.ndim != 1 and not (keys.ndim == 2 and keys.shape[-1] == 2):
         raise ValueError(f"rollout: keys must have shape (B,) (typed keys) or (B, 2) (raw), got {keys.shape}")
     b = keys.shape[0]
-    t = mission.total_cycles if num_cycles is None else int(num_cycles)
+    t = mission.match_cycles if num_cycles is None else int(num_cycles)
     if t < 1:
         raise ValueError(f"rollout: num_cycles={num_cycles} must be >= 1")
     if initial_decisions not in ("observe", "rest"):

@@ -141,7 +141,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
         mission,
         field_,
         args.seeds,
-        mission.total_cycles,
+        mission.match_cycles,
         seed=args.seed,
         chunk=args.chunk or backend.default_chunk(n_matches),
         progress=not args.no_progress,
@@ -160,7 +160,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
             "mission": args.mission,
             "seconds": args.seconds,
             "seed": args.seed,
-            "num_cycles": mission.total_cycles,
+            "num_cycles": mission.match_cycles,
             "noise": not args.no_noise,
         },
     )
@@ -176,7 +176,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
         from ..viewer import write_html
 
         replays = record_matches(mission, field_, result, args.html_match, seed=args.seed,
-                                 num_cycles=mission.total_cycles)
+                                 num_cycles=mission.match_cycles)
         for k, rp in zip(args.html_match, replays, strict=True):
             base = os.path.join(args.out, "replays", f"match_{k}")
             write_replay(base + ".npz", rp)
@@ -199,13 +199,13 @@ def _ranking(args: argparse.Namespace, mission: object, field_: list, labels: li
     from .. import programs
 
     n_compiled = len(programs.COMPILE_LOG)
-    play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.total_cycles, seed=args.seed,
+    play_fn = simulator_solo_play_fn(mission, field_, args.seeds, mission.match_cycles, seed=args.seed,
                                      chunk=args.chunk or backend.default_chunk(len(field_) * args.seeds),
                                      progress=not args.no_progress, backend=backend)
     result = run_ranking(labels, play_fn, args.seeds, specs=specs, measure_name=mission.measure_name,
                          bootstrap=args.bootstrap, level=args.level,
                          settings={"mission": args.mission, "seconds": args.seconds, "seed": args.seed,
-                                   "num_cycles": mission.total_cycles, "noise": not args.no_noise})
+                                   "num_cycles": mission.match_cycles, "noise": not args.no_noise})
     print(compile_line(programs.compile_log(n_compiled)), file=sys.stderr, flush=True)
     result.save(args.out, plots=not args.no_plots)
     print(result.report(), end="")

@@ -218,7 +218,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
     evaluator = LocalEvaluator(
         mission,
         spec,
-        mission.total_cycles,
+        mission.match_cycles,
         chunk=args.chunk or backend.default_chunk(args.popsize * max(len(opponents), 1) * args.seeds) or None,
         progress=bar.update if bar is not None else None,
         backend=None if args.backend == "local" else backend,
@@ -226,7 +226,7 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
     run_info = {
         "mission": args.mission,
         "seconds": args.seconds,
-        "num_cycles": mission.total_cycles,
+        "num_cycles": mission.match_cycles,
         "opponents": [c.spec for c in opponents],
         "noise": not args.no_noise,
         "init": args.init,

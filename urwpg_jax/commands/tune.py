@@ -141,14 +141,14 @@ def _run(args: argparse.Namespace, backend: Any) -> int:
     chunk = args.chunk or backend.default_chunk(per_generation) or per_generation
     common = dict(seed=args.seed, chunk=chunk, progress=bar.update if bar is not None else None,
                   ball_advance=args.shaping > 0, backend=backend)
-    evaluator = (SoloEvaluator(mission, strat, space, mission.total_cycles, **common) if solo else
-                 MatchEvaluator(mission, strat, space, opponents, mission.total_cycles, **common))
+    evaluator = (SoloEvaluator(mission, strat, space, mission.match_cycles, **common) if solo else
+                 MatchEvaluator(mission, strat, space, opponents, mission.match_cycles, **common))
     run_info = {
         "mission": args.mission,
         "seconds": args.seconds,
         "strategy_spec": args.strategy,
         "opponents": [c.spec for c in opponents],
-        "num_cycles": mission.total_cycles,
+        "num_cycles": mission.match_cycles,
         "noise": not args.no_noise,
         **({"measure": mission.measure_name} if solo else {}),
     }

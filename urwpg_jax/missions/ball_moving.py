@@ -121,6 +121,7 @@ class Match1V1Moving(Mission):
     menu_name: ClassVar[str] = "水中搬运"
     default_field: ClassVar[FieldGeometry] = FIELD_3000_NO_GOALS
     measure_name: ClassVar[str] = "balls in holes"
+    plays_past_time_up: ClassVar[bool] = True  # time-up leaves IsRunning set (module docstring)
 
     num_teams: int = 1
 

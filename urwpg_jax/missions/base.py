@@ -65,6 +65,9 @@ class Mission(abc.ABC):
     measure_name: ClassVar[str] = "score"
     feature_version: ClassVar[int] = 0  # of this mission's policy_targets / policy_features overrides
     can_abort: ClassVar[bool] = False  # the original's step can throw in this mission (engine docstring)
+    # The time-up handler leaves IsRunning set, so the server's loop plays one more cycle at RemainingCycles -1
+    # (带球接力, 水球斯诺克, 水中搬运, 花样游泳; engine.after_collisions ends the match after it).
+    plays_past_time_up: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.total_seconds, int) and self.total_seconds > 0
@@ -99,7 +102,20 @@ class Mission(abc.ABC):
 
     @property
     def total_cycles(self) -> int:
+        """Cycles of normal time: ``TotalSeconds * 1000 / MsPerCycle`` (the start's RemainingCycles)."""
         return self.total_seconds * 1000 // self.params.ms_per_cycle
+
+    @property
+    def match_cycles(self) -> int:
+        """The most cycles a match plays before the clock ends it: :attr:`total_cycles`, plus the server's cycle
+        at RemainingCycles -1 where the mission's time-up handler leaves IsRunning set
+        (:attr:`plays_past_time_up`) or a cycle that throws skips the time-up test (:attr:`can_abort`).
+
+        The default length of :func:`urwpg_jax.rollout.rollout` and of the ``urwpg`` commands, so a batch plays
+        the cycles ``reference.Match`` plays (a match the rules ended earlier stays frozen). Clutch-shot time
+        (water polo, 抢球大作战) starts a new clock and is not counted: the batch stops at the whistle.
+        """
+        return self.total_cycles + int(self.plays_past_time_up or self.can_abort)
 
     # ------------------------------------------------------------------------------------------ the cycle
     @abc.abstractmethod

@@ -96,6 +96,7 @@ class Relay(Mission):
     menu_name: ClassVar[str] = "带球接力"
     default_field: ClassVar[FieldGeometry] = FIELD_3000_NO_GOALS
     measure_name: ClassVar[str] = "one-way trips (0-4; + the fraction of time left at the fourth)"
+    plays_past_time_up: ClassVar[bool] = True  # time-up leaves IsRunning set (module docstring)
 
     @property
     def obstacles(self) -> Obstacles:

@@ -101,6 +101,7 @@ class Snooker(Mission):
     menu_name: ClassVar[str] = "水球斯诺克"
     default_field: ClassVar[FieldGeometry] = FIELD_4500_NO_GOALS
     measure_name: ClassVar[str] = "score (red 1, colours 2-5)"
+    plays_past_time_up: ClassVar[bool] = True  # time-up leaves IsRunning set (module docstring)
 
     # ------------------------------------------------------------------------------------------ geometry
     @property

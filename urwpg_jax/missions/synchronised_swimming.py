@@ -119,6 +119,7 @@ class MatchSynchronisedSwimming(Mission):
     menu_name: ClassVar[str] = "花样游泳"
     default_field: ClassVar[FieldGeometry] = FIELD_4500_NO_GOALS
     measure_name: ClassVar[str] = "clean swimming"
+    plays_past_time_up: ClassVar[bool] = True  # time-up leaves IsRunning set (module docstring)
 
     num_teams: int = 1
     server_drive: bool = True
