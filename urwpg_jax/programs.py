@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import engine
+from . import engine, exported
 from .match_state import MatchState
 from .observe import observe
 from .policy import Policy
@@ -106,31 +106,88 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
 class _Program:
     """A jitted function compiled ahead of time once per argument signature (shapes, dtypes, shardings), its
     compile timed and logged in :data:`COMPILE_LOG`; ``compile(*args)`` returns the executable, calling runs
-    it. On several devices tracing, lowering and compiling happen under :func:`_gspmd`. Serves the programs
+    it. On several devices tracing, lowering and compiling happen under :func:`_gspmd` (except for stored
+programs, see :meth:`_build`). Serves the programs
     here and the one-program scan of :mod:`urwpg_jax.rollout` (``name`` ``rollout``, ``shard`` None: the
-    leading axis of the first argument, logged per compile)."""
+    leading axis of the first argument, logged per compile).
 
-    def __init__(self, name: str, fn: Any, mission: Any, shard: int | None, devices: int) -> None:
+    ``key`` and ``n_out`` (its outputs have the structure of its first ``n_out`` arguments; None: not
+    storable) let a program be stored traced (:mod:`urwpg_jax.exported`) while the persistent cache is on: a
+    later process then loads it instead of tracing it. Each compile's record says where it came from
+    (``source``: ``traced``, ``traced+stored``, ``exported``) and whether XLA's executable came from the
+    persistent cache (``xla_cache``: ``hit`` / ``miss`` / ``off``), with its process CPU seconds."""
+
+    def __init__(self, name: str, fn: Any, mission: Any, shard: int | None, devices: int, key: Any = None,
+                 n_out: int | None = None, donate: tuple[int, ...] = ()) -> None:
         self.name, self._fn, self.shard, self.devices = name, fn, shard, devices
         self.mission, self.mission_name = mission, mission.name
+        self.key, self.n_out, self.donate = key, n_out, donate
         self._compiled: dict[Any, Any] = {}
+
+    def _build(self, args: tuple[Any, ...]) -> tuple[Any, str, str | None]:
+        """(the executable, where it came from, why it was not stored or None)."""
+        def traced() -> Any:
+            with _gspmd() if self.devices > 1 else contextlib.nullcontext():
+                return self._fn.lower(*args).compile()
+
+        if self.n_out is None or not exported.enabled():
+            return traced(), "traced", None
+        label = f"{self.name} ({self.mission_name}, shard {self.shard}, {self.devices} device(s))"
+        try:
+            key = exported.artifact_key(self.name, self.key, args, self.donate)
+        except exported.UnpinnedError as exc:
+            return traced(), "traced", str(exc)
+        # A stored program is exported, called and compiled with JAX's default partitioner (Shardy): the call
+        # of an exported program does not lower under GSPMD (_gspmd); the results are the same (tested).
+        exp = exported.load(key, label)
+        source = "exported"
+        if exp is None:
+            exp, _ = exported.flat_export(self._fn, args, self.n_out)
+            source = "traced+stored" if exported.store(key, exp, label) else "traced"
+        # the same call in the process that traced it as in the later ones: XLA's cache key is the same
+        return exported.caller(exp, args, self.n_out, self.donate).lower(*args).compile(), source, None
 
     def compile(self, *args: Any) -> Any:
         leaves, tree = jax.tree_util.tree_flatten(args)
         key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
         hit = self._compiled.get(key)
         if hit is None:
-            t0 = time.perf_counter()
-            with _gspmd() if self.devices > 1 else contextlib.nullcontext():
-                hit = self._fn.lower(*args).compile()
+            t0, c0, h0 = time.perf_counter(), time.process_time(), dict(_XLA_CACHE)
+            hit, source, why = self._build(args)
             shard = self.shard if self.shard is not None else (int(leaves[0].shape[0]) if leaves else 0)
-            COMPILE_LOG.append({"program": self.name, "seconds": time.perf_counter() - t0,
-                                "mission": self.mission_name, "shard": shard, "devices": self.devices})
+            rec = {"program": self.name, "seconds": time.perf_counter() - t0,
+                   "cpu_seconds": time.process_time() - c0, "source": source,
+                   "xla_cache": _xla_cache_use(h0), "mission": self.mission_name, "shard": shard,
+                   "devices": self.devices}
+            if why:
+                rec["not_stored"] = why
+            COMPILE_LOG.append(rec)
             self._compiled[key] = hit
         return hit
 
     def __call__(self, *args: Any) -> Any:
         return self.compile(*args)(*args)
+
+
+# Persistent-cache events counted while a program compiles (jax.monitoring; see _xla_cache_use)
+_XLA_CACHE: dict[str, int] = {"hits": 0, "misses": 0}
+
+
+def _count_cache_event(event: str, **_: Any) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        _XLA_CACHE["hits"] += 1
+    elif event == "/jax/compilation_cache/cache_misses":
+        _XLA_CACHE["misses"] += 1
+
+
+jax.monitoring.register_event_listener(_count_cache_event)
+
+
+def _xla_cache_use(before: dict[str, int]) -> str:
+    """``hit``: XLA's executable read from the persistent cache; ``miss``: compiled (then stored); ``off``."""
+    if _XLA_CACHE["hits"] > before["hits"]:
+        return "hit"
+    return "miss" if _XLA_CACHE["misses"] > before["misses"] else "off"
 
 
 @contextlib.contextmanager
@@ -219,7 +276,8 @@ def _spec(batched: bool | tuple[bool, ...]) -> Any:
 
 
 def _program(key: Any, name: str, fn: Any, mission: Any, shard: int, devices: int,
-             in_batched: tuple[bool | tuple[bool, ...], ...], donate: tuple[int, ...] = ()) -> _Program:
+             in_batched: tuple[bool | tuple[bool, ...], ...], donate: tuple[int, ...] = (),
+             n_out: int | None = None) -> _Program:
     """The cached program for ``key``: ``fn`` jitted, under ``shard_map`` over ``devices`` devices when more
     than one (arguments split on their leading axis where ``in_batched``, else replicated; outputs split)."""
     hit = _PROGRAMS.get(key)
@@ -233,7 +291,7 @@ def _program(key: Any, name: str, fn: Any, mission: Any, shard: int, devices: in
             # check_vma=False: the loops start from replicated constants that become per-match values
             jitted = jax.jit(jax.shard_map(fn, mesh=_mesh(devices), in_specs=specs, out_specs=P("batch"),
                                            check_vma=False), donate_argnums=donate)
-        hit = _PROGRAMS[key] = _Program(name, jitted, mission, shard, devices)
+        hit = _PROGRAMS[key] = _Program(name, jitted, mission, shard, devices, key, n_out, donate)
     return hit
 
 
@@ -314,7 +372,7 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
     # arguments (state, k_dec, t, goal_cycles, goal_slots, n_goals, acc, d, k_run, trips); k_dec in: any key
     return _program(("physics", mission, shard, devices, capacity, "one-trip"), "physics",
                     _one_trip(carried, 7), mission, shard, devices, (True,) * 9 + (False,),
-                    donate=(0, 2, 3, 4, 5, 6))
+                    donate=(0, 2, 3, 4, 5, 6), n_out=7)
 
 
 def _finish_program(mission: Any, shard: int, devices: int) -> _Program:
@@ -405,7 +463,7 @@ def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard
 
     # arguments (d, ps, state, k_dec, use, pp, trips)
     return _program(key + ("one-trip",), name, _one_trip(carried, 2), mission, shard, devices,
-                    (True, True, True, True, True, g.batched, False), donate=(0, 1))
+                    (True, True, True, True, True, g.batched, False), donate=(0, 1), n_out=2)
 
 
 def _loop_program(mission: Any, groups: Sequence[_Group], layouts: Sequence[tuple[_Layout, ...]], shard: int,
