@@ -104,7 +104,7 @@ def test_programs__cycles_that_threw_keep_decisions_and_memory(monkeypatch: pyte
 def test_programs__shards_sort_mixed_slots_and_drop_padding(monkeypatch: pytest.MonkeyPatch) -> None:
     """Above the largest shard the batch is cut into shards, matches sorted by who plays each slot and put
     back in order; a shard runs only the policies its matches play."""
-    monkeypatch.setattr(programs, "MAX_SHARD_PER_DEVICE", 2)
+    monkeypatch.setattr(programs, "LADDER", (2,))  # one rung of 2: 5 matches in shards of 2, 2 and 2
     m = _mission()
     keys = jax.random.split(jax.random.key(3), 5)
     mp = multi_policy((GEAR, CRUISE))
@@ -113,7 +113,7 @@ def test_programs__shards_sort_mixed_slots_and_drop_padding(monkeypatch: pytest.
     n0 = len(programs.COMPILE_LOG)
     new, old = _both(monkeypatch, m, (mp, CRUISE), (pp, ()), keys, 30, policy_params_batched=(True, False))
     _assert_equal(new, old)
-    assert programs.shard_plan(5, 1) == (2, 3)
+    assert programs.plan_shards(5, 1) == [2, 2, 2]
     assert {r["shard"] for r in programs.compile_log(n0) if r["program"] != "rollout"} == {2}
 
 
@@ -137,8 +137,8 @@ def test_programs__one_physics_program_for_every_pair_and_length() -> None:
     play(longer, field, a, b, keys, longer.total_cycles)
     assert sorted(r["program"] for r in programs.compile_log(n1)) == ["finish", "init"]
     n2 = len(programs.COMPILE_LOG)
-    again = play(m, field, a[:5], b[:5], keys[:5], m.total_cycles)  # fewer pairs, B=5: the same shard of 8
-    short = play(m, field, a[2:4], b[2:4], keys[2:4], 7)  # g3 v cruise only, 7 cycles, B=2: padded to 8
+    again = play(m, field, a[:5], b[:5], keys[:5], m.total_cycles)  # fewer pairs, B=5: the same shards
+    short = play(m, field, a[2:4], b[2:4], keys[2:4], 7)  # g3 v cruise only, 7 cycles, B=2: padded
     assert np.array_equal(again, first[:5])
     assert programs.compile_log(n2) == []
     alone = ro.rollout(m, (GEAR, CRUISE), ({"gear": jnp.int32(3)}, ()), jnp.asarray(keys[2:4]), 7)
@@ -171,7 +171,7 @@ def test_programs__fused_loop_equals_the_host_loop_and_the_scan(monkeypatch: pyt
     assert "loop:gear+cruise" in names and "physics" in names and "rollout" in names, names
     scan_rec = [r for r in programs.compile_log(n0) if r["program"] == "rollout"]
     assert [(r["mission"], r["shard"], r["devices"]) for r in scan_rec] == [("match1v1", 3, 1)]
-    monkeypatch.setattr(programs, "MAX_SHARD_PER_DEVICE", 2)  # 5 matches: shards of 2, 2 and 1 + padding
+    monkeypatch.setattr(programs, "LADDER", (1, 2))  # 5 matches: shards of 2 (and 1)
     keys = jax.random.split(jax.random.key(3), 5)
     mp = multi_policy((GEAR, CRUISE))
     pp = (np.array([1, 0, 1, 1, 0], np.int32), ({"gear": np.array([5, 6, 7, 8, 9], np.int32)}, ()))
@@ -236,6 +236,73 @@ def test_programs__shard_plan() -> None:
     assert programs.choose_shard(4, 1, [2048], cycles=50) == (2048, 1)  # unless the padding plays quickly
     assert programs.choose_shard(12, 2, [128, 4096], cycles=600) == (128, 1)
     assert programs.choose_shard(3000, 2, [64, 1024]) == (1024, 3)
+
+
+def _as_result(out: tuple) -> ro.RolloutResult:
+    s, w, gc, gs, fouls, done, final, _, measure, prog = out
+    return ro.RolloutResult(scores=s, winner=w, goal_cycles=gc, goal_slots=gs, fouls=fouls, done=done,
+                            final=final, trajectory=None, measure=measure, progress=prog)
+
+
+def test_programs__every_shard_layout_gives_the_same_results(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same 7 matches (a mixed slot, batched params, goals, the progress mean) on one shard, on equal
+    shards, on shards of mixed sizes in any order and with padding: every output equals the scan's, bit for
+    bit; a layout that cannot hold the batch is refused with the rule."""
+    m = _mission()
+    keys = jax.random.split(jax.random.key(21), 7)
+    mp = multi_policy((GEAR, CRUISE))
+    pp = (np.array([1, 0, 1, 1, 0, 0, 1], np.int32), ({"gear": np.arange(3, 10, dtype=np.int32)}, ()))
+    monkeypatch.setattr(ro, "SPLIT_PROGRAMS", False)
+    scan = ro.rollout(m, (mp, CRUISE), (pp, ()), keys, 50, policy_params_batched=(True, False), progress=True)
+    assert np.asarray(scan.scores).sum() > 0
+    for layout in ([8], [4, 4], [2, 2, 2, 1], [1, 4, 2], [16]):
+        out = programs.run(m, (mp, CRUISE), (pp, ()), (True, False), keys, 50, progress=True, layout=layout)
+        _assert_equal(_as_result(out), scan)
+    with pytest.raises(ValueError, match=r"layout \[4, 2\].*hold the batch of 7"):
+        programs.run(m, (mp, CRUISE), (pp, ()), (True, False), keys, 5, layout=[4, 2])
+
+
+def test_plan_shards__the_ladder_covers_every_batch() -> None:
+    """Any batch plays on ladder sizes only, largest first, with less than one shard of padding."""
+    for devices in (1, 2):
+        rungs = {r * devices for r in programs.LADDER}
+        for b in [*range(1, 300), 1000, 2047, 4096, 5000, 20_000]:
+            for cycles in (0, 600):
+                lay = programs.plan_shards(b, devices, cycles=cycles)
+                assert set(lay) <= rungs and sum(lay) >= b and sum(lay) - b < max(lay), (b, lay)
+                assert lay == sorted(lay, reverse=True)
+
+
+def test_plan_shards__a_new_batch_plays_on_built_rungs() -> None:
+    """Once a rung is built (in this process or stored), a new batch size plays on it where the extra play
+    costs less than a compile (PAD_BUDGET match-cycles); a much larger batch compiles the rung it needs."""
+    rung = 32 * 2  # 2 devices, 32 matches each
+    for b in range(1, 400):
+        lay = programs.plan_shards(b, 2, [rung], cycles=600)  # 60 s matches
+        assert set(lay) == {rung}, (b, lay)
+    assert programs.plan_shards(112, 2, cycles=600) == [rung, rung]  # the 8-entrant round robin, fresh
+    assert programs.plan_shards(4096, 2, [rung], cycles=6000) == [4096]  # 10-minute matches: compile
+    every = [r * 2 for r in programs.LADDER]
+    for b in range(1, 3000, 7):  # every rung built: nothing new, whatever the batch
+        assert set(programs.plan_shards(b, 2, every, cycles=6000)) <= set(every)
+    # cycles unknown: built rungs where their play costs at most twice the best layout's
+    assert programs.plan_shards(100, 2, [rung]) == [rung, rung]
+    assert programs.plan_shards(4096, 2, [8]) == [4096]
+
+
+@pytest.mark.slow
+def test_programs__real_physics_on_mixed_shards_equals_one_shard() -> None:
+    """match3v3's real collision pass, striker against the demo, 6 matches on one shard of 8 and on shards
+    of 4 and 2 (a second and a third physics program): the same results bit for bit."""
+    import strategies
+
+    m = urwpg_jax.make("match3v3", total_seconds=60)
+    s, d = strategies.get("striker", mission=m), strategies.get("demo_3v3", mission=m)
+    keys = jax.random.split(jax.random.key(8), 6)
+    args = (m, (s, d), (s.default_params, d.default_params), (False, False), keys, 80)
+    one = _as_result(programs.run(*args, layout=[8]))
+    mixed = _as_result(programs.run(*args, layout=[4, 2]))
+    _assert_equal(one, mixed)
 
 
 @pytest.mark.slow

@@ -247,11 +247,49 @@ def _folder() -> Path | None:
     return None if not base else Path(base) / "exported"
 
 
-def enabled() -> bool:
-    return STORE and _folder() is not None
-
-
 STORE = True  # store and load artifacts whenever the persistent cache is on
+
+
+def enabled() -> bool:
+    """Whether programs are stored and loaded now (:data:`STORE`, the persistent cache on, and
+    ``flatbuffers``, which ``jax.export`` serializes with, installed)."""
+    return STORE and _folder() is not None and why_off() is None
+
+
+@functools.cache
+def why_off() -> str | None:
+    """Why stored programs cannot be used in this environment, or None."""
+    if importlib.util.find_spec("flatbuffers") is None:
+        return "the flatbuffers package is not installed (pip install flatbuffers): every program is traced"
+    return None
+
+
+def note_stored(family: str, shard: int) -> None:
+    """Record that a program of ``family`` (:func:`artifact_key` of its key without the shard size) is
+    stored at shard size ``shard`` (a hint for :func:`stored_shards`; each artifact is still checked)."""
+    folder = _folder()
+    if folder is None:
+        return
+    path = folder / f"shards-{family}.json"
+    try:
+        have = set(stored_shards(family)) | {int(shard)}
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(sorted(have)))
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a hint only
+
+
+def stored_shards(family: str) -> list[int]:
+    """The shard sizes :func:`note_stored` recorded for ``family`` (empty when off or unreadable)."""
+    folder = _folder()
+    if folder is None:
+        return []
+    try:
+        got = json.loads((folder / f"shards-{family}.json").read_text())
+        return [int(x) for x in got]
+    except (OSError, ValueError, TypeError):
+        return []
 
 
 def load(key: str, label: str) -> Any | None:

@@ -59,12 +59,13 @@ def compile_log(since: int = 0) -> list[dict[str, Any]]:
     return [dict(r) for r in COMPILE_LOG[since:]]
 
 
-def compile_summary(records: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Seconds by program name (summed over shard sizes) and ``total``."""
+def compile_summary(records: Sequence[dict[str, Any]], field: str = "seconds") -> dict[str, float]:
+    """Seconds (``field``: wall ``seconds`` or process ``cpu_seconds``) by program name (summed over shard
+    sizes) and ``total``."""
     out: dict[str, float] = {}
     for r in records:
-        out[r["program"]] = out.get(r["program"], 0.0) + float(r["seconds"])
-    out["total"] = float(sum(float(r["seconds"]) for r in records))
+        out[r["program"]] = out.get(r["program"], 0.0) + float(r.get(field, 0.0))
+    out["total"] = float(sum(float(r.get(field, 0.0)) for r in records))
     return out
 
 
@@ -102,6 +103,64 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
     return shard, n
 
 
+# The shard sizes per device a rollout plays on by default (plan_shards): a fixed ladder, so that any batch
+# size runs on programs of a few sizes (several shards of mixed sizes per cycle where it needs them) and a
+# new batch size compiles nothing once its rungs are built, in this process or (stored, see exported) any
+# later one. Ratio 8 between rungs; the top one is MAX_SHARD_PER_DEVICE (CPU per match stops falling there).
+LADDER = (4, 32, 256, 2048)
+# CPU per match-cycle at each rung relative to the top one (measured, benchmarks/README.md "Round 7"); small
+# shards cost more per match (each program's fixed cost per call is shared by fewer matches)
+RUNG_COST = {4: 2.0, 32: 1.25, 256: 1.05, 2048: 1.0}
+
+
+def _covers(batch: int, rungs: Sequence[int]) -> list[list[int]]:
+    """Candidate layouts of ``batch`` on ``rungs`` (shard totals): from the largest rung down, k or k + 1
+    shards of each (k = what fits), the rest left to the smaller rungs; at the smallest, enough for all."""
+    rungs = sorted(set(rungs), reverse=True)
+    out: list[list[int]] = []
+
+    def go(rest: int, i: int, acc: list[int]) -> None:
+        if rest <= 0:
+            out.append(acc)
+            return
+        r = rungs[i]
+        if i == len(rungs) - 1:
+            out.append(acc + [r] * -(-rest // r))
+            return
+        k = rest // r
+        go(rest - k * r, i + 1, acc + [r] * k)
+        go(0, i + 1, acc + [r] * (k + 1))
+
+    go(int(batch), 0, [])
+    return out
+
+
+def plan_shards(batch: int, devices: int, available: Sequence[int] = (), cycles: int = 0) -> list[int]:
+    """The shard sizes (totals over ``devices``) to play ``batch`` matches of ``cycles`` cycles on, from the
+    :data:`LADDER`: the layout of least estimated cost, where playing costs each shard's size (padding
+    included) times its :data:`RUNG_COST` per cycle and each rung not ``available`` (built in this process
+    or stored on disk) costs :data:`PAD_BUDGET` match-cycles (a compile). ``cycles`` 0 (unknown): the layout
+    of least play cost that uses only available rungs, where it costs at most twice the best layout's, else
+    the best layout. Sizes come largest first."""
+    rungs = [r * int(devices) for r in LADDER]
+    have = {int(a) for a in available} & set(rungs)
+    w = {r * int(devices): RUNG_COST.get(r, 1.0) for r in LADDER}
+
+    def play(lay: list[int]) -> float:
+        return sum(x * w[x] for x in lay)
+
+    cands = [lay for n in range(1, 1 << len(rungs)) for lay in
+             _covers(batch, [r for j, r in enumerate(rungs) if n >> j & 1])]
+    best = min(cands, key=lambda lay: (play(lay), len(lay)))
+    if cycles > 0:
+        def cost(lay: list[int]) -> float:
+            return cycles * play(lay) + PAD_BUDGET * len(set(lay) - have)
+
+        return min(cands, key=lambda lay: (cost(lay), len(lay)))
+    ok = [lay for lay in cands if set(lay) <= have and play(lay) <= 2 * play(best)]
+    return min(ok, key=lambda lay: (play(lay), len(lay))) if ok else best
+
+
 # ------------------------------------------------------------------------------------------------ programs
 class _Program:
     """A jitted function compiled ahead of time once per argument signature (shapes, dtypes, shardings), its
@@ -131,7 +190,8 @@ programs, see :meth:`_build`). Serves the programs
                 return self._fn.lower(*args).compile()
 
         if self.n_out is None or not exported.enabled():
-            return traced(), "traced", None
+            return traced(), "traced", exported.why_off() if self.n_out is not None and exported.STORE \
+                and exported._folder() is not None else None
         label = f"{self.name} ({self.mission_name}, shard {self.shard}, {self.devices} device(s))"
         try:
             key = exported.artifact_key(self.name, self.key, args, self.donate)
@@ -144,6 +204,9 @@ programs, see :meth:`_build`). Serves the programs
         if exp is None:
             exp, _ = exported.flat_export(self._fn, args, self.n_out)
             source = "traced+stored" if exported.store(key, exp, label) else "traced"
+            family = _family(self.key)
+            if source == "traced+stored" and family is not None and self.shard is not None:
+                exported.note_stored(family, self.shard)
         # the same call in the process that traced it as in the later ones: XLA's cache key is the same
         return exported.caller(exp, args, self.n_out, self.donate).lower(*args).compile(), source, None
 
@@ -361,7 +424,7 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
     # the state and the bookkeeping are updated in place (donated); the decisions stay for the policies
     physics = _physics_fn(mission, capacity)
     if not ONE_TRIP:
-        return _program(("physics", mission, shard, devices, capacity), "physics", physics, mission, shard,
+        return _program(_physics_key(mission, shard, devices, capacity), "physics", physics, mission, shard,
                         devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
 
     def carried(state: MatchState, k_dec: jax.Array, t: jax.Array, goal_cycles: jax.Array,
@@ -370,7 +433,7 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
         return physics(state, d, k_run, t, goal_cycles, goal_slots, n_goals, acc)
 
     # arguments (state, k_dec, t, goal_cycles, goal_slots, n_goals, acc, d, k_run, trips); k_dec in: any key
-    return _program(("physics", mission, shard, devices, capacity, "one-trip"), "physics",
+    return _program(_physics_key(mission, shard, devices, capacity), "physics",
                     _one_trip(carried, 7), mission, shard, devices, (True,) * 9 + (False,),
                     donate=(0, 2, 3, 4, 5, 6), n_out=7)
 
@@ -596,23 +659,59 @@ def _put(x: Any, batched: bool, devices: int) -> Any:
     return jax.device_put(x, NamedSharding(_mesh(devices), _spec(batched)))
 
 
+def _physics_key(mission: Any, shard: int, devices: int, capacity: int) -> tuple[Any, ...]:
+    return ("physics", mission, shard, devices, capacity) + (("one-trip",) if ONE_TRIP else ())
+
+
+def _family(key: Any) -> str | None:
+    """The stored-shards index name of a physics program key (the key without its shard size), or None."""
+    if not (isinstance(key, tuple) and key and key[0] == "physics"):
+        return None
+    try:
+        return exported.artifact_key("physics-shards", key[:2] + key[3:], (), ())
+    except exported.UnpinnedError:
+        return None
+
+
+def built_shards(mission: Any, devices: int, goal_capacity: int = 32, stored: bool = True) -> list[int]:
+    """The shard sizes whose physics program for ``mission`` is compiled in this process, and (``stored``,
+    while stored programs are on: :mod:`urwpg_jax.exported`) those stored on disk by any process."""
+    twin = physics_twin(mission)
+    out = {p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
+           and k[4] == goal_capacity and p._compiled}
+    if stored and exported.enabled():
+        family = _family(_physics_key(twin, 0, devices, goal_capacity))
+        out |= set(exported.stored_shards(family)) if family else set()
+    return sorted(out)
+
+
 def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
         keys: Any, num_cycles: int, initial_decisions: str = "rest", goal_capacity: int = 32,
-        devices: int = 1, progress: bool = False, reuse_shards: bool = True, fused: bool | None = None
-        ) -> tuple[Any, ...]:
+        devices: int = 1, progress: bool = False, reuse_shards: bool = True, fused: bool | None = None,
+        layout: Sequence[int] | None = None) -> tuple[Any, ...]:
     """Play ``len(keys)`` matches for ``num_cycles`` cycles (see the module docstring); the same arguments
     and outputs as :func:`urwpg_jax.rollout._run_batch` without the trajectory: (scores, winner,
-    goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). ``reuse_shards``: play
-    on a shard size compiled before where :func:`choose_shard` allows (False: always :func:`shard_plan`'s,
-    as ``urwpg bench`` measures each B). ``fused``: run each shard's cycles as one ``loop`` program
-    (:func:`_loop_program`; None: :data:`FUSED`), the same results bit for bit."""
+    goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). The shards are laid out
+    by :func:`plan_shards` on the :data:`LADDER`, counting the sizes built in this process or stored on disk
+    as available where ``reuse_shards`` (False: the layout of least play cost, as ``urwpg bench`` measures
+    each B). ``fused``: run each shard's cycles as one ``loop`` program
+    (:func:`_loop_program`; None: :data:`FUSED`), the same results bit for bit. ``layout``: the shard
+    sizes to play on, in order (each a multiple of ``devices``, together at least ``len(keys)``; sizes may
+    differ), instead of choosing them; every match's result is the same whatever the layout."""
     keys = jnp.asarray(keys)
     b = int(keys.shape[0])
     twin = physics_twin(mission)
-    built = [p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
-             and k[4] == goal_capacity and p._compiled]
-    shard, n_shards = choose_shard(b, devices, built if reuse_shards else (), int(num_cycles))
-    total = shard * n_shards
+    if layout is None:
+        built = built_shards(mission, devices, goal_capacity) if reuse_shards else ()
+        sizes = plan_shards(b, devices, built, int(num_cycles) if reuse_shards else 0)
+    else:
+        sizes = [int(x) for x in layout]
+        if not sizes or any(x <= 0 or x % devices for x in sizes) or sum(sizes) < b:
+            raise ValueError(f"layout {list(layout)!r}: give positive shard sizes, each a multiple of "
+                             f"devices={devices}, that hold the batch of {b} matches together")
+    n_shards = len(sizes)
+    starts = np.cumsum([0] + sizes)
+    total = int(starts[-1])
     groups = _groups(mission, policies, params, batched, b)
     order = np.arange(b)
     if n_shards > 1 and any(g.use is not None for g in groups):
@@ -630,18 +729,22 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     f = mission.fish_per_team
 
     same = physics_twin(mission, keep_length=True)
-    init_p = _init_program(same, shard, devices)
-    phys_p = _physics_program(twin, shard, devices, goal_capacity)
-    fin_p = _finish_program(same, shard, devices)
     packs = [g.packed() for g in groups]
-    pol_p = [_policy_program(twin, g, lay, shard, devices) for g, (lay, _) in zip(groups, packs, strict=True)]
+    progs = {}  # shard size -> (init, physics, finish, [policy per group])
+    for size in sorted(set(sizes)):
+        pols = [_policy_program(twin, g, lay, size, devices) for g, (lay, _) in
+                zip(groups, packs, strict=True)]
+        phys = _physics_program(twin, size, devices, goal_capacity)
+        progs[size] = (_init_program(same, size, devices), phys, _finish_program(same, size, devices), pols)
 
     shards = []
     for i in range(n_shards):
-        sl = rows[i * shard:(i + 1) * shard]
+        shard = sizes[i]
+        init_p = progs[shard][0]
+        sl = rows[starts[i]:starts[i + 1]]
         k = keys_np[sl]
         k_dev = _put(jax.random.wrap_key_data(k, impl=impl) if typed else k, True, devices)
-        state, k_first, k_run, d, t = init_p(k_dev, _put(pad[i * shard:(i + 1) * shard], True, devices))
+        state, k_first, k_run, d, t = init_p(k_dev, _put(pad[starts[i]:starts[i + 1]], True, devices))
         gp: list[Any] = []
         for g, (_, packed) in zip(groups, packs, strict=True):
             if g.use is not None and not g.use[sl].any():
@@ -650,8 +753,9 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             pp = tuple(_put(tuple(a[sl] for a in p) if bt else p, bt, devices) for p, bt in
                        zip(packed, g.batched, strict=True))
             use = np.ones((shard, mission.num_teams), bool) if g.use is None else g.use[sl]
-            ps = tuple(jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (shard, *np.shape(x))),
-                                              g.policy.init_state(f)) for _ in g.slots)
+            ps = tuple(jax.tree_util.tree_map(
+                lambda x, n=shard: np.broadcast_to(np.asarray(x), (n, *np.shape(x))), g.policy.init_state(f))
+                for _ in g.slots)
             gp.append((_put(use, True, devices), pp, _put(ps, True, devices)))
         goal = (_put(np.full((shard, goal_capacity), -1, np.int32), True, devices),
                 _put(np.full((shard, goal_capacity), -1, np.int32), True, devices))
@@ -669,7 +773,7 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
 
     def decide_all(i: int, sh: list[Any], state: Any, k_dec: Any) -> None:
         d = sh[3]
-        for j, prog in enumerate(pol_p):
+        for j, prog in enumerate(progs[sizes[i]][3]):
             if sh[8][j] is None:
                 continue
             use, pp, ps = sh[8][j]
@@ -684,10 +788,10 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     if fused is None:
         fused = FUSED
     if fused and all(gp is not None for sh in shards for gp in sh[8]):
-        loop_p = _loop_program(twin, groups, [lay for lay, _ in packs], shard, devices, goal_capacity,
-                               initial_decisions == "observe")
         n_cyc = _put(np.int32(num_cycles), False, devices)
-        for sh in shards:
+        for i, sh in enumerate(shards):
+            loop_p = _loop_program(twin, groups, [lay for lay, _ in packs], sizes[i], devices, goal_capacity,
+                                   initial_decisions == "observe")
             state, k_first, k_run, d, t, goal, n_goals, acc, gp = sh
             state, d, t, gc, gs, n_goals, acc, pss = loop_p(state, d, k_first, k_run, t, goal[0], goal[1],
                                                             n_goals, acc, tuple(gp), n_cyc)
@@ -699,6 +803,7 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             decide_all(i, sh, sh[0], sh[1])
     for _ in range(int(num_cycles)):
         for i, sh in enumerate(shards):
+            phys_p = progs[sizes[i]][1]
             if ONE_TRIP:
                 state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[2], sh[4], sh[5][0],
                                                                  sh[5][1], sh[6], sh[7], sh[3], sh[2], one)
@@ -708,8 +813,8 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             sh[0], sh[5] = state, (gc, gs)
             decide_all(i, sh, state, k_dec)
     outs = []
-    for sh in shards:
-        winner, fouls, measure, prog = fin_p(sh[0], sh[4], sh[7])
+    for i, sh in enumerate(shards):
+        winner, fouls, measure, prog = progs[sizes[i]][2](sh[0], sh[4], sh[7])
         final = sh[0]
         outs.append((final.scores, winner, sh[5][0], sh[5][1], fouls, final.done, final, measure, prog))
     if n_shards == 1 and total == b:
@@ -731,11 +836,11 @@ def executables(mission: Any, shard: int, devices: int) -> list[Any]:
 
 def warm(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
          keys: Any, devices: int = 1, goal_capacity: int = 32, reuse_shards: bool = True,
-         fused: bool | None = None) -> list[dict[str, Any]]:
+         fused: bool | None = None, layout: Sequence[int] | None = None) -> list[dict[str, Any]]:
     """Compile every program a rollout of these arguments runs (by running it for one cycle); returns the
     compiles this caused (see :data:`COMPILE_LOG`), for callers that time compiles apart (``urwpg bench``)."""
     n0 = len(COMPILE_LOG)
     out = run(mission, policies, params, batched, keys, 1, goal_capacity=goal_capacity, devices=devices,
-              reuse_shards=reuse_shards, fused=fused)
+              reuse_shards=reuse_shards, fused=fused, layout=layout)
     jax.block_until_ready(out[0])
     return compile_log(n0)

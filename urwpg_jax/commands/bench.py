@@ -15,6 +15,12 @@ is asked for that many host devices before JAX starts, and each runs its share u
   the cycles of each shard as one ``loop`` program (kind ``jax:fused``: :data:`urwpg_jax.programs.FUSED`,
   what ``urwpg tune`` and ``urwpg train`` play; compiled per strategies and shard size, any T). For the
   reference row, its first cycle (the adapter's one-off JIT of its per-cycle function).
+  ``compile_cpu_seconds_per_program``: the same in process CPU seconds (steadier than wall seconds on a
+  shared machine); ``compile_sources``: per program and shard size, where it came from (``source``:
+  ``traced``, ``traced+stored``, ``exported`` = loaded traced from disk, :mod:`urwpg_jax.exported`) and
+  whether XLA's executable came from the persistent cache (``xla_cache``: ``hit``, ``miss``, ``off``);
+  ``shard_layout``: the shard sizes the batch played on (:func:`urwpg_jax.programs.plan_shards`).
+  ``--warm-start`` uses the caches as the other commands do (bench alone is cold by default).
 * ``match_steps_per_second`` = B * T / run time (median of ``--repeats`` runs after compiling);
   ``fish_steps_per_second`` = that times the fish per match.
 * ``realtime_factor``: match-steps per second / the original's 10 cycles per second (``1000 / MsPerCycle``):
@@ -143,6 +149,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "strategies/csharp/pushers.cs): the per-team, per-cycle round trip to its Mono process",
     )
     p.add_argument("--csharp-cycles", type=int, default=200, help="cycles of the --csharp match to time")
+    p.add_argument(
+        "--warm-start",
+        action="store_true",
+        help="use the persistent compile cache and the stored traced programs (URWPG_CACHE_DIR, as the other "
+        "commands do) instead of cold compiles: run it twice, the second run's compile_seconds are a new "
+        "process's with warm caches; each program's record says where it came from",
+    )
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -339,6 +352,9 @@ def measure_batch(
     keys = jax.random.split(jax.random.PRNGKey(seed), batch)
     params = tuple(p.default_params for p in policies)
     per_program: dict[str, float] = {}
+    per_program_cpu: dict[str, float] = {}
+    sources: dict[str, list[dict[str, Any]]] = {}
+    layout = programs.plan_shards(batch, devices)
     if one_program:
         fn, shardings = compiled_rollout(mission, policies, cycles, devices)
         args = (keys, *params)
@@ -348,6 +364,7 @@ def measure_batch(
         compiled = fn.compile(*args)
         compile_s = time.perf_counter() - t0
         per_program["rollout"] = compile_s
+        layout = [batch]
 
         def play() -> Any:
             return compiled(*args)
@@ -355,14 +372,20 @@ def measure_batch(
         batched = (False,) * len(policies)
         t0 = time.perf_counter()
         logged = programs.warm(mission, policies, params, batched, keys, devices, reuse_shards=False,
-                               fused=fused)
+                               fused=fused, layout=layout)
         compile_s = time.perf_counter() - t0  # trace + lower + compile of every program, and one cycle
         per_program = {k: v for k, v in programs.compile_summary(logged).items() if k != "total"}
+        per_program_cpu = {k: v for k, v in programs.compile_summary(logged, "cpu_seconds").items()
+                           if k != "total"}
+        sources = {}
+        for r in logged:  # where each program came from (programs._Program._build)
+            sources.setdefault(r["program"], []).append(
+                {"shard": r["shard"], "source": r.get("source"), "xla_cache": r.get("xla_cache")})
         compiled = None
 
         def play() -> Any:
             return programs.run(mission, policies, params, batched, keys, cycles, devices=devices,
-                                reuse_shards=False, fused=fused)
+                                reuse_shards=False, fused=fused, layout=layout)
     times = []
     cpu0, wall0 = _cpu_seconds(), time.perf_counter()
     for _ in range(max(1, repeats)):
@@ -376,7 +399,7 @@ def measure_batch(
     n_fish = mission.num_teams * mission.fish_per_team
     msps = batch * cycles / run_s
     if compiled is None:  # the largest program of the shard (the physics: the state in and out, temporaries)
-        shard, _ = programs.shard_plan(batch, devices)
+        shard = max(layout)
         sizes = [_peak_bytes(c) for c in programs.executables(mission, shard, devices)]
         sizes = [x for x in sizes if x]
         peak = max(sizes) * batch / shard if sizes else None
@@ -389,6 +412,9 @@ def measure_batch(
         "devices": devices,
         "compile_seconds": compile_s,
         "compile_seconds_per_program": per_program,
+        "compile_cpu_seconds_per_program": per_program_cpu,
+        "compile_sources": sources,
+        "shard_layout": layout,
         "run_seconds": run_s,
         "match_steps_per_second": msps,
         "fish_steps_per_second": msps * n_fish,
@@ -876,6 +902,12 @@ def run(args: argparse.Namespace) -> int:
     if args.cycles < 1:
         raise ValueError(f"--cycles={args.cycles} must be >= 1")
 
+    if getattr(args, "warm_start", False):
+        from .. import compile_cache
+
+        if compile_cache.enable() is None:
+            raise ValueError("--warm-start needs the compile cache: unset URWPG_CACHE_DIR=off or point it "
+                             "at a writable folder")
     names = mission_names(args.mission)
     if args.strategies and len(names) > 1:
         raise ValueError("--strategies cannot be given with --mission all (each mission plays its baseline)")
@@ -942,7 +974,14 @@ def _run_mission(args: argparse.Namespace, name: str, n_dev: int, given: list[st
             designs.append((" (one program)", {"one_program": True}))
         for label, kw in designs:
             rec = measure_batch(mission, policies, b, args.cycles, n_dev, args.repeats, args.seed, **kw)
-            parts = ", ".join(f"{k} {v:.1f}" for k, v in rec["compile_seconds_per_program"].items())
+            cpu = rec.get("compile_cpu_seconds_per_program", {})
+            srcs = rec.get("compile_sources", {})
+
+            def how(k: str, cpu: dict[str, float] = cpu, srcs: dict[str, Any] = srcs) -> str:
+                got = sorted({f"{x['source']}, xla {x['xla_cache']}" for x in srcs.get(k, [])})
+                return f" ({cpu[k]:.1f} CPU-s, {'/'.join(got)})" if k in cpu else ""
+
+            parts = ", ".join(f"{k} {v:.1f}{how(k)}" for k, v in rec["compile_seconds_per_program"].items())
             print(
                 f"  {name} B={b}{label}: compile {rec['compile_seconds']:.1f} s "
                 f"({parts or 'nothing new'}), {rec['fish_steps_per_second']:,.0f} fish-steps/s",
@@ -1009,6 +1048,8 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
         argv.append("--one-program")
     if getattr(args, "fused", False):
         argv.append("--fused")
+    if getattr(args, "warm_start", False):
+        argv.append("--warm-start")
     if args.json:
         argv += ["--json", args.json]
     if args.plot:
