@@ -50,6 +50,7 @@ def test_bench_argv__round_trips_through_the_parser():
         "--breakdown",
         "--one-program",
         "--fused",
+        "--warm-start",
         "--json",
         "x.json",
         "--plot",
@@ -161,6 +162,10 @@ def test_bench_command__quick_json_records(tmp_path):
     assert jax_rec["devices"] == 2 and jax_rec["batch"] == 4 and jax_rec["cycles"] == 8
     per = jax_rec["compile_seconds_per_program"]  # what this B compiled, program by program
     assert {"init", "physics", "policy:striker", "finish"} <= set(per) and per["physics"] > 0
+    assert jax_rec["compile_cpu_seconds_per_program"]["physics"] > 0  # process CPU seconds, steadier
+    # bench compiles cold: every program traced, no persistent cache (--warm-start would use both)
+    assert jax_rec["compile_sources"]["physics"] == [{"shard": 8, "source": "traced", "xla_cache": "off"}]
+    assert jax_rec["shard_layout"] == [8]  # 4 matches on the ladder's 4 per device
     assert jax_rec["vs_reference"] == pytest.approx(
         jax_rec["fish_steps_per_second"] / records[1]["fish_steps_per_second"]
     )

@@ -7,7 +7,7 @@ answer. Here the lowered program of :mod:`urwpg_jax.programs`' physics and polic
 lowers the call (milliseconds) and XLA's executable comes from the persistent cache.
 
 An artifact is keyed on everything the traced program depends on, as a SHA-256: the format, the jax and
-jaxlib versions, the platform and devices, ``XLA_FLAGS`` and the ``URWPG_*`` variables, the JAX settings
+jaxlib versions, the platform and devices, ``XLA_FLAGS`` and ``URWPG_FAST_MATH``, the JAX settings
 that change tracing, **a hash of the source** of ``urwpg_jax`` and of every package a fingerprinted function
 comes from (so an edited module never serves its old program), the module-level switches of those packages
 (``UPPER_CASE`` scalars, read when a program is traced, e.g. ``collisions_fast.PROFILE_SKIP``), the program's
@@ -18,7 +18,14 @@ an unreadable or corrupt one falls back to tracing with a warning naming the fil
 
 Only programs whose outputs have the structure of their first ``n`` arguments are stored (the one-trip
 physics and policy programs), so a loaded program needs no pytree serialization: its inputs and outputs
-travel as flat lists of arrays.
+travel as flat lists of arrays. On several devices a stored program is exported and compiled with JAX's
+default partitioner (Shardy), not GSPMD as traced programs are (``programs._gspmd``): the call of an
+exported program does not lower under GSPMD. The results are the same bit for bit (tests).
+
+What the key cannot see: a function replaced at run time in a module (monkeypatching), a global that is not
+an ``UPPER_CASE`` literal changed at run time, or code of a package that no fingerprinted function or class
+comes from (a policy that calls into a third package which changed without its version). The ``urwpg``
+commands do none of these; a library user who does can set :data:`STORE` False or delete the folder.
 """
 
 from __future__ import annotations
@@ -43,6 +50,8 @@ import numpy as np
 FORMAT = 1  # of the artifact file; bump on any change of what is stored or how it is keyed
 MAGIC = b"URWPGEXP"
 _PROJECT_PACKAGES = ("urwpg_jax", "strategies", "search")
+# environment variables read when a program is traced or compiled (urwpg_jax._xla_setup)
+_TRACE_ENV = ("XLA_FLAGS", "URWPG_FAST_MATH")
 _JAX_SETTINGS = ("jax_enable_x64", "jax_default_prng_impl", "jax_threefry_partitionable",
                  "jax_default_matmul_precision", "jax_numpy_rank_promotion", "jax_use_shardy_partitioner")
 
@@ -228,8 +237,7 @@ def artifact_key(name: str, program_key: Any, args: Any, donate: tuple[int, ...]
     leaves, tree = jax.tree_util.tree_flatten(args)
     avals = [[str(jax.typeof(a)), str(getattr(a, "sharding", None))] for a in leaves]
     settings = {k: str(getattr(jax.config, k, None)) for k in _JAX_SETTINGS}
-    env = {k: v for k, v in sorted(os.environ.items())
-           if k == "XLA_FLAGS" or (k.startswith("URWPG_") and k != "URWPG_CACHE_DIR")}
+    env = {k: v for k, v in sorted(os.environ.items()) if k in _TRACE_ENV}
     devices = [str(d.device_kind) for d in jax.devices()]
     blob = json.dumps([FORMAT, jax.__version__, jaxlib.__version__, jax.default_backend(), devices, env,
                        settings, sources, _switches(packages), name, fp, str(tree), avals, list(donate)],

@@ -69,6 +69,19 @@ def compile_summary(records: Sequence[dict[str, Any]], field: str = "seconds") -
     return out
 
 
+def compile_origins(records: Sequence[dict[str, Any]]) -> str:
+    """Where the compiled programs came from, for a log line: e.g. ``physics@64 exported + xla cache,
+    policy:striker@64 traced+stored``, CPU seconds in total (:meth:`_Program._build`); '' for none."""
+    parts = []
+    for r in records:
+        how = r.get("source", "traced") + (" + xla cache" if r.get("xla_cache") == "hit" else "")
+        parts.append(f"{r['program']}@{r['shard']} {how}")
+    if not parts:
+        return ""
+    cpu = sum(float(r.get("cpu_seconds", 0.0)) for r in records)
+    return f"{', '.join(parts)}; {cpu:.1f} CPU-s"
+
+
 def shard_plan(batch: int, devices: int) -> tuple[int, int]:
     """(matches per shard, shards) for ``batch`` matches on ``devices`` devices: per device the next power of
     two at or above the device's share, at most :data:`MAX_SHARD_PER_DEVICE` (then several shards)."""
@@ -85,7 +98,9 @@ def shard_plan(batch: int, devices: int) -> tuple[int, int]:
 # (``urwpg bench --fused``, benchmarks/README.md), and it compiles the whole collision pass per strategy set.
 FUSED = False
 
-PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (seconds of play, < a compile)
+# Match-cycles worth playing to skip a compile: about 40 CPU-s at 256 matches per device (87 k fish-steps per
+# CPU-s, 3v3), the CPU time of a physics compile (36-47 CPU-s, round 7) and less than its wall time
+PAD_BUDGET = 600_000
 
 
 def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles: int = 0) -> tuple[int, int]:
@@ -108,9 +123,11 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
 # new batch size compiles nothing once its rungs are built, in this process or (stored, see exported) any
 # later one. Ratio 8 between rungs; the top one is MAX_SHARD_PER_DEVICE (CPU per match stops falling there).
 LADDER = (4, 32, 256, 2048)
-# CPU per match-cycle at each rung relative to the top one (measured, benchmarks/README.md "Round 7"); small
-# shards cost more per match (each program's fixed cost per call is shared by fewer matches)
-RUNG_COST = {4: 2.0, 32: 1.25, 256: 1.05, 2048: 1.0}
+# CPU per match-cycle at each rung relative to 256 per device (measured, striker vs striker, 2 devices,
+# interleaved: 256 87 k, 32 28.5 k, 4 7.7 k fish-steps per CPU-second; benchmarks/README.md "Round 7"):
+# small shards cost far more per match (each program's fixed cost per call is shared by fewer matches).
+# 2048 against 256 was not measured this round: taken as equal.
+RUNG_COST = {4: 11.0, 32: 3.0, 256: 1.0, 2048: 1.0}
 
 
 def _covers(batch: int, rungs: Sequence[int]) -> list[list[int]]:
