@@ -208,9 +208,9 @@ def test_stored_programs__next_process_loads_them_and_a_corrupt_one_is_traced(tm
     assert second[:2] == ["exported", "exported"], second
     assert first[2:] == second[2:]
     stored = sorted((cache / "exported").glob("*.bin"))
-    assert len(stored) == 2
+    assert len(stored) == 3  # physics, policy:gear, policy:cruise
     for p in stored:
         p.write_bytes(p.read_bytes()[:-10] + b"0123456789")
     third, err = play()
     assert third[:2] == ["traced+stored", "traced+stored"] and third[2:] == first[2:], third
-    assert err.count("cannot be used (corrupt") == 2, err[-2000:]
+    assert err.count("cannot be used (corrupt") == 3, err[-2000:]
