@@ -124,7 +124,7 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
 # later one. Ratio 8 between rungs; the top one is MAX_SHARD_PER_DEVICE (CPU per match stops falling there).
 LADDER = (4, 32, 256, 2048)
 # CPU per match-cycle at each rung relative to 256 per device (measured, striker vs striker, 2 devices,
-# interleaved: 256 87 k, 32 28.5 k, 4 7.7 k fish-steps per CPU-second; benchmarks/README.md "Round 7"):
+# 3 rounds interleaved: 256 86.6 k, 32 26.7 k, 4 7.5 k fish-steps per CPU-s; benchmarks/README.md round 7):
 # small shards cost far more per match (each program's fixed cost per call is shared by fewer matches).
 # 2048 against 256 was not measured this round: taken as equal.
 RUNG_COST = {4: 11.0, 32: 3.0, 256: 1.0, 2048: 1.0}
