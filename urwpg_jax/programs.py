@@ -11,8 +11,9 @@ per (mission, shard size, devices) and reused by every strategy pair and every m
 * ``finish``: scores, winner, measure, fouls and the mean progress from the last state.
 
 The match length is the number of loop iterations, so it is no part of any program. The batch is cut into
-shards of a power-of-two size per device (at most :data:`MAX_SHARD_PER_DEVICE`; several shards above it),
-the last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
+shards whose sizes come from one fixed :data:`LADDER` (:func:`plan_shards`; several shards of mixed sizes
+where that is cheaper, so a new batch size reuses the programs of the sizes already built or stored), the
+last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
 collision narrow phase, though the policies still run on them) and dropped from the results. Every match
 keeps its own keys, so the results are those of the one-program scan (:func:`urwpg_jax.rollout._run_batch`),
 bit for bit (``tests/test_programs.py``).
@@ -25,8 +26,10 @@ The physics and policy programs run their body inside a while loop of one trip (
 CPU runtime then runs the body's many small ops as loop kernels rather than one thunk per op, which is where
 the host loop lost about 7 % of CPU per fish-step to the one-program scan (benchmarks/README.md).
 
-Every compile is recorded in :data:`COMPILE_LOG` (program, seconds), which ``urwpg bench``, ``urwpg
-tournament``, ``urwpg tune`` and ``urwpg train`` report.
+Every compile is recorded in :data:`COMPILE_LOG` (program, seconds, CPU seconds, where it came from),
+which ``urwpg bench``, ``urwpg tournament``, ``urwpg tune`` and ``urwpg train`` report. While the
+persistent compile cache is on, the physics and policy programs are stored traced (:mod:`urwpg_jax.exported`)
+and a later process loads them instead of tracing them.
 """
 
 from __future__ import annotations
