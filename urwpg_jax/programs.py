@@ -11,8 +11,9 @@ per (mission, shard size, devices) and reused by every strategy pair and every m
 * ``finish``: scores, winner, measure, fouls and the mean progress from the last state.
 
 The match length is the number of loop iterations, so it is no part of any program. The batch is cut into
-shards of a power-of-two size per device (at most :data:`MAX_SHARD_PER_DEVICE`; several shards above it),
-the last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
+shards whose sizes come from one fixed :data:`LADDER` (:func:`plan_shards`; several shards of mixed sizes
+where that is cheaper, so a new batch size reuses the programs of the sizes already built or stored), the
+last padded with matches that start finished (an absorbing no-op for the engine, gated out of the
 collision narrow phase, though the policies still run on them) and dropped from the results. Every match
 keeps its own keys, so the results are those of the one-program scan (:func:`urwpg_jax.rollout._run_batch`),
 bit for bit (``tests/test_programs.py``).
@@ -25,8 +26,10 @@ The physics and policy programs run their body inside a while loop of one trip (
 CPU runtime then runs the body's many small ops as loop kernels rather than one thunk per op, which is where
 the host loop lost about 7 % of CPU per fish-step to the one-program scan (benchmarks/README.md).
 
-Every compile is recorded in :data:`COMPILE_LOG` (program, seconds), which ``urwpg bench``, ``urwpg
-tournament``, ``urwpg tune`` and ``urwpg train`` report.
+Every compile is recorded in :data:`COMPILE_LOG` (program, seconds, CPU seconds, where it came from),
+which ``urwpg bench``, ``urwpg tournament``, ``urwpg tune`` and ``urwpg train`` report. While the
+persistent compile cache is on, the physics and policy programs are stored traced (:mod:`urwpg_jax.exported`)
+and a later process loads them instead of tracing them.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import engine
+from . import engine, exported
 from .match_state import MatchState
 from .observe import observe
 from .policy import Policy
@@ -59,13 +62,27 @@ def compile_log(since: int = 0) -> list[dict[str, Any]]:
     return [dict(r) for r in COMPILE_LOG[since:]]
 
 
-def compile_summary(records: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Seconds by program name (summed over shard sizes) and ``total``."""
+def compile_summary(records: Sequence[dict[str, Any]], field: str = "seconds") -> dict[str, float]:
+    """Seconds (``field``: wall ``seconds`` or process ``cpu_seconds``) by program name (summed over shard
+    sizes) and ``total``."""
     out: dict[str, float] = {}
     for r in records:
-        out[r["program"]] = out.get(r["program"], 0.0) + float(r["seconds"])
-    out["total"] = float(sum(float(r["seconds"]) for r in records))
+        out[r["program"]] = out.get(r["program"], 0.0) + float(r.get(field, 0.0))
+    out["total"] = float(sum(float(r.get(field, 0.0)) for r in records))
     return out
+
+
+def compile_origins(records: Sequence[dict[str, Any]]) -> str:
+    """Where the compiled programs came from, for a log line: e.g. ``physics@64 exported + xla cache,
+    policy:striker@64 traced+stored``, CPU seconds in total (:meth:`_Program._build`); '' for none."""
+    parts = []
+    for r in records:
+        how = r.get("source", "traced") + (" + xla cache" if r.get("xla_cache") == "hit" else "")
+        parts.append(f"{r['program']}@{r['shard']} {how}")
+    if not parts:
+        return ""
+    cpu = sum(float(r.get("cpu_seconds", 0.0)) for r in records)
+    return f"{', '.join(parts)}; {cpu:.1f} CPU-s"
 
 
 def shard_plan(batch: int, devices: int) -> tuple[int, int]:
@@ -84,7 +101,9 @@ def shard_plan(batch: int, devices: int) -> tuple[int, int]:
 # (``urwpg bench --fused``, benchmarks/README.md), and it compiles the whole collision pass per strategy set.
 FUSED = False
 
-PAD_BUDGET = 200_000  # padding match-cycles worth playing to skip a compile (seconds of play, < a compile)
+# Match-cycles worth playing to skip a compile: about 40 CPU-s at 256 matches per device (87 k fish-steps per
+# CPU-s, 3v3), the CPU time of a physics compile (36-47 CPU-s, round 7) and less than its wall time
+PAD_BUDGET = 600_000
 
 
 def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles: int = 0) -> tuple[int, int]:
@@ -102,35 +121,156 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
     return shard, n
 
 
+# The shard sizes per device a rollout plays on by default (plan_shards): a fixed ladder, so that any batch
+# size runs on programs of a few sizes (several shards of mixed sizes per cycle where it needs them) and a
+# new batch size compiles nothing once its rungs are built, in this process or (stored, see exported) any
+# later one. Ratio 8 between rungs; the top one is MAX_SHARD_PER_DEVICE (CPU per match stops falling there).
+LADDER = (4, 32, 256, 2048)
+# CPU per match-cycle at each rung relative to 256 per device (measured, striker vs striker, 2 devices,
+# 3 rounds interleaved: 256 86.6 k, 32 26.7 k, 4 7.5 k fish-steps per CPU-s; benchmarks/README.md round 7):
+# small shards cost far more per match (each program's fixed cost per call is shared by fewer matches).
+# 2048 against 256 was not measured this round: taken as equal.
+RUNG_COST = {4: 11.0, 32: 3.0, 256: 1.0, 2048: 1.0}
+
+
+def _covers(batch: int, rungs: Sequence[int]) -> list[list[int]]:
+    """Candidate layouts of ``batch`` on ``rungs`` (shard totals): from the largest rung down, k or k + 1
+    shards of each (k = what fits), the rest left to the smaller rungs; at the smallest, enough for all."""
+    rungs = sorted(set(rungs), reverse=True)
+    out: list[list[int]] = []
+
+    def go(rest: int, i: int, acc: list[int]) -> None:
+        if rest <= 0:
+            out.append(acc)
+            return
+        r = rungs[i]
+        if i == len(rungs) - 1:
+            out.append(acc + [r] * -(-rest // r))
+            return
+        k = rest // r
+        go(rest - k * r, i + 1, acc + [r] * k)
+        go(0, i + 1, acc + [r] * (k + 1))
+
+    go(int(batch), 0, [])
+    return out
+
+
+def plan_shards(batch: int, devices: int, available: Sequence[int] = (), cycles: int = 0) -> list[int]:
+    """The shard sizes (totals over ``devices``) to play ``batch`` matches of ``cycles`` cycles on, from the
+    :data:`LADDER`: the layout of least estimated cost, where playing costs each shard's size (padding
+    included) times its :data:`RUNG_COST` per cycle and each rung not ``available`` (built in this process
+    or stored on disk) costs :data:`PAD_BUDGET` match-cycles (a compile). ``cycles`` 0 (unknown): the layout
+    of least play cost that uses only available rungs, where it costs at most twice the best layout's, else
+    the best layout. Sizes come largest first."""
+    rungs = [r * int(devices) for r in LADDER]
+    have = {int(a) for a in available} & set(rungs)
+    w = {r * int(devices): RUNG_COST.get(r, 1.0) for r in LADDER}
+
+    def play(lay: list[int]) -> float:
+        return sum(x * w[x] for x in lay)
+
+    cands = [lay for n in range(1, 1 << len(rungs)) for lay in
+             _covers(batch, [r for j, r in enumerate(rungs) if n >> j & 1])]
+    best = min(cands, key=lambda lay: (play(lay), len(lay)))
+    if cycles > 0:
+        def cost(lay: list[int]) -> float:
+            return cycles * play(lay) + PAD_BUDGET * len(set(lay) - have)
+
+        return min(cands, key=lambda lay: (cost(lay), len(lay)))
+    ok = [lay for lay in cands if set(lay) <= have and play(lay) <= 2 * play(best)]
+    return min(ok, key=lambda lay: (play(lay), len(lay))) if ok else best
+
+
 # ------------------------------------------------------------------------------------------------ programs
 class _Program:
     """A jitted function compiled ahead of time once per argument signature (shapes, dtypes, shardings), its
     compile timed and logged in :data:`COMPILE_LOG`; ``compile(*args)`` returns the executable, calling runs
-    it. On several devices tracing, lowering and compiling happen under :func:`_gspmd`. Serves the programs
+    it. On several devices tracing, lowering and compiling happen under :func:`_gspmd` (except for stored
+programs, see :meth:`_build`). Serves the programs
     here and the one-program scan of :mod:`urwpg_jax.rollout` (``name`` ``rollout``, ``shard`` None: the
-    leading axis of the first argument, logged per compile)."""
+    leading axis of the first argument, logged per compile).
 
-    def __init__(self, name: str, fn: Any, mission: Any, shard: int | None, devices: int) -> None:
+    ``key`` and ``n_out`` (its outputs have the structure of its first ``n_out`` arguments; None: not
+    storable) let a program be stored traced (:mod:`urwpg_jax.exported`) while the persistent cache is on: a
+    later process then loads it instead of tracing it. Each compile's record says where it came from
+    (``source``: ``traced``, ``traced+stored``, ``exported``) and whether XLA's executable came from the
+    persistent cache (``xla_cache``: ``hit`` / ``miss`` / ``off``), with its process CPU seconds."""
+
+    def __init__(self, name: str, fn: Any, mission: Any, shard: int | None, devices: int, key: Any = None,
+                 n_out: int | None = None, donate: tuple[int, ...] = ()) -> None:
         self.name, self._fn, self.shard, self.devices = name, fn, shard, devices
         self.mission, self.mission_name = mission, mission.name
+        self.key, self.n_out, self.donate = key, n_out, donate
         self._compiled: dict[Any, Any] = {}
+
+    def _build(self, args: tuple[Any, ...]) -> tuple[Any, str, str | None]:
+        """(the executable, where it came from, why it was not stored or None)."""
+        def traced() -> Any:
+            with _gspmd() if self.devices > 1 else contextlib.nullcontext():
+                return self._fn.lower(*args).compile()
+
+        if self.n_out is None or not exported.enabled():
+            return traced(), "traced", exported.why_off() if self.n_out is not None and exported.STORE \
+                and exported._folder() is not None else None
+        label = f"{self.name} ({self.mission_name}, shard {self.shard}, {self.devices} device(s))"
+        try:
+            key = exported.artifact_key(self.name, self.key, args, self.donate)
+        except exported.UnpinnedError as exc:
+            return traced(), "traced", str(exc)
+        # A stored program is exported, called and compiled with JAX's default partitioner (Shardy): the call
+        # of an exported program does not lower under GSPMD (_gspmd); the results are the same (tested).
+        exp = exported.load(key, label)
+        source = "exported"
+        if exp is None:
+            exp, _ = exported.flat_export(self._fn, args, self.n_out)
+            source = "traced+stored" if exported.store(key, exp, label) else "traced"
+            family = _family(self.key)
+            if source == "traced+stored" and family is not None and self.shard is not None:
+                exported.note_stored(family, self.shard)
+        # the same call in the process that traced it as in the later ones: XLA's cache key is the same
+        return exported.caller(exp, args, self.n_out, self.donate).lower(*args).compile(), source, None
 
     def compile(self, *args: Any) -> Any:
         leaves, tree = jax.tree_util.tree_flatten(args)
         key = (tree, tuple((jax.typeof(a), getattr(a, "sharding", None)) for a in leaves))
         hit = self._compiled.get(key)
         if hit is None:
-            t0 = time.perf_counter()
-            with _gspmd() if self.devices > 1 else contextlib.nullcontext():
-                hit = self._fn.lower(*args).compile()
+            t0, c0, h0 = time.perf_counter(), time.process_time(), dict(_XLA_CACHE)
+            hit, source, why = self._build(args)
             shard = self.shard if self.shard is not None else (int(leaves[0].shape[0]) if leaves else 0)
-            COMPILE_LOG.append({"program": self.name, "seconds": time.perf_counter() - t0,
-                                "mission": self.mission_name, "shard": shard, "devices": self.devices})
+            rec = {"program": self.name, "seconds": time.perf_counter() - t0,
+                   "cpu_seconds": time.process_time() - c0, "source": source,
+                   "xla_cache": _xla_cache_use(h0), "mission": self.mission_name, "shard": shard,
+                   "devices": self.devices}
+            if why:
+                rec["not_stored"] = why
+            COMPILE_LOG.append(rec)
             self._compiled[key] = hit
         return hit
 
     def __call__(self, *args: Any) -> Any:
         return self.compile(*args)(*args)
+
+
+# Persistent-cache events counted while a program compiles (jax.monitoring; see _xla_cache_use)
+_XLA_CACHE: dict[str, int] = {"hits": 0, "misses": 0}
+
+
+def _count_cache_event(event: str, **_: Any) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        _XLA_CACHE["hits"] += 1
+    elif event == "/jax/compilation_cache/cache_misses":
+        _XLA_CACHE["misses"] += 1
+
+
+jax.monitoring.register_event_listener(_count_cache_event)
+
+
+def _xla_cache_use(before: dict[str, int]) -> str:
+    """``hit``: XLA's executable read from the persistent cache; ``miss``: compiled (then stored); ``off``."""
+    if _XLA_CACHE["hits"] > before["hits"]:
+        return "hit"
+    return "miss" if _XLA_CACHE["misses"] > before["misses"] else "off"
 
 
 @contextlib.contextmanager
@@ -219,7 +359,8 @@ def _spec(batched: bool | tuple[bool, ...]) -> Any:
 
 
 def _program(key: Any, name: str, fn: Any, mission: Any, shard: int, devices: int,
-             in_batched: tuple[bool | tuple[bool, ...], ...], donate: tuple[int, ...] = ()) -> _Program:
+             in_batched: tuple[bool | tuple[bool, ...], ...], donate: tuple[int, ...] = (),
+             n_out: int | None = None) -> _Program:
     """The cached program for ``key``: ``fn`` jitted, under ``shard_map`` over ``devices`` devices when more
     than one (arguments split on their leading axis where ``in_batched``, else replicated; outputs split)."""
     hit = _PROGRAMS.get(key)
@@ -233,7 +374,7 @@ def _program(key: Any, name: str, fn: Any, mission: Any, shard: int, devices: in
             # check_vma=False: the loops start from replicated constants that become per-match values
             jitted = jax.jit(jax.shard_map(fn, mesh=_mesh(devices), in_specs=specs, out_specs=P("batch"),
                                            check_vma=False), donate_argnums=donate)
-        hit = _PROGRAMS[key] = _Program(name, jitted, mission, shard, devices)
+        hit = _PROGRAMS[key] = _Program(name, jitted, mission, shard, devices, key, n_out, donate)
     return hit
 
 
@@ -303,7 +444,7 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
     # the state and the bookkeeping are updated in place (donated); the decisions stay for the policies
     physics = _physics_fn(mission, capacity)
     if not ONE_TRIP:
-        return _program(("physics", mission, shard, devices, capacity), "physics", physics, mission, shard,
+        return _program(_physics_key(mission, shard, devices, capacity), "physics", physics, mission, shard,
                         devices, (True,) * 8, donate=(0, 3, 4, 5, 6, 7))
 
     def carried(state: MatchState, k_dec: jax.Array, t: jax.Array, goal_cycles: jax.Array,
@@ -312,9 +453,9 @@ def _physics_program(mission: Any, shard: int, devices: int, capacity: int) -> _
         return physics(state, d, k_run, t, goal_cycles, goal_slots, n_goals, acc)
 
     # arguments (state, k_dec, t, goal_cycles, goal_slots, n_goals, acc, d, k_run, trips); k_dec in: any key
-    return _program(("physics", mission, shard, devices, capacity, "one-trip"), "physics",
+    return _program(_physics_key(mission, shard, devices, capacity), "physics",
                     _one_trip(carried, 7), mission, shard, devices, (True,) * 9 + (False,),
-                    donate=(0, 2, 3, 4, 5, 6))
+                    donate=(0, 2, 3, 4, 5, 6), n_out=7)
 
 
 def _finish_program(mission: Any, shard: int, devices: int) -> _Program:
@@ -405,7 +546,7 @@ def _policy_program(mission: Any, g: _Group, layouts: tuple[_Layout, ...], shard
 
     # arguments (d, ps, state, k_dec, use, pp, trips)
     return _program(key + ("one-trip",), name, _one_trip(carried, 2), mission, shard, devices,
-                    (True, True, True, True, True, g.batched, False), donate=(0, 1))
+                    (True, True, True, True, True, g.batched, False), donate=(0, 1), n_out=2)
 
 
 def _loop_program(mission: Any, groups: Sequence[_Group], layouts: Sequence[tuple[_Layout, ...]], shard: int,
@@ -538,23 +679,59 @@ def _put(x: Any, batched: bool, devices: int) -> Any:
     return jax.device_put(x, NamedSharding(_mesh(devices), _spec(batched)))
 
 
+def _physics_key(mission: Any, shard: int, devices: int, capacity: int) -> tuple[Any, ...]:
+    return ("physics", mission, shard, devices, capacity) + (("one-trip",) if ONE_TRIP else ())
+
+
+def _family(key: Any) -> str | None:
+    """The stored-shards index name of a physics program key (the key without its shard size), or None."""
+    if not (isinstance(key, tuple) and key and key[0] == "physics"):
+        return None
+    try:
+        return exported.artifact_key("physics-shards", key[:2] + key[3:], (), ())
+    except exported.UnpinnedError:
+        return None
+
+
+def built_shards(mission: Any, devices: int, goal_capacity: int = 32, stored: bool = True) -> list[int]:
+    """The shard sizes whose physics program for ``mission`` is compiled in this process, and (``stored``,
+    while stored programs are on: :mod:`urwpg_jax.exported`) those stored on disk by any process."""
+    twin = physics_twin(mission)
+    out = {p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
+           and k[4] == goal_capacity and p._compiled}
+    if stored and exported.enabled():
+        family = _family(_physics_key(twin, 0, devices, goal_capacity))
+        out |= set(exported.stored_shards(family)) if family else set()
+    return sorted(out)
+
+
 def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
         keys: Any, num_cycles: int, initial_decisions: str = "rest", goal_capacity: int = 32,
-        devices: int = 1, progress: bool = False, reuse_shards: bool = True, fused: bool | None = None
-        ) -> tuple[Any, ...]:
+        devices: int = 1, progress: bool = False, reuse_shards: bool = True, fused: bool | None = None,
+        layout: Sequence[int] | None = None) -> tuple[Any, ...]:
     """Play ``len(keys)`` matches for ``num_cycles`` cycles (see the module docstring); the same arguments
     and outputs as :func:`urwpg_jax.rollout._run_batch` without the trajectory: (scores, winner,
-    goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). ``reuse_shards``: play
-    on a shard size compiled before where :func:`choose_shard` allows (False: always :func:`shard_plan`'s,
-    as ``urwpg bench`` measures each B). ``fused``: run each shard's cycles as one ``loop`` program
-    (:func:`_loop_program`; None: :data:`FUSED`), the same results bit for bit."""
+    goal_cycles, goal_slots, fouls, done, final, None, measure, progress or None). The shards are laid out
+    by :func:`plan_shards` on the :data:`LADDER`, counting the sizes built in this process or stored on disk
+    as available where ``reuse_shards`` (False: the layout of least play cost, as ``urwpg bench`` measures
+    each B). ``fused``: run each shard's cycles as one ``loop`` program
+    (:func:`_loop_program`; None: :data:`FUSED`), the same results bit for bit. ``layout``: the shard
+    sizes to play on, in order (each a multiple of ``devices``, together at least ``len(keys)``; sizes may
+    differ), instead of choosing them; every match's result is the same whatever the layout."""
     keys = jnp.asarray(keys)
     b = int(keys.shape[0])
     twin = physics_twin(mission)
-    built = [p.shard for k, p in _PROGRAMS.items() if k[0] == "physics" and k[1] is twin and k[3] == devices
-             and k[4] == goal_capacity and p._compiled]
-    shard, n_shards = choose_shard(b, devices, built if reuse_shards else (), int(num_cycles))
-    total = shard * n_shards
+    if layout is None:
+        built = built_shards(mission, devices, goal_capacity) if reuse_shards else ()
+        sizes = plan_shards(b, devices, built, int(num_cycles) if reuse_shards else 0)
+    else:
+        sizes = [int(x) for x in layout]
+        if not sizes or any(x <= 0 or x % devices for x in sizes) or sum(sizes) < b:
+            raise ValueError(f"layout {list(layout)!r}: give positive shard sizes, each a multiple of "
+                             f"devices={devices}, that hold the batch of {b} matches together")
+    n_shards = len(sizes)
+    starts = np.cumsum([0] + sizes)
+    total = int(starts[-1])
     groups = _groups(mission, policies, params, batched, b)
     order = np.arange(b)
     if n_shards > 1 and any(g.use is not None for g in groups):
@@ -572,18 +749,22 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     f = mission.fish_per_team
 
     same = physics_twin(mission, keep_length=True)
-    init_p = _init_program(same, shard, devices)
-    phys_p = _physics_program(twin, shard, devices, goal_capacity)
-    fin_p = _finish_program(same, shard, devices)
     packs = [g.packed() for g in groups]
-    pol_p = [_policy_program(twin, g, lay, shard, devices) for g, (lay, _) in zip(groups, packs, strict=True)]
+    progs = {}  # shard size -> (init, physics, finish, [policy per group])
+    for size in sorted(set(sizes)):
+        pols = [_policy_program(twin, g, lay, size, devices) for g, (lay, _) in
+                zip(groups, packs, strict=True)]
+        phys = _physics_program(twin, size, devices, goal_capacity)
+        progs[size] = (_init_program(same, size, devices), phys, _finish_program(same, size, devices), pols)
 
     shards = []
     for i in range(n_shards):
-        sl = rows[i * shard:(i + 1) * shard]
+        shard = sizes[i]
+        init_p = progs[shard][0]
+        sl = rows[starts[i]:starts[i + 1]]
         k = keys_np[sl]
         k_dev = _put(jax.random.wrap_key_data(k, impl=impl) if typed else k, True, devices)
-        state, k_first, k_run, d, t = init_p(k_dev, _put(pad[i * shard:(i + 1) * shard], True, devices))
+        state, k_first, k_run, d, t = init_p(k_dev, _put(pad[starts[i]:starts[i + 1]], True, devices))
         gp: list[Any] = []
         for g, (_, packed) in zip(groups, packs, strict=True):
             if g.use is not None and not g.use[sl].any():
@@ -592,8 +773,9 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             pp = tuple(_put(tuple(a[sl] for a in p) if bt else p, bt, devices) for p, bt in
                        zip(packed, g.batched, strict=True))
             use = np.ones((shard, mission.num_teams), bool) if g.use is None else g.use[sl]
-            ps = tuple(jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (shard, *np.shape(x))),
-                                              g.policy.init_state(f)) for _ in g.slots)
+            ps = tuple(jax.tree_util.tree_map(
+                lambda x, n=shard: np.broadcast_to(np.asarray(x), (n, *np.shape(x))), g.policy.init_state(f))
+                for _ in g.slots)
             gp.append((_put(use, True, devices), pp, _put(ps, True, devices)))
         goal = (_put(np.full((shard, goal_capacity), -1, np.int32), True, devices),
                 _put(np.full((shard, goal_capacity), -1, np.int32), True, devices))
@@ -611,7 +793,7 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
 
     def decide_all(i: int, sh: list[Any], state: Any, k_dec: Any) -> None:
         d = sh[3]
-        for j, prog in enumerate(pol_p):
+        for j, prog in enumerate(progs[sizes[i]][3]):
             if sh[8][j] is None:
                 continue
             use, pp, ps = sh[8][j]
@@ -626,10 +808,10 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
     if fused is None:
         fused = FUSED
     if fused and all(gp is not None for sh in shards for gp in sh[8]):
-        loop_p = _loop_program(twin, groups, [lay for lay, _ in packs], shard, devices, goal_capacity,
-                               initial_decisions == "observe")
         n_cyc = _put(np.int32(num_cycles), False, devices)
-        for sh in shards:
+        for i, sh in enumerate(shards):
+            loop_p = _loop_program(twin, groups, [lay for lay, _ in packs], sizes[i], devices, goal_capacity,
+                                   initial_decisions == "observe")
             state, k_first, k_run, d, t, goal, n_goals, acc, gp = sh
             state, d, t, gc, gs, n_goals, acc, pss = loop_p(state, d, k_first, k_run, t, goal[0], goal[1],
                                                             n_goals, acc, tuple(gp), n_cyc)
@@ -641,6 +823,7 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             decide_all(i, sh, sh[0], sh[1])
     for _ in range(int(num_cycles)):
         for i, sh in enumerate(shards):
+            phys_p = progs[sizes[i]][1]
             if ONE_TRIP:
                 state, k_dec, sh[4], gc, gs, sh[6], sh[7] = call(i, phys_p, sh[0], sh[2], sh[4], sh[5][0],
                                                                  sh[5][1], sh[6], sh[7], sh[3], sh[2], one)
@@ -650,8 +833,8 @@ def run(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], bat
             sh[0], sh[5] = state, (gc, gs)
             decide_all(i, sh, state, k_dec)
     outs = []
-    for sh in shards:
-        winner, fouls, measure, prog = fin_p(sh[0], sh[4], sh[7])
+    for i, sh in enumerate(shards):
+        winner, fouls, measure, prog = progs[sizes[i]][2](sh[0], sh[4], sh[7])
         final = sh[0]
         outs.append((final.scores, winner, sh[5][0], sh[5][1], fouls, final.done, final, measure, prog))
     if n_shards == 1 and total == b:
@@ -673,11 +856,11 @@ def executables(mission: Any, shard: int, devices: int) -> list[Any]:
 
 def warm(mission: Any, policies: tuple[Policy, ...], params: tuple[Any, ...], batched: tuple[bool, ...],
          keys: Any, devices: int = 1, goal_capacity: int = 32, reuse_shards: bool = True,
-         fused: bool | None = None) -> list[dict[str, Any]]:
+         fused: bool | None = None, layout: Sequence[int] | None = None) -> list[dict[str, Any]]:
     """Compile every program a rollout of these arguments runs (by running it for one cycle); returns the
     compiles this caused (see :data:`COMPILE_LOG`), for callers that time compiles apart (``urwpg bench``)."""
     n0 = len(COMPILE_LOG)
     out = run(mission, policies, params, batched, keys, 1, goal_capacity=goal_capacity, devices=devices,
-              reuse_shards=reuse_shards, fused=fused)
+              reuse_shards=reuse_shards, fused=fused, layout=layout)
     jax.block_until_ready(out[0])
     return compile_log(n0)
