@@ -336,6 +336,12 @@ def test_tournament_compile_line__per_program_and_total() -> None:
     assert line == ("compile: physics 12.0 s, policy:striker 4.0 s, init 0.5 s; total 16.5 s over 4 programs "
                     "(shard size 256)")
     assert "nothing new" in compile_line([])
+    stored = [{"program": "physics", "seconds": 2.5, "cpu_seconds": 2.0, "shard": 512, "source": "exported",
+               "xla_cache": "hit"},
+              {"program": "policy:striker", "seconds": 6.0, "cpu_seconds": 5.5, "shard": 512,
+               "source": "traced+stored", "xla_cache": "miss"}]
+    assert compile_line(stored).endswith("; from: physics@512 exported + xla cache, policy:striker@512 "
+                                         "traced+stored; 7.5 CPU-s")
 
 
 _TWO_DEVICES = r"""

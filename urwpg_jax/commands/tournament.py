@@ -84,8 +84,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def compile_line(records: list[dict[str, Any]]) -> str:
     """The log line of what the matches compiled in this process: seconds per program (``physics`` once per
     shard size, one ``policy:NAME`` per distinct policy) and the total (:mod:`urwpg_jax.programs`; compiles
-    on Ray workers are theirs, not counted here)."""
-    from ..programs import compile_summary
+    on Ray workers are theirs, not counted here), and where each program came from when the records say."""
+    from ..programs import compile_origins, compile_summary
 
     if not records:
         return "compile: nothing new (every program already compiled in this process)"
@@ -93,8 +93,11 @@ def compile_line(records: list[dict[str, Any]]) -> str:
     total = summary.pop("total")
     parts = ", ".join(f"{k} {v:.1f} s" for k, v in summary.items())
     shards = sorted({r["shard"] for r in records if r["program"] == "physics"})
-    return (f"compile: {parts}; total {total:.1f} s over {len(records)} programs"
+    line = (f"compile: {parts}; total {total:.1f} s over {len(records)} programs"
             + (f" (shard size {', '.join(map(str, shards))})" if shards else ""))
+    if any("source" in r for r in records):  # traced, or loaded as stored (urwpg_jax.exported), XLA cache use
+        line += f"; from: {compile_origins(records)}"
+    return line
 
 
 def run(args: argparse.Namespace) -> int:
