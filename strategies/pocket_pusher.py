@@ -23,8 +23,10 @@ either: it has to come down a curve, steeper as it gets lower. By where the ball
 4. *in*: below ``in_w_mm`` beyond ``in_u_mm`` (or in the pocket's slot) it goes towards the aim point
    (``aim_u_mm``, -s_w x ``aim_w_mm``), at least ``min_push_deg`` and acos(room) steep. The fish does this
    push as the recording harness's RoundAndPush that scored in the original (:func:`final_push`): to the
-   point ``standoff_mm`` behind the ball on that line, a turn on the spot (V0, TCode 0/14) to the line's
-   heading, then the push through the ball; a turn while pushing would sweep the tail into the walls.
+   point ``standoff_mm`` behind the ball on that line, a turn on the spot (TCode 0/14) to the line's
+   heading, then the push through the ball; a turn while pushing would sweep the tail into the walls. The
+   turn keeps a crawl (``spin_vcode``, V1 = 10 mm/s): a fish slower than 2 mm/s does not turn at all (spec
+   2.2), so the harness's V0 turn froze a fish that had come to rest at its standoff point.
 
 The descent uses the narrower push cone ``end_cone`` and the slower ``end_vcode`` (so does the final push).
 Each fish keeps a target ball (policy state) while the ball is worth it: not in a pocket (with its own
@@ -96,12 +98,13 @@ _GAINS: dict[str, tuple[float, float, float]] = {
     "standoff_mm": (250.0, 180.0, 450.0),  # final push: the fish's centre goes this far behind the ball ...
     "arrive_mm": (60.0, 20.0, 200.0),  # ... to within this, turns on the spot to the push line ...
     "align_deg": (12.0, 3.0, 40.0),  # ... until its heading is within this, then pushes ...
+    "spin_vcode": (1.0, 1.0, 4.0),  # ... turning at this VCode (a fish below 2 mm/s does not turn: spec 2.2)
     "final_lead_mm": (120.0, 0.0, 300.0),  # ... steering at the point this far beyond the ball
     "value_weight": (1.0, 0.0, 5.0),  # target score = value x this - distance [m] - stuck_penalty if stuck
     "stuck_penalty": (3.0, 0.0, 10.0),  # a ball on the own end wall or a side wall (see :func:`stuck`)
     "detour_mm": (260.0, 100.0, 600.0),  # push_plan: sideways detour when level with or ahead of the ball
     "cone_mm": (25.0, 0.0, 120.0),  # push_plan: push-cone slack at the ball
-    "push_gain": (2.0, 0.5, 6.0),  # push_plan: heading over-correction of the push
+    "push_gain": (1.0, 0.5, 6.0),  # push_plan: heading over-correction (1 scores more often than 2, #13)
     "slow_deg": (50.0, 15.0, 120.0),  # steer_codes: heading error above which a fish turns at V1
     "turn_scale": (0.6, 0.3, 3.0),  # steer_codes: scales the turn thresholds
     "edge_x_mm": (1400.0, 1200.0, 1450.0),  # steering points are kept within |x| <= this ...
@@ -194,7 +197,8 @@ def final_push(g: PocketGains, pos: jax.Array, theta: jax.Array, ball: jax.Array
                ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """The final push as the harness's RoundAndPush that scored in the original: go to the point
     ``standoff_mm`` behind the ball on its line (to the side first when level with or ahead of it), turn on
-    the spot (V0, TCode 0/14) to the line's heading, then push through the ball. Leaves room for the tail
+    the spot (TCode 0/14, at ``spin_vcode``: see the module docstring) to the line's heading, then push
+    through the ball. Leaves room for the tail
     in the corner, where a turn while pushing sweeps it into the walls.
 
     Args: pos, ball, ball_dest (F, 2) [mm]; theta (F,) [rad].
@@ -297,7 +301,10 @@ def _make(name: str, radii: tuple[int, ...], values: tuple[int, ...]) -> Policy:
         spin = v < F32(0)
         vc, tc = steer_codes(pos, theta, dest, jnp.maximum(v, F32(0)), jnp.broadcast_to(g.slow_deg, v.shape),
                              g.turn_scale)
-        dec = jnp.stack([jnp.where(spin, I32(0), vc), jnp.where(spin, spin_tc, tc)], -1)
+        # the turn on the spot keeps a crawl: a fish slower than 2 mm/s does not turn at all (spec 2.2), so a
+        # V0 turn froze the fish at its standoff point for good once its speed had ramped down
+        spin_vc = jnp.clip(jnp.round(g.spin_vcode), 0, 14).astype(I32)
+        dec = jnp.stack([jnp.where(spin, spin_vc, vc), jnp.where(spin, spin_tc, tc)], -1)
         dec = jnp.where(has[:, None], dec, jnp.array([0, 7], I32))
         return dec, target
 

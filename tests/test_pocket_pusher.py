@@ -60,8 +60,9 @@ BALL = [-1220.0, -380.0]  # in the strip in front of the left pocket, top side
 
 
 def test_final_push__from_the_standoff_point_turns_on_the_spot_then_pushes():
-    """At the standoff point, heading off the push line: V0 and the full turn towards the line's heading;
-    on it: the push at end_vcode, steering through the ball; the line enters the pocket's mouth."""
+    """At the standoff point, heading off the push line: v = -1 (the turn on the spot) and the full turn
+    towards the line's heading; on it: the push at end_vcode, steering through the ball; the line enters the
+    pocket's mouth."""
     g, b, d, _, _, _ = _final([0.0, 0.0], 0.0, BALL)
     assert d[0] > 0 and d[1] > 0  # towards the left pocket (x > -1152) and down to its rows
     spot = b - float(g.standoff_mm) * d
@@ -169,3 +170,34 @@ def test_final_push_is_bit_for_bit_in_csharp(tmp_path: Path) -> None:
     bad = np.nonzero((cs != py).any(-1))[0]
     assert cs.shape == py.shape and bad.size == 0, (bad.size, ball[bad[:3]], fish[bad[:3]], cs[bad[:3]],
                                                     py[bad[:3]])
+
+
+def test_turn_on_the_spot_keeps_the_fish_moving():
+    """At the standoff point, heading off the push line, the whole policy turns the fish at a VCode whose
+    speed is at least 2 mm/s: a slower fish does not turn at all (spec 2.2, ``|V| < 2 => W = 0``), so the
+    harness's V0 turn froze a fish that had come to rest at its standoff point for the rest of the half."""
+    from urwpg_jax.observe import observe
+    from urwpg_jax.params import V_TABLE_MMPS
+
+    m = urwpg_jax.make("ball_race", noise=False, minutes=1)
+    g = pp.default_gains()
+    b = jnp.asarray([BALL], jnp.float32)
+    bd, _ = pp.ball_route(g, b, jnp.asarray([R], jnp.float32), LEFT)
+    d = np.asarray(bd[0] - b[0]) / np.linalg.norm(np.asarray(bd[0] - b[0]))
+    heading = float(np.arctan2(d[1], d[0]))
+    pol = strategies.get("pocket_pusher", mission=m)
+    balls = [[-400.0 + 100.0 * k, 800.0] for k in range(8)]
+    balls.insert(4, BALL)  # ball 4 counts 3: fish 0 takes it
+    for off, want_tc in ((1.0, 0), (-1.0, 14)):
+        # the hull-pose centre is 80 mm behind the head base; place the body so that it sits on the spot
+        spot = np.asarray(BALL, np.float32) - float(g.standoff_mm) * d
+        fish = [[float(spot[0]), float(spot[1]), heading + off], [-300.0, 700.0, 0.0], [700.0, 100.0, 3.0],
+                [400.0, -500.0, -2.0]]
+        st = m.place(m.init(jax.random.key(0)), fish=fish, balls=balls)
+        obs = observe(m.params.replace(obs_noise=False), st, 0, jax.random.key(1))
+        hp, _ = pp.hull_pose(obs.own)
+        assert np.linalg.norm(np.asarray(hp[0]) - spot) < float(g.arrive_mm)  # at the spot, so it turns there
+        dec, target = pol.decide(g, obs, jax.random.key(2), pol.init_state(m.fish_per_team))
+        vc, tc = (int(c) for c in np.asarray(dec[0]))
+        assert int(target[0]) == 4 and tc == want_tc, (vc, tc)
+        assert V_TABLE_MMPS[vc] >= 2.0 and vc <= 2, vc
