@@ -37,14 +37,17 @@ descent pushes are :func:`strategies.pushing.push_codes` (hole_pusher's push, st
 from the hull pose), its steering points kept ``edge_x_mm`` / ``edge_z_mm`` inside the pool; a fish that
 would swim through a wall goes round its end first (:func:`strategies.pushing.round_walls`).
 
-Measured (issue #13, noise on, the batch simulator on a 2-core CPU, 10-minute matches, seeds split from
-key 0): from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores within ~45
-cycles; from the descent's end within ~230 cycles in 2 of 3 seeds. In whole matches a goal in 4 of 8
-against 抢球大作战's template and 2 of 8 against 抢球博弈's sample (from key 1: 6 and 4 of 8); against itself slots 0/1 score in 5/4 of 8
-(抢球大作战) and 2/1 of 8 (抢球博弈). Still slow: a ball travels ~1 mm per cycle from the centre to the lane,
-so most goals come after cycle 2000; the descent sometimes leaves the ball on the end wall, and the fish
-sometimes circles the standoff point in the corner. The gains (:class:`PocketGains`, bounds from
-:func:`bounds`) are the ``urwpg tune`` search space; the defaults are hand-set (not yet tuned).
+Measured (issue #13, round 7, noise on, the batch simulator on the shared 2-core CPU, 10-minute matches of
+6000 cycles): (round 6) from the harness's placed scene (ball at (-1200, -350), fish on its line) it scores
+within ~45 cycles. Whole matches, 16 seeds split from key 0 (key 1): a goal in 14 (11) of 16 against
+抢球博弈's sample and 14 of 16 against 抢球大作战's template (first goals from cycle ~2000, medians ~3300 and
+~3600); with the V0 turn and push_gain 2 (round 6) 7 of 16 against the sample. Of the 8 seeds from key 0: 7
+against the sample, 6 against the template; against itself slots 0/1 score in 1/4 of 8 in 抢球博弈 (round 6:
+2/1), 4/7 in 抢球大作战 (5/4). Still slow: a ball travels ~1 mm per cycle from the centre to the lane, so most
+goals come after cycle 2000; the final push's line, recomputed each cycle towards the nearby aim point, swings
+as the ball comes off the fish's nose, so the fish often re-aligns at the standoff point in the corner. The
+gains (:class:`PocketGains`, bounds from :func:`bounds`) are the ``urwpg tune`` search space; the defaults are
+hand-set (push_gain from a 16-seed sweep, not a search).
 """
 
 from __future__ import annotations

@@ -266,12 +266,13 @@ def test_parametric__route_leaves_the_pushing_fish_room():
 @pytest.mark.slow
 def test_parametric__scores_against_the_template():
     """pocket_pusher (slot 0) against the V0/T0 template, noise on, 8 seeds of a 10-minute match: it pockets
-    a ball in at least 2 (measured: 4 of these 8, first goals at cycles 2057..5975; see its docstring)."""
+    a ball in at least 5 (measured: 6 of these 8, first goals at cycles 2436..5099; 4 before the turn on the
+    spot kept a crawl; see its docstring)."""
     from urwpg_jax.rollout import rollout
 
     m = urwpg_jax.make("ball_race")
     pol = strategies.get("pocket_pusher", mission=m)
     r = rollout(m, (pol, strategies.get("demo_ball_race")), keys=jax.random.split(jax.random.key(0), 8))
     scored = (np.asarray(r.goal_slots) == 0).any(axis=1)
-    assert int(scored.sum()) >= 2, np.asarray(r.scores).tolist()
+    assert int(scored.sum()) >= 5, np.asarray(r.scores).tolist()
     assert np.all(np.asarray(r.scores)[:, 1] == 0)  # the template never scores

@@ -239,12 +239,13 @@ def test_cli__play_prints_the_result(capsys):
 @pytest.mark.slow
 def test_parametric__scores_against_the_sample():
     """pocket_pusher (slot 0) against the V0/T0 sample, noise on, 8 seeds of a 10-minute match: it scores in
-    at least 1 (measured: 2 of these 8, first goals at cycles 3222 and 5535; see its docstring)."""
+    at least 5 (measured: 7 of these 8, first goals at cycles 3202..5499; 2 before the turn on the spot kept
+    a crawl; see its docstring)."""
     from urwpg_jax.rollout import rollout
 
     m = urwpg_jax.make("rainbow_ball_race")
     pol = strategies.get("pocket_pusher", mission=m)
     r = rollout(m, (pol, strategies.get("demo_rainbow_ball_race")), keys=jax.random.split(jax.random.key(0), 8))
     scored = (np.asarray(r.goal_slots) == 0).any(axis=1)
-    assert int(scored.sum()) >= 1, np.asarray(r.scores).tolist()
+    assert int(scored.sum()) >= 5, np.asarray(r.scores).tolist()
     assert np.all(np.asarray(r.scores)[:, 1] == 0)  # the sample never scores

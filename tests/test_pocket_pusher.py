@@ -102,17 +102,19 @@ def _scored(name: str, n: int) -> np.ndarray:
 
 @pytest.mark.slow
 def test_scores_against_itself_in_ball_race():
-    """抢球大作战, 8 seeds: each slot scores in at least 2 (measured: slot 0 in 5, slot 1 in 4)."""
+    """抢球大作战, 8 seeds: each slot scores in at least 3, 10 (seed, slot) goals in all (measured: slot 0
+    in 4, slot 1 in 7; before the turn on the spot kept a crawl: 5 and 4)."""
     s = _scored("ball_race", 8)
-    assert s[:, 0].sum() >= 2 and s[:, 1].sum() >= 2, s.tolist()
+    assert s[:, 0].sum() >= 3 and s[:, 1].sum() >= 3 and s.sum() >= 10, s.tolist()
 
 
 @pytest.mark.slow
 def test_scores_against_itself_in_rainbow_ball_race():
-    """抢球博弈, 8 seeds: a goal in at least 1 (measured: slot 0 in 2, slot 1 in 1; the weaker race, its
-    balls 3/2/1 by size and the big corner balls stuck)."""
+    """抢球博弈, 8 seeds: 4 (seed, slot) goals in all (measured: slot 0 in 1, slot 1 in 4; before the turn on
+    the spot kept a crawl: 2 and 1; the weaker race, its balls 3/2/1 by size and the big corner balls
+    stuck, the two teams contesting the three small balls at the centre)."""
     s = _scored("rainbow_ball_race", 8)
-    assert s.any(axis=1).sum() >= 1, s.tolist()
+    assert s.sum() >= 4, s.tolist()
 
 
 _FINAL_PROBE = """\
