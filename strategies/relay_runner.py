@@ -12,17 +12,32 @@ beside the centre block (where it starts, and the foul spots) is first kicked ou
 recording harness's wedge kick): the fish comes along the block's face, nose into the ball's block-side flank,
 steep at the block and flatter further out, so the ball slides out along the channel wall's face (a ball pushed
 into the corner, as before, jammed there or ran down the block's face into the far corner). The idle fish waits
-off the routes (``WAIT``). Gains: :data:`GAINS`.
+off the routes (``WAIT``); fish 1 waits for trip 2 inside the right pocket, below the ball's way in, so it is
+already on the ball's inner side when trip 1 ends. Gains: :data:`GAINS`.
 
 Measured (10-minute matches, pose and observation noise on, keys ``jax.random.split(jax.random.key(0), 16)``,
-2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 296-513 s, median 363 s), no second trip, no
-foul; on the keys of ``jax.random.key(1)``: 12 of 16 (median 371 s), one of them a second trip, 1 foul.
-Noise-free: trip 1 at 267 s. Before the coarse turn gear along the channel (``chan_turn_scale`` 3, was 0.6)
-and ``push_gain`` 2.5 (was 3): 14 of 16 (346-549 s, median 403 s), no foul; key(1): 11 of 16 (median 443 s);
-noise-free 298 s. Along the channel the fine gear had the fish swing nose-first into the pool wall behind the
-ball. Before the kick along the face: trip 1 in 5 of 16 (342-573 s). Where the time goes: the far end, down
-and into the zone, and trip 2's start (getting the ball out of the right pocket; fish 1 there can stray into
-the upper channel, foul 1).
+2-core Intel Xeon VM, shared): trip 1 in 14 of 16 matches (at 296-489 s, median 363 s), no second trip, no
+foul; trip 2 gets the ball out of the right pocket (x > 750) in a median 20 s (13-72 s, all 14) and into the
+lower channel in a median 129 s after trip 1; on the keys of ``jax.random.key(1)``: 12 of 16 (median 371 s),
+one of them a second trip (at 600 s), no foul. Noise-free: trip 1 at 267 s, trip 2 at 581 s. With fish 1
+waiting outside the pocket at (1250, 200) (round 6): key(0) the same trip 1 (296-513 s), the pocket left in a
+median 37 s (18-97 s, 13 of 14), the channel reached in 151 s. Before the coarse turn gear along the channel
+(``chan_turn_scale`` 3, was 0.6) and ``push_gain`` 2.5 (was 3): 14 of 16 (346-549 s, median 403 s), no foul;
+key(1): 11 of 16 (median 443 s); noise-free 298 s. Along the channel the fine gear had the fish swing
+nose-first into the pool wall behind the ball. Before the kick along the face: trip 1 in 5 of 16 (342-573 s).
+Where the time goes (key(0), trip 1): getting the ball out of the start corner, ~115 s (the kick moves it
+100-200 mm a push, then the fish slips past it along the wall and takes ~20 s to come back round below it to
+the block's face); the climb into the channel, 50-120 s; the channel, 25-110 s; the far end, down and into the
+zone, 30-125 s (a ball pushed up against the pool's wall at the channel's end cannot be pushed down off it).
+Trip 2: the descent from the right pocket to the lower channel, ~110 s (every wall bounce sends the ball
+towards +z: in the lower channel it sticks to the pool wall, where the carry's detour point lies beyond the
+wall and pins the fish nose-first on it).
+Gains tried (key(0), 8 or 16 matches each; none better beyond the +-40 s noise, and the one that was,
+approach_vcode 14, key(0) median 308 s, gave key(1) 396-410 s and up to 6 fouls): approach_vcode 12/14,
+push_vcode and chan_push_vcode 11-14, push_gain 2/3, slow_deg 35/70, turn_scale 1, behind_mm 130/250, cone_deg
+30, reach_mm 160/200, lane_z_mm 700-850, chan_clamp_mm 150, every kick gain, the route's corner waypoints
++-100 mm, a level push by the pool wall and the detour kept inside the pool. Round 6's key(1): 12 of 16
+(median 371 s), one second trip (488 s), 1 foul.
 """
 
 from __future__ import annotations
@@ -51,8 +66,11 @@ NAME = "relay_runner"
 _RIGHT = np.float32([[-1000, -250], [-1050, -800], [0, -800], [950, -800], [950, -150], [480, -80]])
 BALL_ROUTES = np.stack([_RIGHT, -_RIGHT])  # (2, K, 2)
 # where the idle fish waits: fish 0 after delivering to the right zone (top right, off every route); fish 1
-# before its first trip (right) and after delivering to the left zone (bottom left)
-WAIT = np.float32([[[1250, -650], [1250, 200]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
+# before its first trip inside the right pocket, below the ball's way in (the ball ends trip 1 at x ~ 690, z ~
+# -120, and fish 1 is then already on its inner side: from (1250, 200) outside the pocket it went round the
+# ball, towards the upper channel, and took twice as long to get it out), and after delivering to the left
+# zone (bottom left)
+WAIT = np.float32([[[1250, -650], [400, 150]], [[1250, -650], [-1250, 650]]])  # [trips > 0][fish]
 GAINS = gains_table(PUSH_GAINS, {
     "push_gain": (2.5, 0.5, 6.0),  # PUSH_GAINS' (3): the climb out to the channel and the far end faster
     "lane_z_mm": (800.0, 700.0, 900.0),  # the channel's centre line |z|
