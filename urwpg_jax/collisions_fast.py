@@ -227,8 +227,10 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
     own_b = (jnp.stack([jnp.broadcast_to(q, bx_[0].shape) for q in bx_]),
              jnp.stack([jnp.broadcast_to(q, bz_[0].shape) for q in bz_]))
     ma, mb = stack_masks(mask_a), stack_masks(mask_b)
-    c = jax.lax.fori_loop(0, v, lambda i, c: step(own_a, ma, i, c), c)
-    alive, best, nx, nz, cpx, cpz = jax.lax.fori_loop(0, v, lambda i, c: step(own_b, mb, i, c), c)
+    # A pair that is no longer alive (an axis separated it) changes nothing on later axes: the scans stop once
+    # no pair in the batch is alive.
+    c = _edges_until(v, lambda i, c: step(own_a, ma, i, c), c, lambda c: c[0])
+    alive, best, nx, nz, cpx, cpz = _edges_until(v, lambda i, c: step(own_b, mb, i, c), c, lambda c: c[0])
     out = _finish(alive, nx, nz, best, cpx, cpz)
     if static:
         ax2, az2 = out.mx + out.px, out.mz + out.pz
@@ -259,12 +261,16 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         return where(i + 1 < n, i + 1, 0)
 
     def edge(i: Arr, c: tuple) -> tuple:
-        best, nx, nz, qx, qz, inter, done = c
+        best, nx, nz, qx, qz, inter, done, ex, ez = c
         j = nxt(i)
         k = nxt(j)
         jx, jz = _row(xv, j), _row(zv, j)
-        ex, ez = _normalize(jx - _row(xv, i), jz - _row(zv, i))
-        tx, tz = _normalize(-(_row(xv, k) - jx), -(_row(zv, k) - jz))  # -(edge (i + 1) % n)
+        # ex, ez: this edge's unit direction, carried from the edge before. The original normalises
+        # -(edge (i + 1) % n) here; negation is exact in float32 and commutes with _normalize bit for bit
+        # (the same squares, sqrt and reciprocal; (-x) * k == -(x * k); a zero edge stays (-0, -0)), so
+        # t = -(next edge's unit direction), and that direction is the next edge's e.
+        fx, fz = _normalize(_row(xv, k) - jx, _row(zv, k) - jz)
+        tx, tz = -fx, -fz
         dx, dz = cx - jx, cz - jz
         vx, vz = _normalize(dx, dz)
         (in_region,) = _voronoi_regions([(_clamp_unit(ex * vx + ez * vz), _clamp_unit(tx * vx + tz * vz),
@@ -298,11 +304,15 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
         qz = where(v_sel, jz, where(s_upd, ptz, qz))
         inter = where(live, where(in_region, vhit, over), inter)
         done = done | v_sel | (s_sel & ~over)
-        return best, nx, nz, qx, qz, inter, done
+        return best, nx, nz, qx, qz, inter, done, fx, fz
 
     z = jnp.zeros(shape, F32)
     zb = jnp.zeros(shape, bool)
-    best, nx, nz, qx, qz, inter, _ = jax.lax.fori_loop(0, nv, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb))
+    e0 = _normalize(_row(xv, 1) - _row(xv, 0), _row(zv, 1) - _row(zv, 0))  # edge 0 (n >= 3: no wrap)
+    # Edges run while one is left and some column is not done: a done column's later edges are not live
+    # (they change nothing), nor are edges i >= n of a padded part (9 of a fish-ball detection's 40 trips).
+    best, nx, nz, qx, qz, inter = _edges_until(n, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb) + e0,
+                                               lambda c: ~c[6])[:6]
 
     def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
         s3 = (v[0] + v[1]) + v[2]
@@ -316,6 +326,16 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     out = _finish(inter, nx, nz, best, qx, qz)
     hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
     return out._replace(px=where(inter, cx - hx, F32(0)), pz=where(inter, cz - hz, F32(0)))
+
+
+def _edges_until(n: int | Arr, body: Callable, carry: tuple, pending: Callable[[tuple], Arr]) -> tuple:
+    """``fori_loop(0, n, body, carry)`` that stops early once no entry of ``pending(carry)`` is set. Only for a
+    body that changes nothing where pending is unset (a finished scan), so stopping gives the same carry.
+    n: a Python int or a traced int32 trip count."""
+    def go(c: tuple) -> Arr:
+        return (c[0] < n) & jnp.any(pending(c[1]))
+
+    return jax.lax.while_loop(go, lambda c: (c[0] + 1, body(c[0], c[1])), (I32(0), carry))[1]
 
 
 @_scoped
@@ -876,13 +896,15 @@ def _twice(det: Callable, start: tuple, rollback: Callable) -> tuple:
     return jax.tree_util.tree_map(lambda a: a[0], ys), jax.tree_util.tree_map(lambda a: a[1], ys)
 
 
-def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2) -> Callable:  # noqa: ANN001
-    """The detection of one fish-fish stage, as a function of the poses (orientation inputs closed over)."""
+def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2, held: tuple[dict, dict] | None = None  # noqa: ANN001
+              ) -> Callable:
+    """The detection of one fish-fish stage, as a function of the poses (orientation inputs closed over).
+    held: the two fish's ``fish_orientation`` at the held headings gt1, gt2 when the caller has them."""
     geom = params.fish
 
     def det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2) -> tuple:  # noqa: ANN001
-        o1 = fish_orientation(geom, gt1, a1, b1, c1)
-        o2 = fish_orientation(geom, gt2, a2, b2, c2)
+        o1, o2 = held if held is not None else (fish_orientation(geom, gt1, a1, b1, c1),
+                                                fish_orientation(geom, gt2, a2, b2, c2))
         p1, p2, r, anyh = _detect_fish_fish(geom, (x1, z1), (gx1, gz1), o1, (x2, z2), (gx2, gz2), o2)
         # a hit rebuilds both fish's polygons at their corrected pose (CalculateFishPostion)
         return (p1[0], p1[1], where(anyh, p1[0], gx1), where(anyh, p1[1], gz1), where(anyh, th1, gt1),
@@ -894,14 +916,14 @@ def _pair_fns(params: Params, th1, a1, b1, c1, th2, a2, b2, c2) -> Callable:  # 
 
 @_scoped
 def _pair_det(params: Params, x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2,  # noqa: ANN001
-              th1, a1, b1, c1, th2, a2, b2, c2) -> tuple[Arr, ...]:
+              th1, a1, b1, c1, th2, a2, b2, c2, held: tuple[dict, dict] | None = None) -> tuple[Arr, ...]:
     """One fish-fish detection on C columns: 10 poses in (positions, held-polygon poses), 18 out (the 10
     poses after the corrections and the rebuild, the 7 result fields, whether any part pair hit).
 
     The stage runs it twice (first detection, then after the half-cycle rollback), as one instance in a
-    2-step loop (compile time); see :func:`_pass`.
+    2-step loop (compile time); see :func:`_pass`. held: as in :func:`_pair_fns`.
     """
-    det = _pair_fns(params, th1, a1, b1, c1, th2, a2, b2, c2)
+    det = _pair_fns(params, th1, a1, b1, c1, th2, a2, b2, c2, held)
     d = det(x1, z1, gx1, gz1, gt1, x2, z2, gx2, gz2, gt2)
     return tuple(d[:10]) + tuple(d[10]) + (d[11],)
 
@@ -916,9 +938,11 @@ def _pair_rollback(d1: tuple[Arr, ...], v1x: Arr, v1z: Arr, v2x: Arr, v2z: Arr) 
 
 @_scoped
 def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # noqa: ANN001
-                   d1: tuple[Arr, ...], d2: tuple[Arr, ...]) -> tuple[Arr, ...]:
+                   d1: tuple[Arr, ...], d2: tuple[Arr, ...], held: tuple[dict, dict] | None = None
+                   ) -> tuple[Arr, ...]:
     """The end of a fish-fish stage from its two detections (each :func:`_pair_det`'s 18 outputs): choice of
-    the result, response, new poses and held polygons. Elementwise in the columns."""
+    the result, response, new poses and held polygons. Elementwise in the columns. held: the two fish's
+    ``fish_orientation`` at the new held headings when the caller has them (their hs, hc are used)."""
     clean = params.physics == "clean"
     r1, r2 = H(*d1[10:17]), H(*d2[10:17])
     h2 = r2.hit
@@ -937,8 +961,11 @@ def _pair_response(params: Params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z,  # no
     n1x, n1z = where(hit, f1x + va[:, 0] * F32(0.01), d1[0]), where(hit, f1z + va[:, 1] * F32(0.01), d1[1])
     n2x, n2z = where(hit, f2x + vb[:, 0] * F32(0.01), d1[5]), where(hit, f2z + vb[:, 1] * F32(0.01), d1[6])
     g = [where(hit, b, a) for a, b in zip(d1[:10], d2[:10])]
-    hs1, hc1 = _half_trig(g[4])
-    hs2, hc2 = _half_trig(g[9])
+    if held is None:
+        hs1, hc1 = _half_trig(g[4])
+        hs2, hc2 = _half_trig(g[9])
+    else:  # _half_trig is fish_orientation's hs, hc, bit for bit (the same ops)
+        (hs1, hc1), (hs2, hc2) = ((o["hs"], o["hc"]) for o in held)
     return (n1x, n1z, nth1, nvd1, g[2], g[3], g[4], hs1, hc1,
             n2x, n2z, nth2, nvd2, g[7], g[8], g[9], hs2, hc2, hit)
 
@@ -955,11 +982,17 @@ def _pair_second(params: Params, *args: Arr) -> tuple[Arr, ...]:
     d1, (th1, vd1, th2, vd2, sp2, v1x, v1z, a1, b1, c1, a2, b2, c2) = args[:18], args[18:]
     v2x, v2z = _vel(sp2, vd2)
     orient = (th1, a1, b1, c1, th2, a2, b2, c2)
-    d2 = _pair_det(params, *_pair_rollback(d1, v1x, v1z, v2x, v2z), *orient)
-    res = _pair_response(params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z, d1, d2)
     geom = params.fish
-    return res + _held_centres(geom, res[4], res[5], res[6], a1, b1, c1) + \
-        _held_centres(geom, res[13], res[14], res[15], a2, b2, c2)
+    # This runs only where the first detection hit (its gate is d1's any-hit; other columns' results are
+    # dropped), and a hit rebuilt both fish's polygons at their current headings: the held headings of the
+    # second detection and of the stage's end (d1's, d2's) are th1 and th2 there, so one orientation per
+    # fish serves all of them (was four, 64 double sines and cosines per column).
+    held = (fish_orientation(geom, th1, a1, b1, c1), fish_orientation(geom, th2, a2, b2, c2))
+    d2 = _pair_det(params, *_pair_rollback(d1, v1x, v1z, v2x, v2z), *orient, held=held)
+    res = _pair_response(params, th1, vd1, v1x, v1z, th2, vd2, v2x, v2z, d1, d2, held=held)
+    s1, s2 = fish_points(res[4], res[5], held[0]), fish_points(res[13], res[14], held[1])  # _held_centres
+    return res + (s1["body"][0], s1["body"][1], s1["tail"][0], s1["tail"][1],
+                  s2["body"][0], s2["body"][1], s2["tail"][0], s2["tail"][1])
 
 
 def _pair_kernel(params: Params, x1, z1, th1, vd1, gx1, gz1, gt1, a1, b1, c1, v1x, v1z,  # noqa: ANN001
@@ -977,37 +1010,53 @@ def _ball_kernel(params: Params, rb: int | Arr, x, z, th, vd, gx, gz, gt, a, b, 
                  bvd) -> tuple[Arr, ...]:
     """One fish-ball stage (spec 5.3) against a ball of radius rb: detection, rollback, second detection
     (held polygons), response."""
-    det, rollback, respond = _ball_fns(params, rb, th, a, b, c, v1x, v1z, bv, bvd)
-    d1, d2 = _twice(det, (x, z, gx, gz, gt, bx, bz), rollback)
+    det, rollback, respond = _ball_fns(params, rb, th, gt, a, b, c, v1x, v1z, bv, bvd)
+    d1, d2 = _twice(det, (x, z, gx, gz, gt, jnp.zeros(x.shape, bool), bx, bz), rollback)
     return respond(x, z, th, vd, bv, bvd, d1, d2)
 
 
-def _ball_fns(params: Params, rb: int | Arr, th, a, b, c, v1x, v1z, bv, bvd) -> tuple[Callable, Callable, Callable]:  # noqa: ANN001
-    """(det, rollback, respond) of a fish-ball stage: det(x, z, gx, gz, gt, bx, bz) -> (x, z, gx, gz, gt, bx,
-    bz, result, any hit), the half-cycle rollback of its output, and the response to the two detections."""
+def _pick(cur: Arr, o_cur: dict, o_held: dict) -> dict:
+    """``fish_orientation`` at th where cur, else at the held heading, from the two computed once: the
+    orientation is elementwise in the heading, so selecting its terms gives the same bits as computing it
+    at the selected heading (16 double sines and cosines per column saved each time)."""
+    return {k: where(cur, o_cur[k], o_held[k]) for k in o_cur}
+
+
+def _ball_fns(params: Params, rb: int | Arr, th, gt, a, b, c, v1x, v1z, bv, bvd  # noqa: ANN001
+              ) -> tuple[Callable, Callable, Callable]:
+    """(det, rollback, respond) of a fish-ball stage whose polygons are held at heading gt:
+    det(x, z, gx, gz, gt, cur, bx, bz) -> (x, z, gx, gz, gt, cur, bx, bz, result, any hit), the half-cycle
+    rollback of its output, and the response to the two detections. ``cur``: the held heading is now th
+    (a detection that hit rebuilt the polygons at th), so the orientation is computed twice per stage, at
+    th and at gt, not once per detection and once more for the held circles."""
     clean = params.physics == "clean"
     geom = params.fish
     o_cur = fish_orientation(geom, th, a, b, c)
+    o_held = fish_orientation(geom, gt, a, b, c)
 
-    def det(x, z, gx, gz, gt, bx, bz) -> tuple:  # noqa: ANN001
-        o = fish_orientation(geom, gt, a, b, c)
-        p, bb, r, _, anyh = _detect_fish_ball(geom, rb, (x, z), (gx, gz), o, o_cur, (bx, bz))
-        return (p[0], p[1], where(anyh, p[0], gx), where(anyh, p[1], gz), where(anyh, th, gt),
+    def det(x, z, gx, gz, gt, cur, bx, bz) -> tuple:  # noqa: ANN001
+        p, bb, r, _, anyh = _detect_fish_ball(geom, rb, (x, z), (gx, gz), _pick(cur, o_cur, o_held), o_cur,
+                                              (bx, bz))
+        return (p[0], p[1], where(anyh, p[0], gx), where(anyh, p[1], gz), where(anyh, th, gt), cur | anyh,
                 bb[0], bb[1], r, anyh)
 
     def rollback(prev: tuple) -> tuple:  # the half-cycle rollback (spec 5.3)
-        ux, uz, g1x, g1z, g1t, wx, wz = prev[:7]
+        ux, uz, g1x, g1z, g1t, cur, wx, wz = prev[:8]
         vbx, vbz = _vel(bv, bvd)
-        return (ux - F32(0.05) * v1x, uz - F32(0.05) * v1z, g1x, g1z, g1t, wx - vbx * F32(0.05), wz - vbz * F32(0.05))
+        return (ux - F32(0.05) * v1x, uz - F32(0.05) * v1z, g1x, g1z, g1t, cur, wx - vbx * F32(0.05),
+                wz - vbz * F32(0.05))
 
     def respond(x, z, th, vd, bv, bvd, d1, d2) -> tuple:  # noqa: ANN001
-        return _ball_response(params, clean, geom, x, z, th, vd, bv, bvd, v1x, v1z, a, b, c, d1, d2)
+        return _ball_response(params, clean, geom, x, z, th, vd, bv, bvd, v1x, v1z, o_cur, o_held, d1, d2)
 
     return det, rollback, respond
 
 
-def _ball_response(params: Params, clean: bool, geom, x, z, th, vd, bv, bvd, v1x, v1z, a, b, c, d1, d2  # noqa: ANN001
-                   ) -> tuple[Arr, ...]:
+def _ball_response(params: Params, clean: bool, geom, x, z, th, vd, bv, bvd, v1x, v1z, o_cur, o_held,  # noqa: ANN001
+                   d1, d2) -> tuple[Arr, ...]:
+    """The end of a fish-ball stage from its two detections (each det's 10 outputs of :func:`_ball_fns`)."""
+    cur1, cur2 = d1[5], d2[5]
+    d1, d2 = d1[:5] + d1[6:], d2[:5] + d2[6:]  # without the cur flags: (x, z, gx, gz, gt, bx, bz, r, anyh)
     vbx, vbz = _vel(bv, bvd)
     r1, r2 = d1[7], d2[7]
     h2 = r2.hit
@@ -1026,9 +1075,10 @@ def _ball_response(params: Params, clean: bool, geom, x, z, th, vd, bv, bvd, v1x
     nbx, nbz = where(hit, pbx, d1[5]), where(hit, pbz, d1[6])
     nbv, nbvd = where(hit, sp, bv), where(hit, d, bvd)
     g = [where(hit, q, p_) for p_, q in zip(d1[2:5], d2[2:5])]
-    hs, hc = _half_trig(g[2])
-    return (nx, nz, nth, nvd, g[0], g[1], g[2], hs, hc) + _held_centres(geom, g[0], g[1], g[2], a, b, c) + \
-        (nbx, nbz, nbv, nbvd, hit)
+    o = _pick(where(hit, cur2, cur1), o_cur, o_held)  # the orientation at g[2] (th where cur, else held)
+    s = fish_points(g[0], g[1], o)  # _held_centres; hs, hc are _half_trig(g[2])
+    return (nx, nz, nth, nvd, g[0], g[1], g[2], o["hs"], o["hc"], s["body"][0], s["body"][1], s["tail"][0],
+            s["tail"][1], nbx, nbz, nbv, nbvd, hit)
 
 
 @_scoped
@@ -1038,8 +1088,10 @@ def _border_kernel(params: Params, x, z, th, gx, gz, gt, a, b, c) -> tuple[Arr, 
     (nx, nz), flag, inside, block_hit, (xb, zb) = _detect_fish_border(params, (x, z), (gx, gz), o, o_cur)
     reb = ~inside & block_hit
     ngx, ngz, ngt = where(reb, xb, gx), where(reb, zb, gz), where(reb, th, gt)
-    hs, hc = _half_trig(ngt)
-    return (nx, nz, ngx, ngz, ngt, hs, hc) + _held_centres(params.fish, ngx, ngz, ngt, a, b, c) + (flag,)
+    on = _pick(reb, o_cur, o)  # the orientation at ngt; its hs, hc are _half_trig(ngt)
+    s = fish_points(ngx, ngz, on)  # _held_centres
+    return (nx, nz, ngx, ngz, ngt, on["hs"], on["hc"], s["body"][0], s["body"][1], s["tail"][0], s["tail"][1],
+            flag)
 
 
 class _Obst(NamedTuple):
@@ -1188,6 +1240,7 @@ def _fish_rect(params: Params, verts: Arr, oc: Arr, orad: Arr, x, z, th, vd, gx,
     shape = x.shape
     best, maxdis = H.none(shape), jnp.zeros(shape, F32)
     s = s0
+    cur = jnp.zeros(shape, bool)  # the held heading is th (a group hit rebuilt the polygons there)
     for gi, (group, g) in enumerate(zip(_RECT_GROUPS, gates)):
         parts = _parts(s)
         idx = tuple(group)
@@ -1203,6 +1256,7 @@ def _fish_rect(params: Params, verts: Arr, oc: Arr, orad: Arr, x, z, th, vd, gx,
             best, maxdis = _keep_longest(best, maxdis, rk, g, lens[k])
             anyh = anyh | h
         gx, gz, gt = where(anyh, x, gx), where(anyh, z, gz), where(anyh, th, gt)
+        cur = cur | anyh
         if gi == 0:  # the body group is copied from the polygons as they are now (rebuilt after a tail hit)
             s = fish_points(gx, gz, {k: where(anyh, o_cur[k], v) for k, v in o_held.items()})
     head = R.head_point(params, _st(gx, gz), gt)
@@ -1210,8 +1264,10 @@ def _fish_rect(params: Params, verts: Arr, oc: Arr, orad: Arr, x, z, th, vd, gx,
     hit = best.hit
     nth, nvd = where(hit, th + dw * F32(0.01), th), where(hit, vd + dw * F32(0.01), vd)
     nx, nz = where(hit, x + v2[:, 0] * F32(0.01), x), where(hit, z + v2[:, 1] * F32(0.01), z)
-    hs, hc = _half_trig(gt)
-    return (nx, nz, nth, nvd, gx, gz, gt, hs, hc) + _held_centres(geom, gx, gz, gt, a, b, c) + (hit,)
+    og = _pick(cur, o_cur, o_held)  # the orientation at gt; its hs, hc are _half_trig(gt)
+    sg = fish_points(gx, gz, og)  # _held_centres
+    return (nx, nz, nth, nvd, gx, gz, gt, og["hs"], og["hc"], sg["body"][0], sg["body"][1], sg["tail"][0],
+            sg["tail"][1], hit)
 
 
 @_scoped
