@@ -221,6 +221,65 @@ def test_voronoi_regions__near_zero_ties_take_the_acos_path() -> None:
     assert np.asarray(got2).tolist() == [True, False]
 
 
+def test_poly_circle__far_hits_from_a_later_edge_and_padded_parts_equal_the_reference() -> None:
+    """The batch-last polygon-circle test stops after the part's n edges and once every column is done, and
+    carries each edge's direction to the next; it must still give geometry.poly_circle's result, the hits the
+    original reports far from the polygon included: its vertex-region miss does not end the scan, so a thin
+    triangle with an obtuse vertex "hits" a ball 520 mm away along an edge's line (the last edge's projection
+    overlaps). Columns: that triangle with balls along the line and off it, then random padded fish parts."""
+    from urwpg_jax import geometry as G
+    from urwpg_jax.shapes import PART_SIZES, fish_shape
+
+    rng = np.random.default_rng(7)
+    tri = np.array([[0, 0], [100, 0], [50, 5], [50, 5], [50, 5]], np.float32)  # padded to 5 vertices
+    d = (tri[2] - tri[0]) / np.linalg.norm(tri[2] - tri[0])
+    nrm = np.array([-d[1], d[0]])
+    far = [tri[2] + a * d + s * nrm for a in (70, 200, 400, 520, 600) for s in (1.0, -1.0)]
+    polys, sizes, centres = [tri] * len(far), [3] * len(far), far
+    shp = fish_shape(P.fish, jnp.asarray(rng.uniform(-300, 300, (64, 2)), jnp.float32),
+                     jnp.asarray(rng.uniform(-np.pi, np.pi, 64), jnp.float32),
+                     jnp.asarray(rng.uniform(-0.6, 0.6, (64, 3)), jnp.float32))
+    parts = np.asarray(shp.parts)
+    for i in range(64):
+        for k in range(8):
+            polys.append(parts[i, k])
+            sizes.append(PART_SIZES[k])
+            centres.append(np.asarray(shp.root_center[i]) + rng.normal(0, 90, 2))
+    polys, sizes, centres = np.stack(polys), np.asarray(sizes, np.int32), np.asarray(centres, np.float32)
+    fast = jax.jit(lambda p, n, c, static: CF._poly_circle([p[:, v, 0] for v in range(5)], [p[:, v, 1] for v in
+                                                                                      range(5)], n, c[:, 0], c[:, 1],
+                                                          58, static), static_argnums=3)
+    hits = np.zeros(len(sizes), bool)
+    for static in (False, True):
+        for n in (3, 4, 5):  # the vertex count traced, as in the fish-ball loop over parts
+            sel = sizes == n
+            got = fast(polys[sel], jnp.int32(n), centres[sel], static)
+            want = G.poly_circle(jnp.asarray(polys[sel]), n, jnp.asarray(centres[sel]), 58, static)
+            for a, b in zip(got, (want.hit, want.normal[:, 0], want.normal[:, 1], want.mtv[:, 0], want.mtv[:, 1],
+                                  want.action[:, 0], want.action[:, 1])):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+            hits[sel] = np.asarray(got.hit)
+    assert hits[:10].tolist() == [True, True, True, True, True, False, True, False, False, False]  # far hits
+    assert 0 < hits[10:].mean() < 1  # the random parts give both outcomes
+
+
+def test_pick__selected_orientation_terms_equal_the_orientation_at_the_selected_heading() -> None:
+    """The stage kernels compute fish_orientation at th and at the held heading once and select between them
+    (collisions_fast._pick); that must be bit for bit the orientation at where(cur, th, held)."""
+    from urwpg_jax.shapes import fish_orientation
+
+    rng = np.random.default_rng(3)
+    th, gt = (jnp.asarray(rng.uniform(-4, 4, 256), jnp.float32) for _ in range(2))
+    t0, t1, t2 = (jnp.asarray(rng.uniform(-0.9, 0.9, 256), jnp.float32) for _ in range(3))
+    cur = jnp.asarray(rng.random(256) < 0.5)
+    got = jax.jit(lambda *a: CF._pick(a[0], fish_orientation(P.fish, a[1], *a[3:]),
+                                      fish_orientation(P.fish, a[2], *a[3:])))(cur, th, gt, t0, t1, t2)
+    want = jax.jit(lambda *a: fish_orientation(P.fish, jnp.where(a[0], a[1], a[2]), *a[3:]))(cur, th, gt, t0, t1, t2)
+    assert set(got) == set(want)
+    for k in want:
+        np.testing.assert_array_equal(np.asarray(got[k]), np.asarray(want[k]), err_msg=k)
+
+
 # --------------------------------------------------------------------------------------------------------
 # Many balls of their own radii, rectangular and round obstacles (the other missions' objects)
 # --------------------------------------------------------------------------------------------------------

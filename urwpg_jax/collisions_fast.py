@@ -227,10 +227,8 @@ def _sat(a: Poly, b: Poly, mask_a: list, mask_b: list, ca: tuple[Arr, Arr], cb: 
     own_b = (jnp.stack([jnp.broadcast_to(q, bx_[0].shape) for q in bx_]),
              jnp.stack([jnp.broadcast_to(q, bz_[0].shape) for q in bz_]))
     ma, mb = stack_masks(mask_a), stack_masks(mask_b)
-    # A pair that is no longer alive (an axis separated it) changes nothing on later axes: the scans stop once
-    # no pair in the batch is alive.
-    c = _edges_until(v, lambda i, c: step(own_a, ma, i, c), c, lambda c: c[0])
-    alive, best, nx, nz, cpx, cpz = _edges_until(v, lambda i, c: step(own_b, mb, i, c), c, lambda c: c[0])
+    c = jax.lax.fori_loop(0, v, lambda i, c: step(own_a, ma, i, c), c)
+    alive, best, nx, nz, cpx, cpz = jax.lax.fori_loop(0, v, lambda i, c: step(own_b, mb, i, c), c)
     out = _finish(alive, nx, nz, best, cpx, cpz)
     if static:
         ax2, az2 = out.mx + out.px, out.mz + out.pz
@@ -309,10 +307,10 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     z = jnp.zeros(shape, F32)
     zb = jnp.zeros(shape, bool)
     e0 = _normalize(_row(xv, 1) - _row(xv, 0), _row(zv, 1) - _row(zv, 0))  # edge 0 (n >= 3: no wrap)
-    # Edges run while one is left and some column is not done: a done column's later edges are not live
-    # (they change nothing), nor are edges i >= n of a padded part (9 of a fish-ball detection's 40 trips).
-    best, nx, nz, qx, qz, inter = _edges_until(n, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb) + e0,
-                                               lambda c: ~c[6])[:6]
+    # A traced n runs edges 0 .. n - 1 only: edges i >= n of a padded part are not live (they change nothing;
+    # 9 of a fish-ball detection's 40 edge trips). (Also stopping once every column is done was slower in the
+    # pass: measured, benchmarks/README.md round 7.)
+    best, nx, nz, qx, qz, inter = jax.lax.fori_loop(0, n, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb) + e0)[:6]
 
     def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
         s3 = (v[0] + v[1]) + v[2]
@@ -326,16 +324,6 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     out = _finish(inter, nx, nz, best, qx, qz)
     hx, hz = (out.mx, out.mz) if static else (out.mx * F32(0.5), out.mz * F32(0.5))
     return out._replace(px=where(inter, cx - hx, F32(0)), pz=where(inter, cz - hz, F32(0)))
-
-
-def _edges_until(n: int | Arr, body: Callable, carry: tuple, pending: Callable[[tuple], Arr]) -> tuple:
-    """``fori_loop(0, n, body, carry)`` that stops early once no entry of ``pending(carry)`` is set. Only for a
-    body that changes nothing where pending is unset (a finished scan), so stopping gives the same carry.
-    n: a Python int or a traced int32 trip count."""
-    def go(c: tuple) -> Arr:
-        return (c[0] < n) & jnp.any(pending(c[1]))
-
-    return jax.lax.while_loop(go, lambda c: (c[0] + 1, body(c[0], c[1])), (I32(0), carry))[1]
 
 
 @_scoped
