@@ -222,8 +222,8 @@ def test_voronoi_regions__near_zero_ties_take_the_acos_path() -> None:
 
 
 def test_poly_circle__far_hits_from_a_later_edge_and_padded_parts_equal_the_reference() -> None:
-    """The batch-last polygon-circle test stops after the part's n edges and once every column is done, and
-    carries each edge's direction to the next; it must still give geometry.poly_circle's result, the hits the
+    """The batch-last polygon-circle test stops after the part's n edges (a traced n) and carries each edge's
+    direction to the next; it must still give geometry.poly_circle's result, the hits the
     original reports far from the polygon included: its vertex-region miss does not end the scan, so a thin
     triangle with an obtuse vertex "hits" a ball 520 mm away along an edge's line (the last edge's projection
     overlaps). Columns: that triangle with balls along the line and off it, then random padded fish parts."""
