@@ -246,17 +246,20 @@ def test_poly_circle__far_hits_from_a_later_edge_and_padded_parts_equal_the_refe
             sizes.append(PART_SIZES[k])
             centres.append(np.asarray(shp.root_center[i]) + rng.normal(0, 90, 2))
     polys, sizes, centres = np.stack(polys), np.asarray(sizes, np.int32), np.asarray(centres, np.float32)
-    fast = jax.jit(lambda p, n, c, static: CF._poly_circle([p[:, v, 0] for v in range(5)], [p[:, v, 1] for v in
-                                                                                      range(5)], n, c[:, 0], c[:, 1],
-                                                          58, static), static_argnums=3)
+    def one(p, n, c, static):  # noqa: ANN001, ANN202
+        return CF._poly_circle([p[:, v, 0] for v in range(5)], [p[:, v, 1] for v in range(5)], n, c[:, 0], c[:, 1],
+                               58, static)
+
+    fast = jax.jit(one, static_argnums=3)
     hits = np.zeros(len(sizes), bool)
     for static in (False, True):
         for n in (3, 4, 5):  # the vertex count traced, as in the fish-ball loop over parts
             sel = sizes == n
             got = fast(polys[sel], jnp.int32(n), centres[sel], static)
             want = G.poly_circle(jnp.asarray(polys[sel]), n, jnp.asarray(centres[sel]), 58, static)
-            for a, b in zip(got, (want.hit, want.normal[:, 0], want.normal[:, 1], want.mtv[:, 0], want.mtv[:, 1],
-                                  want.action[:, 0], want.action[:, 1])):
+            cols = (want.hit, want.normal[:, 0], want.normal[:, 1], want.mtv[:, 0], want.mtv[:, 1],
+                    want.action[:, 0], want.action[:, 1])
+            for a, b in zip(got, cols):
                 np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
             hits[sel] = np.asarray(got.hit)
     assert hits[:10].tolist() == [True, True, True, True, True, False, True, False, False, False]  # far hits
@@ -274,7 +277,8 @@ def test_pick__selected_orientation_terms_equal_the_orientation_at_the_selected_
     cur = jnp.asarray(rng.random(256) < 0.5)
     got = jax.jit(lambda *a: CF._pick(a[0], fish_orientation(P.fish, a[1], *a[3:]),
                                       fish_orientation(P.fish, a[2], *a[3:])))(cur, th, gt, t0, t1, t2)
-    want = jax.jit(lambda *a: fish_orientation(P.fish, jnp.where(a[0], a[1], a[2]), *a[3:]))(cur, th, gt, t0, t1, t2)
+    want = jax.jit(lambda *a: fish_orientation(P.fish, jnp.where(a[0], a[1], a[2]), *a[3:]))(
+        cur, th, gt, t0, t1, t2)
     assert set(got) == set(want)
     for k in want:
         np.testing.assert_array_equal(np.asarray(got[k]), np.asarray(want[k]), err_msg=k)

@@ -310,7 +310,8 @@ def _poly_circle(xs: list[Arr], zs: list[Arr], n: int | Arr, cx: Arr, cz: Arr, r
     # A traced n runs edges 0 .. n - 1 only: edges i >= n of a padded part are not live (they change nothing;
     # 9 of a fish-ball detection's 40 edge trips). (Also stopping once every column is done was slower in the
     # pass: measured, benchmarks/README.md round 7.)
-    best, nx, nz, qx, qz, inter = jax.lax.fori_loop(0, n, edge, (jnp.full(shape, INF, F32), z, z, z, z, zb, zb) + e0)[:6]
+    init = (jnp.full(shape, INF, F32), z, z, z, z, zb, zb) + e0
+    best, nx, nz, qx, qz, inter = jax.lax.fori_loop(0, n, edge, init)[:6]
 
     def ctr(v: list[Arr]) -> Arr:  # the centroid of the true n vertices, summed in order
         s3 = (v[0] + v[1]) + v[2]
