@@ -124,13 +124,15 @@ def choose_shard(batch: int, devices: int, compiled: Sequence[int] = (), cycles:
 # The shard sizes per device a rollout plays on by default (plan_shards): a fixed ladder, so that any batch
 # size runs on programs of a few sizes (several shards of mixed sizes per cycle where it needs them) and a
 # new batch size compiles nothing once its rungs are built, in this process or (stored, see exported) any
-# later one. Ratio 8 between rungs; the top one is MAX_SHARD_PER_DEVICE (CPU per match stops falling there).
-LADDER = (4, 32, 256, 2048)
-# CPU per match-cycle at each rung relative to 256 per device (measured, striker vs striker, 2 devices,
-# 3 rounds interleaved: 256 86.6 k, 32 26.7 k, 4 7.5 k fish-steps per CPU-s; benchmarks/README.md round 7):
-# small shards cost far more per match (each program's fixed cost per call is shared by fewer matches).
-# 2048 against 256 was not measured this round: taken as equal.
-RUNG_COST = {4: 11.0, 32: 3.0, 256: 1.0, 2048: 1.0}
+# later one. Ratio 8 up to 256, then 2: a batch of a power of two per device above 256 plays as one shard,
+# since CPU per match keeps falling up to 2048 per device (MAX_SHARD_PER_DEVICE).
+LADDER = (4, 32, 256, 512, 1024, 2048)
+# CPU per match-cycle at each rung relative to 256 per device, striker vs striker, 2 devices. 4 and 32:
+# 7.5 k and 26.7 k against 86.6 k fish-steps per CPU-s (3 rounds interleaved, loaded VM). 512: 0.72, the
+# lead's quiet runs at B = 1024 (one shard of 1024: 164-181 k fish-steps/s; two of 512: 107-139 k, the same
+# cores busy). 2048: 0.53, 512's cost times the quiet B = 1024 -> 4096 gain of round 3 (186 k -> 252 k).
+# 1024 interpolated, not measured. benchmarks/README.md, round 7.
+RUNG_COST = {4: 11.0, 32: 3.0, 256: 1.0, 512: 0.72, 1024: 0.62, 2048: 0.53}
 
 
 def _covers(batch: int, rungs: Sequence[int]) -> list[list[int]]:
